@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Runs the test suite in the project environment (after `bash setup.sh`):
+#   bash run_tests.sh                 all tests: src/*/test and tests/
+#   bash run_tests.sh -k smoke        the same, with extra pytest options
+#   bash run_tests.sh tests/test_x.py only the paths given (plus any options)
+# Exits with pytest's exit code (5, no tests collected, is a failure).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$ROOT"
+
+# shellcheck disable=SC1091
+source "$ROOT/env.sh"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# The harness (tests/ros_harness.py) is loaded as a plugin for every test directory: it
+# sets a per-session ROS_DOMAIN_ID before any test imports rclpy, and gives the fixtures.
+export PYTHONPATH="$ROOT/tests${PYTHONPATH:+:$PYTHONPATH}"
+
+paths=()
+for a in "$@"; do
+  case "$a" in -*) ;; *) [ -e "${a%%::*}" ] && paths+=("$a") ;; esac
+done
+if [ "${#paths[@]}" -eq 0 ]; then
+  shopt -s nullglob
+  paths=(src/*/test tests)
+  shopt -u nullglob
+  set -- "${paths[@]}" "$@"
+fi
+
+set +e
+# (lark, used by rosidl's Python, imports the deprecated sre_* modules: not ours to fix)
+python -m pytest -q -p ros_harness --timeout="${PYTEST_TIMEOUT:-900}" \
+  -W "ignore:module 'sre_parse' is deprecated:DeprecationWarning" \
+  -W "ignore:module 'sre_constants' is deprecated:DeprecationWarning" \
+  "$@"
+rc=$?
+set -e
+exit "$rc"

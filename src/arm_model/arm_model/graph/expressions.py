@@ -1,0 +1,57 @@
+"""Expressions in graph files, turned into sympy.
+
+Both graph formats write component data as Maple-like expressions: ``r1``, ``-r2``, ``r1[x]``,
+``T[1](t)``, ``f20(t)``, ``0.5*m1``. Indexed names become plain symbols (``r1[x]`` -> ``r1x``,
+``T[1]`` -> ``T1``); a name applied to ``t`` is a time function, i.e. a control input of the
+model (``T[1](t)`` -> control ``T1``). Every identifier becomes a real sympy Symbol (so that
+names such as ``beta`` or ``E`` are never taken for sympy's functions and constants).
+"""
+from __future__ import annotations
+
+import re
+
+import sympy as sp
+from sympy.parsing.sympy_parser import parse_expr
+
+_INDEXED = re.compile(r"([A-Za-z_]\w*)\s*\[\s*(\w+)\s*\]")
+_TIME_FUNCTION = re.compile(r"([A-Za-z_]\w*)\s*\(\s*t\s*\)")
+_IDENT = re.compile(r"[A-Za-z_]\w*")
+_ALLOWED = re.compile(r"^[\w\s\.\+\-\*/\^\(\)]*$")
+_FUNCTIONS = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "sqrt": sp.sqrt, "exp": sp.exp,
+              "abs": sp.Abs, "Pi": sp.pi, "pi": sp.pi}
+
+
+def symbol(name):
+    """The graph's symbol called ``name`` (all graph quantities are real)."""
+    return sp.Symbol(name, real=True)
+
+
+def to_sympy(text, controls=None):
+    """Convert one expression of a graph file to sympy.
+
+    ``controls``, when given, is a set that collects the names of time functions found.
+    Raises ValueError with the offending text when it is not an expression.
+    """
+    if isinstance(text, (int, float)):
+        return sp.nsimplify(text) if isinstance(text, int) else sp.Float(text)
+    if isinstance(text, sp.Basic):
+        return text
+    src = str(text).strip()
+    if not src:
+        raise ValueError("empty expression")
+    src = _INDEXED.sub(lambda m: m.group(1) + m.group(2), src)
+
+    def time_function(m):
+        if controls is not None:
+            controls.add(m.group(1))
+        return m.group(1)
+
+    src = _TIME_FUNCTION.sub(time_function, src)
+    if not _ALLOWED.match(src):
+        raise ValueError(f"not an expression: {text!r}")
+    names = {n: (_FUNCTIONS[n] if n in _FUNCTIONS else symbol(n)) for n in _IDENT.findall(src)
+             if not n[0].isdigit()}
+    try:
+        return parse_expr(src.replace("^", "**"), local_dict=names, evaluate=True)
+    except Exception as exc:  # sympy raises many types on bad syntax
+        raise ValueError(f"not an expression: {text!r} ({exc.__class__.__name__})") from None

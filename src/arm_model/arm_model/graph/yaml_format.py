@@ -1,0 +1,208 @@
+"""A readable YAML form of the same linear graph as the DynaFlex input format.
+
+Example (the planar manipulator of section 2.3.3, abridged)::
+
+    name: planar_manipulator
+    nodes: 7
+    datum: 7
+    edges:
+      - {number: 1, from: 1, to: 2, tree: true, type: arm, coords: [r1, 0, 0]}
+      - {number: 4, from: 7, to: 1, tree: true, type: revolute}
+      - {number: 6, from: 5, to: 6, tree: true, type: weld}
+      - {number: 7, from: 7, to: 1, type: body, mass: m1,
+         inertia: [[0, 0, 0], [0, 0, 0], [0, 0, J1]]}
+      - {number: 10, from: 7, to: 1, type: joint_driver, torque: [0, 0, "T1(t)"]}
+      - {number: 20, from: 16, to: 12, type: spring_damper_actuator,
+         stiffness: k20, damping: d20, actuator: "f20(t)"}
+      - {number: 25, from: 1, to: 3, type: point_force, force: [0, W1, 0], frame: global}
+
+``tree`` may be omitted (chosen automatically, joints first). Time functions ``name(t)`` are
+the controls, as in DynaFlex; a ``controls:`` list may name them instead. A ``model:`` section
+(parameters, actuator laws, names) may follow, in the form of the model files in
+``arm_model/models``.
+"""
+from __future__ import annotations
+
+import sympy as sp
+import yaml
+
+from ..errors import GraphError
+from .components import (ArmElement, JointDriver, PointForce, RevoluteJoint, RigidBody,
+                         SpringDamperActuator, WeldJoint)
+from .expressions import to_sympy
+from .linear_graph import Edge, LinearGraph
+
+TYPES = {"arm": "AE_R", "revolute": "RV", "weld": "WELD", "body": "BE_R",
+         "joint_driver": "JD", "spring_damper_actuator": "LSD", "point_force": "PD"}
+
+
+class _LineLoader(yaml.SafeLoader):
+    """SafeLoader that records the line of every mapping (as key '__line__')."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    mapping = loader.construct_mapping(node, deep=deep)
+    mapping["__line__"] = node.start_mark.line + 1
+    return mapping
+
+
+_LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _strip_lines(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_lines(v) for k, v in obj.items() if k != "__line__"}
+    if isinstance(obj, list):
+        return [_strip_lines(v) for v in obj]
+    return obj
+
+
+def load_yaml_document(text, source=None):
+    """YAML text to Python objects (mappings carry '__line__'), with errors as GraphError."""
+    try:
+        doc = yaml.load(text, Loader=_LineLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise GraphError(f"not valid YAML: {getattr(exc, 'problem', exc)}",
+                         line=mark.line + 1 if mark else None, source=source) from None
+    if not isinstance(doc, dict):
+        raise GraphError("a YAML graph must be a mapping with nodes, datum and edges",
+                         source=source)
+    return doc
+
+
+def parse_yaml_graph(text, name=None, source=None):
+    """Parse a YAML graph. Returns ``(graph, controls, model_section)``."""
+    doc = load_yaml_document(text, source)
+    line = doc.get("__line__")
+    for key in ("nodes", "edges"):
+        if key not in doc:
+            raise GraphError(f"YAML graph has no '{key}'", line=line, source=source)
+    if "datum" not in doc:
+        raise GraphError("no datum (ground node) given", line=line, source=source)
+    controls = set()
+    order = []
+    edges = []
+    if not isinstance(doc["edges"], list):
+        raise GraphError("'edges' must be a list", line=line, source=source)
+    for raw in doc["edges"]:
+        if not isinstance(raw, dict):
+            raise GraphError(f"edge entry {raw!r} is not a mapping", line=line, source=source)
+        ln = raw.get("__line__")
+        number = raw.get("number")
+        if not isinstance(number, int):
+            raise GraphError("edge has no integer 'number'", line=ln, source=source)
+        before = set(controls)
+        comp = _component(raw, number, ln, controls, source)
+        order += sorted(controls - before)
+        for key in ("from", "to"):
+            if not isinstance(raw.get(key), int):
+                raise GraphError(f"edge needs an integer '{key}' node", edge=number, line=ln,
+                                 source=source)
+        tree = raw.get("tree")
+        if tree not in (True, False, None):
+            raise GraphError(f"tree must be true, false or omitted, not {tree!r}", edge=number,
+                             line=ln, source=source)
+        edges.append(Edge(number, raw["from"], raw["to"], comp, tree, ln))
+    for c in doc.get("controls", []) or []:
+        if c not in order:
+            order.append(str(c))
+    try:
+        n_nodes, datum = int(doc["nodes"]), int(doc["datum"])
+    except (TypeError, ValueError):
+        raise GraphError("'nodes' and 'datum' must be integers", line=line,
+                         source=source) from None
+    graph = LinearGraph(n_nodes=n_nodes, datum=datum, edges=edges,
+                        name=name or str(doc.get("name", "graph")), source=source)
+    graph.validate()
+    return graph, order, _strip_lines(doc.get("model") or {})
+
+
+def _expr(value, number, line, controls, source, what):
+    try:
+        return to_sympy(value, controls)
+    except ValueError as exc:
+        raise GraphError(f"{what}: {exc}", edge=number, line=line, source=source) from None
+
+
+def _vector(value, number, line, controls, source, what):
+    if not isinstance(value, list) or len(value) != 3:
+        raise GraphError(f"{what} must be a list of 3 expressions", edge=number, line=line,
+                         source=source)
+    return sp.Matrix([_expr(v, number, line, controls, source, what) for v in value])
+
+
+def _component(raw, number, line, controls, source):
+    kind = raw.get("type")
+    if kind not in TYPES:
+        raise GraphError(f"unknown component type {kind!r} (known: {', '.join(TYPES)})",
+                         edge=number, line=line, source=source)
+    if kind == "arm":
+        return ArmElement(coords=_vector(raw.get("coords"), number, line, controls, source,
+                                         "coords"))
+    if kind == "revolute":
+        return RevoluteJoint()
+    if kind == "weld":
+        return WeldJoint()
+    if kind == "body":
+        inertia = raw.get("inertia", [[0, 0, 0], [0, 0, 0], [0, 0, 0]])
+        if not isinstance(inertia, list) or len(inertia) != 3:
+            raise GraphError("inertia must be a 3x3 list", edge=number, line=line,
+                             source=source)
+        rows = [list(_vector(r, number, line, controls, source, "inertia row"))
+                for r in inertia]
+        if "mass" not in raw:
+            raise GraphError("body needs a mass", edge=number, line=line, source=source)
+        return RigidBody(mass=_expr(raw["mass"], number, line, controls, source, "mass"),
+                         inertia=sp.Matrix(rows))
+    if kind == "joint_driver":
+        return JointDriver(torque=_vector(raw.get("torque"), number, line, controls, source,
+                                          "torque"))
+    if kind == "spring_damper_actuator":
+        return SpringDamperActuator(
+            stiffness=_expr(raw.get("stiffness", 0), number, line, controls, source,
+                            "stiffness"),
+            damping=_expr(raw.get("damping", 0), number, line, controls, source, "damping"),
+            actuator=_expr(raw.get("actuator", 0), number, line, controls, source,
+                           "actuator"))
+    frame = raw.get("frame", "global")
+    if frame not in ("global", "local"):
+        raise GraphError(f"frame must be global or local, not {frame!r}", edge=number,
+                         line=line, source=source)
+    return PointForce(force=_vector(raw.get("force"), number, line, controls, source, "force"),
+                      frame=frame)
+
+
+def _text(expr, controls):
+    s = str(expr)
+    return f"{s}(t)" if s in controls else s
+
+
+def graph_to_yaml(graph, controls=()):
+    """The YAML form of ``graph`` (inverse of :func:`parse_yaml_graph`)."""
+    controls = set(controls)
+    edges = []
+    for e in graph.edges:
+        c = e.component
+        d = {"number": e.number, "from": e.start, "to": e.end}
+        if e.in_tree is not None:
+            d["tree"] = bool(e.in_tree)
+        if isinstance(c, ArmElement):
+            d.update(type="arm", coords=[_text(x, controls) for x in c.coords])
+        elif isinstance(c, RevoluteJoint):
+            d["type"] = "revolute"
+        elif isinstance(c, WeldJoint):
+            d["type"] = "weld"
+        elif isinstance(c, RigidBody):
+            d.update(type="body", mass=str(c.mass),
+                     inertia=[[str(x) for x in c.inertia.row(i)] for i in range(3)])
+        elif isinstance(c, JointDriver):
+            d.update(type="joint_driver", torque=[_text(x, controls) for x in c.torque])
+        elif isinstance(c, SpringDamperActuator):
+            d.update(type="spring_damper_actuator", stiffness=str(c.stiffness),
+                     damping=str(c.damping), actuator=_text(c.actuator, controls))
+        elif isinstance(c, PointForce):
+            d.update(type="point_force", force=[str(x) for x in c.force], frame=c.frame)
+        edges.append(d)
+    doc = {"name": graph.name, "nodes": graph.n_nodes, "datum": graph.datum, "edges": edges}
+    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)

@@ -1,0 +1,202 @@
+"""Equations of motion of a linear graph by virtual work (thesis section 2.3.2, eq. 2.4-2.6).
+
+With joint coordinates as branch coordinates of an open-loop tree, the virtual work of all
+chords (bodies and force drivers) gives one equation per degree of freedom and no Lagrange
+multipliers:
+
+    [M(q)] {q''} = {F(q, q', u, t)}                                           (eq. 2.6)
+
+A body (BE_R) contributes its inertial force -m a and torque -(I alpha + omega x I omega);
+a joint driver (JD) its torque on the relative rotation; a point force (PD, gravity) its force
+on the point's virtual displacement; a spring-damper-actuator (LSD, muscle) its tension on the
+virtual change of its length. Joint reaction forces (section 4.2.1) follow from the balance of
+the distal subtree and are expressed in the distal body frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..graph.components import (HillLaw, Joint, JointDriver, PointForce, RigidBody,
+                                SpringDamperActuator)
+from .kinematics import branch_transformations, joint_coordinates
+
+
+@dataclass
+class Muscle:
+    """A spring-damper-actuator edge with its length, lengthening rate, tension and moment
+    arms (r = -dl/dq, so that tension T contributes T r to the generalised forces)."""
+
+    name: str
+    edge: int
+    length: sp.Expr
+    velocity: sp.Expr
+    tension: sp.Expr
+    moment_arms: list
+
+
+@dataclass
+class JointReaction:
+    """Reaction force that the proximal side of a joint exerts on its distal side, in the
+    distal (joint end) frame, as a function of q, q', q'' and u."""
+
+    name: str
+    edge: int
+    force: sp.Matrix
+
+
+@dataclass
+class EquationsOfMotion:
+    coordinates: list
+    controls: list            # sympy symbols of the inputs u, in order
+    mass_matrix: sp.Matrix    # n x n
+    forcing: sp.Matrix        # n x 1
+    muscles: list = field(default_factory=list)
+    reactions: list = field(default_factory=list)
+    node_positions: dict = field(default_factory=dict)   # node -> 3x1 in q
+    node_rotations: dict = field(default_factory=dict)
+
+    @property
+    def q(self):
+        return [c.q for c in self.coordinates]
+
+    @property
+    def qd(self):
+        return [c.qd for c in self.coordinates]
+
+    @property
+    def qdd(self):
+        return [c.qdd for c in self.coordinates]
+
+    def parameters(self):
+        """Free symbols that are neither states nor controls, sorted by name."""
+        exprs = [self.mass_matrix, self.forcing]
+        exprs += [m.tension for m in self.muscles]
+        exprs += [r.force for r in self.reactions]
+        exprs += list(self.node_positions.values())
+        known = set(self.q) | set(self.qd) | set(self.qdd) | set(self.controls)
+        free = set()
+        for e in exprs:
+            free |= e.free_symbols
+        return sorted(free - known, key=lambda s: s.name)
+
+
+def _skew(v):
+    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _rate(expr, q, qd):
+    """Time derivative of expr(q, q') at fixed q'' : sum_i d(expr)/dq_i q'_i."""
+    return sum((sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd)), sp.zeros(*expr.shape))
+
+
+def _tidy(expr):
+    """Collapse sin^2 + cos^2 and similar products of rotation matrices."""
+    return sp.trigsimp(sp.expand(expr))
+
+
+def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=None,
+           simplify=True):
+    """Equations of motion of ``graph`` (a :class:`LinearGraph`) by virtual work.
+
+    ``controls`` lists the names of the input symbols (the time functions of the graph and
+    the activations of muscle laws), in the order the controls vector u takes them.
+    ``muscle_names`` maps LSD edge numbers to names (default ``lsd<edge>``).
+    """
+    tree = tree or graph.spanning_tree()
+    coords = joint_coordinates(tree, coordinate_names)
+    q = [c.q for c in coords]
+    qd = [c.qd for c in coords]
+    qdd = [c.qdd for c in coords]
+    n = len(coords)
+    frames = branch_transformations(graph, tree, coords)
+    tidy = _tidy if simplify else (lambda e: e)
+    qd_vec, qdd_vec = sp.Matrix(qd), sp.Matrix(qdd)
+
+    jv = {node: f.position.jacobian(q) if n else sp.zeros(3, 0) for node, f in frames.items()}
+
+    def velocity(node):
+        return jv[node] * qd_vec
+
+    def acceleration(node):
+        return jv[node] * qdd_vec + _rate(velocity(node), q, qd)
+
+    M = sp.zeros(n, n)
+    F = sp.zeros(n, 1)          # inertial and applied terms, simplified below
+    F_muscle = sp.zeros(n, 1)   # muscle terms: tension times simplified moment arms
+    muscles, reactions = [], []
+    applied = []   # (node, global force expression) for the reaction balance
+    body_of = {}
+    for e in tree.chords:
+        comp = e.component
+        if isinstance(comp, RigidBody):
+            node = e.end if e.start == graph.datum else e.start
+            frame = frames[node]
+            body_of[node] = comp
+            Jv, Jw = jv[node], frame.omega_jacobian
+            inertia = frame.rotation * comp.inertia * frame.rotation.T
+            omega = Jw * qd_vec
+            alpha_bias = _rate(omega, q, qd)
+            a_bias = _rate(velocity(node), q, qd)
+            M += comp.mass * Jv.T * Jv + Jw.T * inertia * Jw
+            F -= comp.mass * Jv.T * a_bias
+            F -= Jw.T * (inertia * alpha_bias + _skew(omega) * inertia * omega)
+        elif isinstance(comp, JointDriver):
+            a, b = frames[e.start], frames[e.end]
+            torque = a.rotation * comp.torque
+            F += (b.omega_jacobian - a.omega_jacobian).T * torque
+        elif isinstance(comp, PointForce):
+            b = frames[e.end]
+            force = comp.force if comp.frame == "global" else b.rotation * comp.force
+            F += (jv[e.end] - jv[e.start]).T * force
+            applied += [(e.end, force), (e.start, -force)]
+        elif isinstance(comp, SpringDamperActuator):
+            d = frames[e.end].position - frames[e.start].position
+            length = sp.sqrt(tidy((d.T * d)[0, 0]))
+            dl_dq = (d.T * (jv[e.end] - jv[e.start])).applyfunc(tidy) / length
+            velocity_l = (dl_dq * qd_vec)[0, 0]
+            tension = comp.tension(length, velocity_l)
+            F_muscle -= tension * dl_dq.T
+            arms = [-x for x in dl_dq]
+            name = (muscle_names or {}).get(e.number, f"lsd{e.number}")
+            muscles.append(Muscle(name, e.number, length, velocity_l, tension, arms))
+            unit = d / length
+            applied += [(e.end, -tension * unit), (e.start, tension * unit)]
+    M = M.applyfunc(tidy)
+    F = F.applyfunc(tidy) + F_muscle
+
+    for e in tree.branches:
+        if not isinstance(e.component, Joint):
+            continue
+        distal_nodes, distal = tree.subtree_nodes(e)
+        force = sp.zeros(3, 1)
+        for node in distal_nodes:
+            if node in body_of:
+                force += body_of[node].mass * acceleration(node)
+        for node, f in applied:
+            if node in distal_nodes:
+                force -= f
+        local = frames[distal].rotation.T * force
+        reactions.append(JointReaction(f"joint{e.number}", e.number, local))
+
+    control_symbols = [sp.Symbol(c, real=True) for c in controls]
+    return EquationsOfMotion(
+        coordinates=coords, controls=control_symbols, mass_matrix=M, forcing=F,
+        muscles=muscles, reactions=reactions,
+        node_positions={k: f.position for k, f in frames.items()},
+        node_rotations={k: f.rotation for k, f in frames.items()})
+
+
+def apply_actuator_laws(graph, laws):
+    """Replace the actuator time function of LSD edges by muscle laws.
+
+    ``laws`` maps the actuator symbol name (e.g. ``f20``) to a :class:`HillLaw`.
+    """
+    for e in graph.edges:
+        comp = e.component
+        if isinstance(comp, SpringDamperActuator) and isinstance(comp.actuator, sp.Symbol):
+            law = laws.get(comp.actuator.name)
+            if isinstance(law, HillLaw):
+                comp.actuator = law
+    return graph

@@ -1,0 +1,450 @@
+"""A numeric model: graph + model file (parameters, muscle laws, names) -> derived equations ->
+generated vectorised functions.
+
+    model = load_builtin("bio_arm")
+    xdot = model.state_derivative(x, u)            # x: (B, 2n), u: (B, m)   (eq. 2.10)
+    f, dfdx, dfdu = model.jacobians(x, u)          # exact, from symbolic derivatives
+
+Parameters are resolved from their definitions (numbers or expressions of other parameters,
+e.g. ``m3: 0.4 + eff_load``); any of them may be overridden per call with ``params={...}``.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from . import codegen
+from .errors import GraphError, ModelError
+from .graph.components import HillLaw
+from .graph.dynaflex import parse_dynaflex
+from .graph.expressions import to_sympy
+from .graph.yaml_format import load_yaml_document, parse_yaml_graph
+from .mechanics.equations import apply_actuator_laws, derive
+
+MODELS_DIR = Path(__file__).parent / "models"
+CACHE_VERSION = 1
+
+
+def detect_format(text):
+    """'yaml' or 'dynaflex' from the text of a graph."""
+    return "dynaflex" if (":=" in text and "edge" in text.lower()) else "yaml"
+
+
+def parse_graph(text, fmt="", name="graph", source=None):
+    """Parse graph text in either format: ``(graph, controls, model_section)``."""
+    fmt = fmt or detect_format(text)
+    if fmt == "dynaflex":
+        graph, controls = parse_dynaflex(text, name=name, source=source)
+        return graph, controls, {}
+    if fmt == "yaml":
+        return parse_yaml_graph(text, name=name, source=source)
+    raise GraphError(f"unknown graph format {fmt!r} (use 'dynaflex' or 'yaml')", source=source)
+
+
+@dataclass
+class ModelSpec:
+    """What the model file adds to a graph (see arm_model/models/*.yaml)."""
+
+    name: str
+    description: str = ""
+    coordinates: list | None = None
+    controls: list | None = None
+    parameters: dict = field(default_factory=dict)   # name -> number or expression text
+    actuators: dict = field(default_factory=dict)    # LSD actuator symbol -> law dict
+    muscles: dict = field(default_factory=dict)      # LSD edge number -> name
+    control_bounds: dict = field(default_factory=dict)
+    end_effector: int | None = None
+
+    @classmethod
+    def from_dict(cls, d, name="model", source=None):
+        known = {"name", "description", "graph", "coordinates", "controls", "parameters",
+                 "actuators", "muscles", "control_bounds", "end_effector"}
+        unknown = set(d) - known - {"__line__"}
+        if unknown:
+            raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
+        muscles = {int(k): str(v) for k, v in (d.get("muscles") or {}).items()}
+        return cls(name=str(d.get("name", name)), description=str(d.get("description", "")),
+                   coordinates=d.get("coordinates"), controls=d.get("controls"),
+                   parameters=dict(d.get("parameters") or {}),
+                   actuators=dict(d.get("actuators") or {}), muscles=muscles,
+                   control_bounds=dict(d.get("control_bounds") or {}),
+                   end_effector=d.get("end_effector"))
+
+
+def _hill(law, source):
+    keys = ("activation", "max_force", "rest_length", "max_velocity", "alpha", "beta")
+    if law.get("law") != "hill":
+        raise GraphError(f"unknown actuator law {law.get('law')!r} (known: hill)", source=source)
+    missing = [k for k in keys if k not in law]
+    if missing:
+        raise GraphError(f"hill law is missing {missing}", source=source)
+    return HillLaw(**{k: to_sympy(law[k]) for k in keys})
+
+
+def build_equations(graph, graph_controls, spec, simplify=True):
+    """Apply the spec's muscle laws to the graph and derive the equations of motion."""
+    source = graph.source
+    laws = {k: _hill(v, source) for k, v in spec.actuators.items()}
+    apply_actuator_laws(graph, laws)
+    controls = list(spec.controls) if spec.controls else (
+        [c for c in graph_controls if c not in laws]
+        + [str(law.activation) for law in laws.values()])
+    return derive(graph, coordinate_names=spec.coordinates, controls=controls,
+                  muscle_names=spec.muscles, simplify=simplify)
+
+
+class ArmModel:
+    """Numeric model generated from derived equations (see module docstring).
+
+    Construct with :func:`load_builtin`, :func:`load_graph_text` or :func:`load_graph_file`.
+    """
+
+    def __init__(self, spec, artefacts):
+        self.spec = spec
+        self.name = spec.name
+        self.description = spec.description
+        self._art = artefacts
+        self.coordinates = artefacts["coordinates"]
+        self.controls = artefacts["controls"]
+        self.muscles = artefacts["muscles"]
+        self.joints = artefacts["joints"]
+        self.nodes = artefacts["nodes"]
+        self.parameter_names = artefacts["parameters"]
+        self.n_q = len(self.coordinates)
+        self.n_x = 2 * self.n_q
+        self.n_u = len(self.controls)
+        self.derivation_time = artefacts.get("derivation_time", 0.0)
+        self._functions = {}
+        self._definitions = {k: v for k, v in spec.parameters.items()}
+        self._default = None
+
+    # ---- construction helpers -------------------------------------------------------
+    def __getstate__(self):
+        return {"spec": self.spec, "artefacts": self._art}
+
+    def __setstate__(self, state):
+        self.__init__(state["spec"], state["artefacts"])
+
+    def _fn(self, key):
+        if key not in self._functions:
+            self._functions[key] = codegen.compile_source(self._art["sources"][key], key)
+        return self._functions[key]
+
+    # ---- parameters -------------------------------------------------------------------
+    def parameter_values(self, overrides=None):
+        """All parameter values (dict) from the model file's definitions with ``overrides``.
+
+        Raises :class:`ModelError` for unknown names or parameters left without a value.
+        """
+        if not overrides and self._default is not None:
+            return dict(self._default)
+        defs = dict(self._definitions)
+        for k, v in (overrides or {}).items():
+            if k not in defs and k not in self.parameter_names:
+                raise ModelError(f"unknown parameter {k!r} for model {self.name}; known: "
+                                 f"{', '.join(sorted(set(defs) | set(self.parameter_names)))}")
+            try:
+                defs[k] = float(v)
+            except (TypeError, ValueError):
+                raise ModelError(f"parameter {k!r} must be a number, got {v!r}") from None
+        values, pending = {}, dict(defs)
+        while pending:
+            progressed = False
+            for k, text in list(pending.items()):
+                expr = to_sympy(text) if not isinstance(text, (int, float)) else sp.Float(text)
+                needs = {s.name for s in expr.free_symbols}
+                if needs <= set(values):
+                    values[k] = float(expr.subs({sp.Symbol(n, real=True): values[n]
+                                                 for n in needs}))
+                    del pending[k]
+                    progressed = True
+                elif needs - set(defs):
+                    raise ModelError(f"parameter {k} = {text} uses undefined "
+                                     f"{sorted(needs - set(defs))}")
+            if not progressed:
+                raise ModelError(f"parameter definitions are circular: {sorted(pending)}")
+        missing = [p for p in self.parameter_names if p not in values]
+        if missing:
+            raise ModelError(f"model {self.name} needs values for parameters {missing}")
+        if not overrides:
+            self._default = dict(values)
+        return values
+
+    def _pvec(self, params):
+        values = self.parameter_values(params)
+        return np.array([values[p] for p in self.parameter_names], dtype=float)
+
+    # ---- input checks -----------------------------------------------------------------
+    def _batch(self, name, a, width):
+        a = np.asarray(a, dtype=float)
+        if a.ndim == 1:
+            a = a[None, :]
+        if a.ndim != 2 or a.shape[1] != width:
+            raise ModelError(f"{name} must have {width} columns per row for model "
+                             f"{self.name}, got shape {np.shape(a)}")
+        return a
+
+    def _xu(self, x, u):
+        x = self._batch("x", x, self.n_x)
+        u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((x.shape[0], 0))
+        if u.shape[0] != x.shape[0]:
+            if u.shape[0] == 1:
+                u = np.broadcast_to(u, (x.shape[0], self.n_u))
+            else:
+                raise ModelError(f"x has {x.shape[0]} rows but u has {u.shape[0]}")
+        return x, u
+
+    # ---- numerics ---------------------------------------------------------------------
+    def mass_matrix(self, q, params=None):
+        q = self._batch("q", q, self.n_q)
+        z = np.zeros_like(q)
+        M, _ = self._fn("mass_forcing")(q, z, np.zeros((q.shape[0], self.n_u)),
+                                        self._pvec(params))
+        return M
+
+    def forcing(self, q, qd, u, params=None):
+        x, u = self._xu(np.hstack([self._batch("q", q, self.n_q),
+                                   self._batch("qd", qd, self.n_q)]), u)
+        _, F = self._fn("mass_forcing")(x[:, :self.n_q], x[:, self.n_q:], u, self._pvec(params))
+        return F
+
+    def accelerations(self, x, u, params=None, _p=None):
+        x, u = self._xu(x, u)
+        p = self._pvec(params) if _p is None else _p
+        M, F = self._fn("mass_forcing")(x[:, :self.n_q], x[:, self.n_q:], u, p)
+        return _solve(M, F), M
+
+    def state_derivative(self, x, u, params=None):
+        """xdot = [q'; M^-1 F] at a batch of states (eq. 2.10). Shapes (B, 2n), (B, m)."""
+        x, u = self._xu(x, u)
+        qdd, _ = self.accelerations(x, u, params)
+        return np.hstack([x[:, self.n_q:], qdd])
+
+    def jacobians(self, x, u, params=None):
+        """State derivative and its exact Jacobians df/dx (B, 2n, 2n) and df/du (B, 2n, m).
+
+        With q'' = M^-1 F:  dq''/dq = M^-1 (dF/dq - d(M w)/dq |_{w = q''}),
+        dq''/dq' = M^-1 dF/dq',  dq''/du = M^-1 dF/du, every derivative symbolic.
+        """
+        x, u = self._xu(x, u)
+        p = self._pvec(params)
+        n = self.n_q
+        qdd, M = self.accelerations(x, u, _p=p)
+        dFdq, dFdqd, dFdu, dMw = self._fn("jacobian_terms")(x[:, :n], x[:, n:], u, qdd, p)
+        B = x.shape[0]
+        rhs = np.concatenate([dFdq - dMw, dFdqd, dFdu], axis=2)
+        sol = _solve(M, rhs)
+        dfdx = np.zeros((B, 2 * n, 2 * n))
+        dfdx[:, :n, n:] = np.eye(n)
+        dfdx[:, n:, :] = sol[:, :, :2 * n]
+        dfdu = np.zeros((B, 2 * n, self.n_u))
+        dfdu[:, n:, :] = sol[:, :, 2 * n:]
+        return np.hstack([x[:, n:], qdd]), dfdx, dfdu
+
+    def muscle_state(self, x, u, params=None):
+        """Muscle lengths, lengthening velocities, tensions (B, k) and moment arms (B, k, n)."""
+        x, u = self._xu(x, u)
+        n = self.n_q
+        L, V, T, R = self._fn("muscles")(x[:, :n], x[:, n:], u, self._pvec(params))
+        return {"lengths": L, "velocities": V, "forces": T, "moment_arms": R}
+
+    def joint_reactions(self, x, u, params=None, qdd=None):
+        """Reaction forces (B, joints, 3) that each joint's proximal side exerts on its distal
+        side, in the distal body frame (section 4.2.1). ``qdd`` defaults to M^-1 F."""
+        x, u = self._xu(x, u)
+        p = self._pvec(params)
+        if qdd is None:
+            qdd, _ = self.accelerations(x, u, _p=p)
+        (R,) = self._fn("reactions")(x[:, :self.n_q], x[:, self.n_q:], qdd, u, p)
+        return R
+
+    def node_positions(self, q, params=None):
+        """Global positions (B, nodes, 3) of all graph nodes, in ``self.nodes`` order."""
+        q = self._batch("q", q, self.n_q)
+        (P,) = self._fn("nodes")(q, self._pvec(params))
+        return P
+
+    def end_effector(self, q, params=None):
+        """Position (B, 3) of the end-effector node named in the model file."""
+        node = self.spec.end_effector
+        if node is None:
+            raise ModelError(f"model {self.name} names no end_effector node")
+        return self.node_positions(q, params)[:, self.nodes.index(int(node)), :]
+
+    def describe(self):
+        """Names, parameters and the equations as sympy-parsable text."""
+        values = self.parameter_values()
+        return {
+            "name": self.name, "description": self.description,
+            "coordinates": self.coordinates, "controls": self.controls,
+            "muscles": self.muscles, "joints": self.joints,
+            "parameters": {p: values[p] for p in self.parameter_names},
+            "parameter_definitions": {k: str(v) for k, v in self._definitions.items()},
+            "mass_matrix": self._art["mass_matrix_text"],
+            "forcing": self._art["forcing_text"],
+            "control_bounds": self.spec.control_bounds,
+        }
+
+
+def _solve(M, rhs):
+    """Batched solve of M X = rhs; explicit inverse for 1x1 and 2x2 (faster in numpy)."""
+    n = M.shape[-1]
+    vector = rhs.ndim == 2
+    R = rhs[..., None] if vector else rhs
+    if n == 1:
+        X = R / M
+    elif n == 2:
+        a, b, c, d = M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1]
+        det = a * d - b * c
+        X = np.empty(R.shape)
+        X[:, 0] = (d[:, None] * R[:, 0] - b[:, None] * R[:, 1]) / det[:, None]
+        X[:, 1] = (a[:, None] * R[:, 1] - c[:, None] * R[:, 0]) / det[:, None]
+    else:
+        X = np.linalg.solve(M, R)
+    return X[..., 0] if vector else X
+
+
+def generate_artefacts(eom, graph):
+    """Generated sources and metadata of a model (everything picklable)."""
+    q, qd, qdd, u = eom.q, eom.qd, eom.qdd, eom.controls
+    params = eom.parameters()
+    n, m = len(q), len(u)
+    M, F = eom.mass_matrix, eom.forcing
+    w = [sp.Symbol(f"w{i}", real=True) for i in range(n)]
+    Mw = M * sp.Matrix(w)
+    dFdq = F.jacobian(q) if n else sp.zeros(0, 0)
+    dFdqd = F.jacobian(qd)
+    dFdu = F.jacobian(u) if m else sp.zeros(n, 0)
+    dMw = Mw.jacobian(q)
+    sig4 = [("q", q), ("qd", qd), ("u", u), ("p", params)]
+    sources = {
+        "mass_forcing": codegen.generate("mass_forcing", sig4,
+                                         [((n, n), list(M)), ((n,), list(F))]),
+        "jacobian_terms": codegen.generate(
+            "jacobian_terms", [("q", q), ("qd", qd), ("u", u), ("w", w), ("p", params)],
+            [((n, n), list(dFdq)), ((n, n), list(dFdqd)), ((n, m), list(dFdu)),
+             ((n, n), list(dMw))]),
+        "muscles": codegen.generate(
+            "muscles", sig4,
+            [((len(eom.muscles),), [mu.length for mu in eom.muscles]),
+             ((len(eom.muscles),), [mu.velocity for mu in eom.muscles]),
+             ((len(eom.muscles),), [mu.tension for mu in eom.muscles]),
+             ((len(eom.muscles), n), [a for mu in eom.muscles for a in mu.moment_arms])]),
+        "reactions": codegen.generate(
+            "reactions", [("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", params)],
+            [((len(eom.reactions), 3), [c for r in eom.reactions for c in r.force])]),
+        "nodes": codegen.generate(
+            "nodes", [("q", q), ("p", params)],
+            [((graph.n_nodes, 3), [c for k in sorted(eom.node_positions)
+                                   for c in eom.node_positions[k]])]),
+    }
+    return {
+        "coordinates": [c.name for c in eom.coordinates],
+        "controls": [s.name for s in u],
+        "muscles": [mu.name for mu in eom.muscles],
+        "joints": [r.name for r in eom.reactions],
+        "nodes": sorted(eom.node_positions),
+        "parameters": [p.name for p in params],
+        "mass_matrix_text": [[str(M[i, j]) for j in range(n)] for i in range(n)],
+        "forcing_text": [str(F[i]) for i in range(n)],
+        "sources": sources,
+    }
+
+
+def _cache_dir():
+    root = os.environ.get("ARM_MODEL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "arm_model")
+    return Path(root)
+
+
+def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, cache=True):
+    """Parse, derive and generate a model. Generated artefacts are cached on disk by the hash
+    of the inputs (set ARM_MODEL_CACHE=off to disable)."""
+    key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted((spec_dict or {}).items(),
+                                                                  key=str), fmt)).encode()
+                         ).hexdigest()[:24]
+    use_cache = cache and os.environ.get("ARM_MODEL_CACHE", "") != "off"
+    path = _cache_dir() / f"{key}.pickle"
+    graph, controls, section = parse_graph(graph_text, fmt, name=name, source=source)
+    spec_d = dict(section)
+    spec_d.update(spec_dict or {})
+    spec_d.setdefault("name", name)
+    spec = ModelSpec.from_dict(spec_d, name=name, source=source)
+    if use_cache and path.exists():
+        try:
+            with open(path, "rb") as fh:
+                art = pickle.load(fh)
+            return ArmModel(spec, art)
+        except Exception:  # a stale or damaged cache entry is rebuilt
+            pass
+    t0 = time.perf_counter()
+    graph.spanning_tree()  # validates the tree before any symbolic work
+    eom = build_equations(graph, controls, spec)
+    art = generate_artefacts(eom, graph)
+    art["derivation_time"] = time.perf_counter() - t0
+    if use_cache:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            with open(tmp, "wb") as fh:
+                pickle.dump(art, fh)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return ArmModel(spec, art)
+
+
+BUILTIN = ("planar_manipulator", "bio_arm")
+
+
+def builtin_names():
+    return list(BUILTIN)
+
+
+def load_builtin(name, cache=True):
+    """One of the built-in models: 'planar_manipulator' or 'bio_arm'."""
+    if name not in BUILTIN:
+        raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(BUILTIN)}")
+    spec_path = MODELS_DIR / f"{name}.yaml"
+    spec = load_yaml_document(spec_path.read_text(), source=str(spec_path))
+    spec = {k: v for k, v in spec.items() if k != "__line__"}
+    spec["parameters"] = {k: v for k, v in spec["parameters"].items() if k != "__line__"}
+    for key in ("actuators", "muscles", "control_bounds"):
+        if key in spec:
+            spec[key] = {k: ({kk: vv for kk, vv in v.items() if kk != "__line__"}
+                             if isinstance(v, dict) else v)
+                         for k, v in spec[key].items() if k != "__line__"}
+    graph_path = MODELS_DIR / spec["graph"]
+    return build_model(graph_path.read_text(), spec, fmt="dynaflex", name=name,
+                       source=str(graph_path.name), cache=cache)
+
+
+def load_graph_text(text, name="graph", fmt="", source=None, cache=True):
+    """A model from graph text (DynaFlex or YAML, with an optional YAML model section)."""
+    return build_model(text, None, fmt=fmt, name=name, source=source, cache=cache)
+
+
+def load_graph_file(path, cache=True):
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise GraphError(f"cannot read graph file: {exc.strerror}", source=str(path)) from None
+    return load_graph_text(text, name=path.stem, source=path.name, cache=cache)
+
+
+def load(name_or_path, cache=True):
+    """A built-in model by name, or a model from a graph file path."""
+    if name_or_path in BUILTIN:
+        return load_builtin(name_or_path, cache=cache)
+    if os.path.exists(name_or_path):
+        return load_graph_file(name_or_path, cache=cache)
+    raise ModelError(f"unknown model {name_or_path!r}: neither a built-in model "
+                     f"({', '.join(BUILTIN)}) nor a graph file")
