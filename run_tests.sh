@@ -14,6 +14,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # The harness (tests/ros_harness.py) is loaded as a plugin for every test directory: it
 # sets a per-session ROS_DOMAIN_ID before any test imports rclpy, and gives the fixtures.
 export PYTHONPATH="$ROOT/tests${PYTHONPATH:+:$PYTHONPATH}"
+# Models are derived afresh in every test run (one cache shared by the run's processes).
+if [ -z "${ARM_MODEL_CACHE:-}" ]; then
+  ARM_MODEL_CACHE="$(mktemp -d -t arm_model_cache.XXXXXX)"
+  export ARM_MODEL_CACHE
+  trap 'rm -rf "$ARM_MODEL_CACHE"' EXIT
+fi
 
 paths=()
 for a in "$@"; do

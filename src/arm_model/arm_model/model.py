@@ -280,12 +280,15 @@ class ArmModel:
 
     def describe(self):
         """Names, parameters and the equations as sympy-parsable text."""
-        values = self.parameter_values()
+        try:
+            values = self.parameter_values()
+        except ModelError:   # a bare graph: values come with each request
+            values = {}
         return {
             "name": self.name, "description": self.description,
             "coordinates": self.coordinates, "controls": self.controls,
             "muscles": self.muscles, "joints": self.joints,
-            "parameters": {p: values[p] for p in self.parameter_names},
+            "parameters": {p: values[p] for p in self.parameter_names if p in values},
             "parameter_definitions": {k: str(v) for k, v in self._definitions.items()},
             "mass_matrix": self._art["mass_matrix_text"],
             "forcing": self._art["forcing_text"],

@@ -204,5 +204,27 @@ def graph_to_yaml(graph, controls=()):
         elif isinstance(c, PointForce):
             d.update(type="point_force", force=[str(x) for x in c.force], frame=c.frame)
         edges.append(d)
-    doc = {"name": graph.name, "nodes": graph.n_nodes, "datum": graph.datum, "edges": edges}
-    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
+    head = yaml.safe_dump({"name": graph.name, "nodes": graph.n_nodes, "datum": graph.datum},
+                          sort_keys=False)
+    lines = [head.rstrip(), "edges:"]
+    for d in edges:
+        lines.append("  - " + yaml.safe_dump(_numbers(d), default_flow_style=True,
+                                             sort_keys=False, width=1000).strip())
+    return "\n".join(lines) + "\n"
+
+
+def _numbers(obj):
+    """'0' -> 0 so that the YAML shows numbers as numbers."""
+    if isinstance(obj, dict):
+        return {k: _numbers(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_numbers(v) for v in obj]
+    if isinstance(obj, str):
+        try:
+            return int(obj)
+        except ValueError:
+            try:
+                return float(obj)
+            except ValueError:
+                return obj
+    return obj

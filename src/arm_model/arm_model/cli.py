@@ -1,0 +1,184 @@
+"""`arm-model`: derive, evaluate and simulate models from the command line.
+
+    arm-model list
+    arm-model derive GRAPH_FILE [--json]          equations of motion M q'' = F
+    arm-model eval MODEL < {"x": [[..]], "u": [[..]], "params": {..}}   -> {"xdot": [[..]]}
+    arm-model simulate MODEL --final-time T --controls FILE.json [--x0 ...] [--samples S]
+    arm-model convert GRAPH_FILE                   the graph in the YAML form
+    arm-model demo [-o DIR]                        derive and simulate the built-in models
+
+MODEL is a built-in model name (planar_manipulator, bio_arm) or a graph file.
+Errors (bad graph, unknown model, wrong array sizes) print one line naming the problem on
+stderr and exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import GraphError, ModelError
+
+
+def _derive_command(args):
+    from .model import BUILTIN, MODELS_DIR, ModelSpec, build_equations, parse_graph
+    import yaml
+
+    if args.graph in BUILTIN:
+        spec_d = yaml.safe_load((MODELS_DIR / f"{args.graph}.yaml").read_text())
+        path = MODELS_DIR / spec_d["graph"]
+    else:
+        spec_d, path = {}, Path(args.graph)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise GraphError(f"cannot read graph file: {exc.strerror}", source=str(path)) from None
+    t0 = time.perf_counter()
+    graph, controls, section = parse_graph(text, name=path.stem, source=path.name)
+    spec_d = {**section, **spec_d}
+    spec = ModelSpec.from_dict(spec_d, name=path.stem, source=path.name)
+    eom = build_equations(graph, controls, spec)
+    elapsed = time.perf_counter() - t0
+    n = len(eom.coordinates)
+    out = {
+        "graph": str(path),
+        "coordinates": [c.name for c in eom.coordinates],
+        "velocities": [str(s) for s in eom.qd],
+        "controls": [str(s) for s in eom.controls],
+        "mass_matrix": [[str(eom.mass_matrix[i, j]) for j in range(n)] for i in range(n)],
+        "forcing": [str(eom.forcing[i]) for i in range(n)],
+        "symbols": {
+            "states": [c.name for c in eom.coordinates] + [str(s) for s in eom.qd],
+            "controls": [str(s) for s in eom.controls],
+            "parameters": [str(s) for s in eom.parameters()],
+        },
+        "muscles": [m.name for m in eom.muscles],
+        "joints": [r.name for r in eom.reactions],
+        "derivation_time_s": round(elapsed, 3),
+    }
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        print(f"{path}: {n} coordinates {out['coordinates']}, controls {out['controls']}")
+        print("M(q) q'' = F(q, q', u)   (eq. 2.6)")
+        for i, row in enumerate(out["mass_matrix"]):
+            for j, e in enumerate(row):
+                print(f"M[{i + 1},{j + 1}] = {e}")
+        for i, e in enumerate(out["forcing"]):
+            print(f"F[{i + 1}] = {e}")
+        print(f"parameters: {', '.join(out['symbols']['parameters'])}")
+        print(f"derived in {elapsed:.2f} s")
+    return 0
+
+
+def _read_json_stdin():
+    text = sys.stdin.read()
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"stdin is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+
+
+def _eval_command(args):
+    from .model import load
+
+    model = load(args.model)
+    req = _read_json_stdin()
+    if not isinstance(req, dict) or "x" not in req:
+        raise ModelError('input must be a JSON object {"x": [[...]], "u": [[...]], '
+                         '"params": {...}}')
+    x = np.asarray(req["x"], dtype=float)
+    u = np.asarray(req.get("u", np.zeros((x.shape[0] if x.ndim == 2 else 1, model.n_u))),
+                   dtype=float)
+    params = req.get("params") or None
+    out = {"xdot": model.state_derivative(x, u, params).tolist()}
+    if req.get("jacobians"):
+        _, A, B = model.jacobians(x, u, params)
+        out["dfdx"], out["dfdu"] = A.tolist(), B.tolist()
+    json.dump(out, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _simulate_command(args):
+    from .model import load
+    from .simulate import simulate
+
+    model = load(args.model)
+    controls = np.asarray(json.loads(Path(args.controls).read_text()), dtype=float)
+    x0 = np.asarray(args.x0 if args.x0 else np.zeros(model.n_x), dtype=float)
+    traj = simulate(model, x0, args.final_time, controls, samples=args.samples)
+    out = {"t": traj.t.tolist(), "x": traj.x.tolist(), "u": traj.u.tolist(),
+           "muscle_forces": traj.muscle_forces.tolist(),
+           "joint_reactions": traj.joint_reactions.tolist(),
+           "coordinates": model.coordinates, "controls": model.controls,
+           "muscles": model.muscles, "joints": model.joints}
+    json.dump(out, sys.stdout)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _convert_command(args):
+    from .graph.yaml_format import graph_to_yaml
+    from .model import parse_graph
+
+    path = Path(args.graph)
+    graph, controls, _ = parse_graph(path.read_text(), name=path.stem, source=path.name)
+    sys.stdout.write(graph_to_yaml(graph, controls))
+    return 0
+
+
+def _list_command(args):
+    from .model import builtin_names
+
+    for name in builtin_names():
+        print(name)
+    return 0
+
+
+def _demo_command(args):
+    from .demo import run_demo
+
+    return run_demo(Path(args.output))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="arm-model", description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("derive", help="equations of motion of a graph file or built-in model")
+    p.add_argument("graph")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.set_defaults(func=_derive_command)
+    p = sub.add_parser("eval", help="state derivative at JSON states read from stdin")
+    p.add_argument("model")
+    p.set_defaults(func=_eval_command)
+    p = sub.add_parser("simulate", help="simulate with controls at nodes (JSON nodes x m)")
+    p.add_argument("model")
+    p.add_argument("--final-time", type=float, required=True)
+    p.add_argument("--controls", required=True, help="JSON file: list of nodes x m controls")
+    p.add_argument("--x0", type=float, nargs="*")
+    p.add_argument("--samples", type=int, default=0)
+    p.set_defaults(func=_simulate_command)
+    p = sub.add_parser("convert", help="print a graph file in the YAML form")
+    p.add_argument("graph")
+    p.set_defaults(func=_convert_command)
+    p = sub.add_parser("list", help="list the built-in models")
+    p.set_defaults(func=_list_command)
+    p = sub.add_parser("demo", help="derive and simulate the built-in models, with plots")
+    p.add_argument("-o", "--output", default="output/demo")
+    p.set_defaults(func=_demo_command)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (GraphError, ModelError) as exc:
+        print(f"arm-model: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,265 @@
+"""Model server node: derives models from graphs and answers dynamics requests.
+
+    ros2 run arm_model model_server [--ros-args -p preload:="[bio_arm]"]
+
+Services (arm_interfaces/srv):
+  ~/list_models       ListModels        built-in and loaded models
+  ~/load_graph        LoadGraph         derive a model from DynaFlex or YAML graph text
+  ~/describe_model    DescribeModel     coordinates, actuators, parameters, equations
+  ~/evaluate_dynamics EvaluateDynamics  xdot (eq. 2.10) and exact Jacobians at a batch
+  ~/simulate          Simulate          trajectory from controls at nodes (eq. 3.25)
+
+It publishes nothing. A bad request (malformed graph, unknown model, wrong array sizes) gets
+success=false and a message naming the problem; the node keeps serving.
+"""
+from __future__ import annotations
+
+import sys
+import traceback
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from builtin_interfaces.msg import Duration
+
+from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, LoadGraph,
+                                Simulate)
+
+from ..errors import GraphError, ModelError
+from ..model import BUILTIN, load_builtin, load_graph_text
+from ..simulate import simulate
+
+
+def multiarray(data, labels):
+    """std_msgs/Float64MultiArray of a 2-D array with labelled dimensions."""
+    data = np.asarray(data, dtype=float)
+    msg = Float64MultiArray()
+    stride = int(np.prod(data.shape)) if data.size else 0
+    for size, label in zip(data.shape, labels):
+        msg.layout.dim.append(MultiArrayDimension(label=label, size=int(size), stride=stride))
+        stride = stride // size if size else 0
+    msg.data = data.ravel().tolist()
+    return msg
+
+
+def _duration(t):
+    sec = int(np.floor(t))
+    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+class ModelServer(Node):
+    """Serves built-in and loaded models (see module docstring)."""
+
+    def __init__(self):
+        super().__init__("model_server")
+        self.declare_parameter("preload", [""])
+        self.declare_parameter("max_batch", 1_000_000)
+        self.declare_parameter("max_samples", 100_000)
+        self._models = {}
+        self._descriptions = {}
+        self.create_service(ListModels, "~/list_models", self._list)
+        self.create_service(LoadGraph, "~/load_graph", self._load_graph)
+        self.create_service(DescribeModel, "~/describe_model", self._describe)
+        self.create_service(EvaluateDynamics, "~/evaluate_dynamics", self._evaluate)
+        self.create_service(Simulate, "~/simulate", self._simulate)
+        for name in self.get_parameter("preload").value:
+            if name:
+                self._model(name)
+        self.get_logger().info("model server ready (models: "
+                               f"{', '.join(list(BUILTIN) + sorted(self._loaded()))})")
+
+    def _loaded(self):
+        return [k for k in self._models if k not in BUILTIN]
+
+    def _model(self, name):
+        if name in self._models:
+            return self._models[name]
+        if name in BUILTIN:
+            self.get_logger().info(f"deriving built-in model {name} ...")
+            model = load_builtin(name)
+            self.get_logger().info(f"{name} ready (derivation {model.derivation_time:.1f} s "
+                                   "or from cache)")
+            self._models[name] = model
+            return model
+        raise ModelError(f"unknown model {name!r}; known: "
+                         f"{', '.join(list(BUILTIN) + sorted(self._loaded()))}")
+
+    def _fail(self, response, exc, what):
+        if isinstance(exc, (GraphError, ModelError)):
+            message = str(exc)
+        else:  # an unexpected failure is reported too, and the node goes on serving
+            message = f"internal error: {exc.__class__.__name__}: {exc}"
+            self.get_logger().error(traceback.format_exc())
+        self.get_logger().warning(f"{what} failed: {message}")
+        response.success = False
+        response.message = message
+        return response
+
+    # ---- services ---------------------------------------------------------------------
+    def _list(self, request, response):
+        names = list(BUILTIN) + sorted(self._loaded())
+        response.names = names
+        response.descriptions = [self._models[n].description if n in self._models
+                                 else ("built-in (derived on first use)" if n in BUILTIN
+                                       else "") for n in names]
+        return response
+
+    def _load_graph(self, request, response):
+        try:
+            name = request.name.strip()
+            if not name:
+                raise ModelError("a name for the model is required")
+            if name in BUILTIN:
+                raise ModelError(f"{name!r} is a built-in model; choose another name")
+            if not request.graph_text.strip():
+                raise GraphError("graph_text is empty")
+            model = load_graph_text(request.graph_text, name=name, fmt=request.format,
+                                    source=f"graph '{name}'")
+            self._models[name] = model
+            response.success = True
+            response.message = (f"derived {name}: {model.n_q} coordinates, "
+                                f"{model.n_u} controls")
+            response.name = name
+            response.coordinates = model.coordinates
+            response.actuators = model.controls
+        except Exception as exc:  # noqa: BLE001 - every failure becomes a response
+            return self._fail(response, exc, "load_graph")
+        return response
+
+    def _describe(self, request, response):
+        try:
+            model = self._model(request.name)
+            d = model.describe()
+            response.coordinates = d["coordinates"]
+            response.actuators = d["controls"]
+            response.muscles = d["muscles"]
+            response.joints = d["joints"]
+            values = d["parameters"]
+            response.parameter_names = list(values)
+            response.parameter_values = [float(v) for v in values.values()]
+            response.mass_matrix = [e for row in d["mass_matrix"] for e in row]
+            response.forcing = d["forcing"]
+            lines = [f"{model.name}: {model.description}",
+                     f"coordinates q = {d['coordinates']}, controls u = {d['controls']}",
+                     "M(q) q'' = F(q, q', u)  (eq. 2.6)"]
+            n = model.n_q
+            for i in range(n):
+                for j in range(n):
+                    lines.append(f"M[{i + 1},{j + 1}] = {d['mass_matrix'][i][j]}")
+            for i in range(n):
+                lines.append(f"F[{i + 1}] = {d['forcing'][i]}")
+            response.equations = "\n".join(lines)
+            response.success = True
+            response.message = "ok"
+        except Exception as exc:  # noqa: BLE001
+            return self._fail(response, exc, "describe_model")
+        return response
+
+    def _params(self, request):
+        names, values = list(request.parameter_names), list(request.parameter_values)
+        if len(names) != len(values):
+            raise ModelError(f"{len(names)} parameter names but {len(values)} values")
+        return dict(zip(names, values)) or None
+
+    def _evaluate(self, request, response):
+        try:
+            model = self._model(request.name)
+            B = int(request.batch)
+            if B < 1:
+                raise ModelError("batch must be at least 1")
+            if B > self.get_parameter("max_batch").value:
+                raise ModelError(f"batch {B} exceeds max_batch "
+                                 f"{self.get_parameter('max_batch').value}")
+            x = np.asarray(request.x, dtype=float)
+            u = np.asarray(request.u, dtype=float)
+            if x.size != B * model.n_x:
+                raise ModelError(f"x has {x.size} values; batch {B} x {model.n_x} states "
+                                 f"= {B * model.n_x} expected for model {model.name}")
+            if u.size != B * model.n_u:
+                raise ModelError(f"u has {u.size} values; batch {B} x {model.n_u} controls "
+                                 f"= {B * model.n_u} expected for model {model.name}")
+            x, u = x.reshape(B, model.n_x), u.reshape(B, model.n_u)
+            params = self._params(request)
+            if request.with_jacobians:
+                xdot, A, Bu = model.jacobians(x, u, params)
+                response.dfdx = A.ravel().tolist()
+                response.dfdu = Bu.ravel().tolist()
+            else:
+                xdot = model.state_derivative(x, u, params)
+            response.xdot = xdot.ravel().tolist()
+            response.n_states = model.n_x
+            response.n_controls = model.n_u
+            response.success = True
+            response.message = "ok"
+        except Exception as exc:  # noqa: BLE001
+            return self._fail(response, exc, "evaluate_dynamics")
+        return response
+
+    def _simulate(self, request, response):
+        try:
+            model = self._model(request.name)
+            nodes = int(request.nodes)
+            controls = np.asarray(request.controls, dtype=float)
+            if nodes < 2:
+                raise ModelError(f"nodes must be at least 2, got {nodes}")
+            if controls.size != nodes * model.n_u:
+                raise ModelError(f"controls has {controls.size} values; {nodes} nodes x "
+                                 f"{model.n_u} controls = {nodes * model.n_u} expected")
+            if request.samples > self.get_parameter("max_samples").value:
+                raise ModelError(f"samples {request.samples} exceeds max_samples")
+            x0 = np.asarray(request.x0, dtype=float)
+            if x0.size == 0:
+                x0 = np.zeros(model.n_x)
+            traj = simulate(model, x0, float(request.final_time),
+                            controls.reshape(nodes, model.n_u), samples=int(request.samples),
+                            params=self._params(request))
+            jt = JointTrajectory()
+            jt.header.stamp = self.get_clock().now().to_msg()
+            jt.header.frame_id = "datum"
+            jt.joint_names = model.coordinates
+            n = model.n_q
+            for k, t in enumerate(traj.t):
+                pt = JointTrajectoryPoint()
+                pt.positions = traj.x[k, :n].tolist()
+                pt.velocities = traj.x[k, n:].tolist()
+                pt.accelerations = traj.qdd[k].tolist()
+                pt.time_from_start = _duration(float(t))
+                jt.points.append(pt)
+            response.trajectory = jt
+            response.controls = multiarray(traj.u, ["sample", "control:" + ",".join(
+                model.controls)])
+            response.muscle_forces = multiarray(traj.muscle_forces, [
+                "sample", "muscle:" + ",".join(model.muscles)])
+            S = traj.joint_reactions.shape[0]
+            response.joint_reactions = multiarray(
+                traj.joint_reactions.reshape(S, -1),
+                ["sample", "joint_xyz:" + ",".join(f"{j}.{c}" for j in model.joints
+                                                   for c in "xyz")])
+            response.success = True
+            response.message = f"simulated {len(traj.t)} samples over {request.final_time} s"
+        except Exception as exc:  # noqa: BLE001
+            return self._fail(response, exc, "simulate")
+        return response
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ModelServer()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
