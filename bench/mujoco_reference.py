@@ -342,23 +342,39 @@ def end_effector(model_name, q, params, transverse=None):
                           transverse)[:, 0]
 
 
-def joint_reactions(model_name, q, qd, params, ctrl=None, transverse=None):
+def joint_reactions(model_name, q, qd, params, ctrl=None, tensions=None, transverse=None):
     """Force (B, joints, 3) of each joint's proximal side on its distal side, in the distal
     body frame, from MuJoCo's cfrc_int (linear part) after forward dynamics.
 
-    Joints in arm_model's order (JOINT_BODIES). Only the joint-motor (planar) and tendon
-    (bio_arm) actuators act through generalised forces, so for bio_arm the comparison with
-    arm_model holds only at zero muscle tension (MuJoCo's cfrc_int does not see the tendon
-    pull on the bodies); the planar joint torques have no linear part.
+    Joints in arm_model's order (JOINT_BODIES). ``ctrl`` drives the actuators (planar joint
+    motors: their torques have no linear part). Tendon actuators act through generalised
+    forces only, which cfrc_int does not see; so for bio_arm muscle tensions (B, 5) are
+    passed as ``tensions`` instead and applied as Cartesian point forces at the attachment
+    sites (xfrc_applied: +T along the muscle at its origin, -T at its insertion).
     """
     mj, d = compile_model(model_name, params, transverse)
     q, qd = _rows(q, mj.nq), _rows(qd, mj.nv)
     ctrl = np.zeros((q.shape[0], mj.nu)) if ctrl is None else _rows(ctrl, mj.nu)
     bodies = [mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_BODY, b)
               for b in JOINT_BODIES[model_name].values()]
+    if tensions is not None:
+        tensions = _rows(tensions, len(BIO_ARM_MUSCLES))
+        sid = {s: mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, s)
+               for _, a, b in BIO_ARM_MUSCLES for s in (a, b)}
     out = np.empty((q.shape[0], len(bodies), 3))
     for i in range(q.shape[0]):
         _set_state(mj, d, q[i], qd[i], ctrl[i])
+        if tensions is not None:
+            mujoco.mj_kinematics(mj, d)
+            for k, (_, a, b) in enumerate(BIO_ARM_MUSCLES):
+                pa, pb = d.site_xpos[sid[a]].copy(), d.site_xpos[sid[b]].copy()
+                f = tensions[i, k] * (pb - pa) / np.linalg.norm(pb - pa)
+                for site, point, force in ((a, pa, f), (b, pb, -f)):
+                    body = mj.site_bodyid[sid[site]]
+                    if body == 0:
+                        continue  # on the ground
+                    d.xfrc_applied[body, :3] += force
+                    d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], force)
         mujoco.mj_forward(mj, d)
         mujoco.mj_rnePostConstraint(mj, d)
         for j, b in enumerate(bodies):
@@ -416,7 +432,7 @@ def compare(model, q, qd, u, params=None, transverse=None):
         out["F(u)-F(0) = u"] = (dF, u)
         out["F(u)-F(0) = qfrc_actuator"] = (dF, actuator_forces(name, q, u, p, transverse))
         out["joint_reactions"] = (model.joint_reactions(x, u, params),
-                                  joint_reactions(name, q, qd, p, u, transverse))
+                                  joint_reactions(name, q, qd, p, u, None, transverse))
     else:
         ms = model.muscle_state(x, u, params)
         L, J = tendon_lengths_jacobians(q, p, transverse)
@@ -432,7 +448,11 @@ def compare(model, q, qd, u, params=None, transverse=None):
         out["F(u)-F(0) = qfrc_actuator(-T)"] = (dF, actuator_forces(name, q, ctrl, p,
                                                                     transverse))
         out["joint_reactions (u=0)"] = (model.joint_reactions(x, u0, params),
-                                        joint_reactions(name, q, qd, p, None, transverse))
+                                        joint_reactions(name, q, qd, p, None, None,
+                                                        transverse))
+        out["joint_reactions (muscles as point forces)"] = (
+            model.joint_reactions(x, u, params),
+            joint_reactions(name, q, qd, p, None, ms["forces"], transverse))
     out["accelerations = qacc"] = (model.state_derivative(x, u, params)[:, model.n_q:],
                                    accelerations(name, q, qd, ctrl, p, transverse))
     mj, _ = compile_model(name, p, transverse)

@@ -29,7 +29,7 @@ from .graph.yaml_format import load_yaml_document, parse_yaml_graph
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 def detect_format(text):
@@ -271,6 +271,34 @@ class ArmModel:
         (P,) = self._fn("nodes")(q, self._pvec(params))
         return P
 
+    def joint_reaction_jacobians(self, x, u, params=None):
+        """Joint reactions R (B, joints, 3) and their exact derivatives dR/dx (B, joints, 3, 2n)
+        and dR/du (B, joints, 3, m), through q'' = M^-1 F (section 4.2.1, for the gradient of
+        the joint-reaction cost)."""
+        x, u = self._xu(x, u)
+        n = self.n_q
+        qdd_full, dfdx, dfdu = self.jacobians(x, u, params)
+        qdd = qdd_full[:, n:]
+        R, dq, dqd, dqdd, du = self._fn("reaction_jacobians")(
+            x[:, :n], x[:, n:], qdd, u, self._pvec(params))
+        dRdx = np.concatenate([dq, dqd], axis=3) + np.einsum("bjcn,bnx->bjcx", dqdd,
+                                                             dfdx[:, n:, :])
+        dRdu = du + np.einsum("bjcn,bnm->bjcm", dqdd, dfdu[:, n:, :])
+        return R, dRdx, dRdu
+
+    def end_effector_state(self, x, params=None):
+        """End-effector position and velocity (B, 3) each, with their derivatives with respect
+        to the state, (B, 3, 2n) each: the kinematic terminal conditions phi (eq. 4.6)."""
+        x = self._batch("x", x, self.n_x)
+        if "end_effector" not in self._art["sources"]:
+            raise ModelError(f"model {self.name} names no end_effector node")
+        n = self.n_q
+        pos, vel, dpos, dvel_dq = self._fn("end_effector")(x[:, :n], x[:, n:],
+                                                           self._pvec(params))
+        dpos_dx = np.concatenate([dpos, np.zeros_like(dpos)], axis=2)
+        dvel_dx = np.concatenate([dvel_dq, dpos], axis=2)
+        return pos, vel, dpos_dx, dvel_dx
+
     def end_effector(self, q, params=None):
         """Position (B, 3) of the end-effector node named in the model file."""
         node = self.spec.end_effector
@@ -314,7 +342,7 @@ def _solve(M, rhs):
     return X[..., 0] if vector else X
 
 
-def generate_artefacts(eom, graph):
+def generate_artefacts(eom, graph, end_effector=None):
     """Generated sources and metadata of a model (everything picklable)."""
     q, qd, qdd, u = eom.q, eom.qd, eom.qdd, eom.controls
     params = eom.parameters()
@@ -348,6 +376,21 @@ def generate_artefacts(eom, graph):
             [((graph.n_nodes, 3), [c for k in sorted(eom.node_positions)
                                    for c in eom.node_positions[k]])]),
     }
+    reactions = sp.Matrix([c for r in eom.reactions for c in r.force])
+    nj = len(eom.reactions)
+    sources["reaction_jacobians"] = codegen.generate(
+        "reaction_jacobians", [("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", params)],
+        [((nj, 3), list(reactions))]
+        + [((nj, 3, len(v)), list(reactions.jacobian(v)) if v else [])
+           for v in (q, qd, qdd, u)])
+    if end_effector is not None:
+        pos = eom.node_positions[int(end_effector)]
+        dpos = pos.jacobian(q)
+        vel = dpos * sp.Matrix(qd)
+        sources["end_effector"] = codegen.generate(
+            "end_effector", [("q", q), ("qd", qd), ("p", params)],
+            [((3,), list(pos)), ((3,), list(vel)), ((3, n), list(dpos)),
+             ((3, n), list(vel.jacobian(q)))])
     return {
         "coordinates": [c.name for c in eom.coordinates],
         "controls": [s.name for s in u],
@@ -390,7 +433,7 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     t0 = time.perf_counter()
     graph.spanning_tree()  # validates the tree before any symbolic work
     eom = build_equations(graph, controls, spec)
-    art = generate_artefacts(eom, graph)
+    art = generate_artefacts(eom, graph, spec.end_effector)
     art["derivation_time"] = time.perf_counter() - t0
     if use_cache:
         try:

@@ -37,7 +37,8 @@ PLANAR = ["mass_matrix", "forcing_u0 = -qfrc_bias", "F(u)-F(0) = u",
 BIO = ["mass_matrix", "forcing_u0 = -qfrc_bias", "muscle_lengths = ten_length",
        "moment_arms = -ten_J", "muscle_velocities = ten_velocity",
        "tensions = Hill(ten_length, ten_velocity)", "F(u)-F(0) = sum T_i r_i",
-       "F(u)-F(0) = qfrc_actuator(-T)", "joint_reactions (u=0)", "accelerations = qacc",
+       "F(u)-F(0) = qfrc_actuator(-T)", "joint_reactions (u=0)",
+       "joint_reactions (muscles as point forces)", "accelerations = qacc",
        "node_positions = site_xpos"]
 
 PAIRS = [(case, qty) for case, (name, _) in CASES.items()
