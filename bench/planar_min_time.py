@@ -1,0 +1,221 @@
+"""planar_min_time: hybrid GA-SQP against multistart CasADi+IPOPT and multistart SLSQP.
+
+    python bench/planar_min_time.py [--seeds 10] [--budget SECONDS] [--executor serial]
+
+1. The hybrid GA-SQP (arm_optimizer) from random initial populations, one run per seed:
+   final time, terminal violation, generations, evaluations, wall time per seed.
+   Target: at least 9 of 10 seeds reach final time <= 0.918 s with violation <= 1e-4, median
+   wall time <= 60 s.
+2. In the same run, with the same wall-time budget (default: the GA's median wall time) and
+   random starts:
+   - CasADi + IPOPT, direct multiple shooting on the same discretisation (51 nodes, linear
+     control interpolation, the same RK4 substeps, end-effector terminal conditions as
+     equality constraints), dynamics from the arm_model's own derived equations;
+   - SLSQP (scipy) on the same discretised problem with the costate gradients: the penalised
+     problem, then the terminal conditions as equality constraints.
+   For each: runs started, fraction reaching the optimum, wall time to first reach it.
+Global optimum with 51 nodes ~0.9162 s (literature 0.9164 s, thesis 0.9185 s); the local
+optimum without the elbow counter-revolution ~1.237 s.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from arm_optimizer.definitions import load_definition
+from arm_optimizer.solver import polish, solve
+
+OPTIMUM_TF = 0.918
+OPTIMUM_VIOLATION = 1e-4
+
+
+def reached(tf, viol):
+    return tf <= OPTIMUM_TF and viol <= OPTIMUM_VIOLATION
+
+
+# ---- CasADi + IPOPT, direct multiple shooting -------------------------------------------
+def casadi_solver(problem):
+    import casadi as ca
+    import sympy as sp
+
+    model = problem.model
+    d = model.describe()
+    n, m = model.n_q, model.n_u
+    syms = {name: sp.Symbol(name, real=True) for name in
+            model.coordinates + [c + "_d" for c in model.coordinates] + model.controls
+            + list(d["parameters"])}
+    M = sp.Matrix([[sp.sympify(e, locals=syms) for e in row] for row in d["mass_matrix"]])
+    F = sp.Matrix([sp.sympify(e, locals=syms) for e in d["forcing"]])
+    values = model.parameter_values(problem.params)
+    sub = {syms[k]: v for k, v in values.items() if k in syms}
+    M, F = M.subs(sub), F.subs(sub)
+    args = ([syms[c] for c in model.coordinates] + [syms[c + "_d"] for c in model.coordinates]
+            + [syms[c] for c in model.controls])
+    mods = [{"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt, "Abs": ca.fabs}, "math"]
+    fM = sp.lambdify(args, list(M), modules=mods)
+    fF = sp.lambdify(args, list(F), modules=mods)
+    x = ca.SX.sym("x", 2 * n)
+    u = ca.SX.sym("u", m)
+    a = [x[i] for i in range(2 * n)] + [u[i] for i in range(m)]
+    entries = fM(*a)
+    Mx = ca.vertcat(*[ca.horzcat(*entries[i * n:(i + 1) * n]) for i in range(n)])
+    Fx = ca.vertcat(*fF(*a))
+    f = ca.Function("f", [x, u], [ca.vertcat(x[n:], ca.solve(Mx, Fx))])
+    N, spi = problem.nodes, problem.steps_per_interval
+    X = ca.MX.sym("X", 2 * n, N)
+    U = ca.MX.sym("U", m, N)
+    T = ca.MX.sym("T")
+    g = [X[:, 0] - problem.x0]
+    h = 1.0 / ((N - 1) * spi)
+    for k in range(N - 1):
+        xk = X[:, k]
+        for s in range(spi):
+            w0, wm, w1 = s / spi, (s + 0.5) / spi, (s + 1) / spi
+            ua = (1 - w0) * U[:, k] + w0 * U[:, k + 1]
+            um = (1 - wm) * U[:, k] + wm * U[:, k + 1]
+            ub = (1 - w1) * U[:, k] + w1 * U[:, k + 1]
+            k1 = f(xk, ua)
+            k2 = f(xk + 0.5 * h * T * k1, um)
+            k3 = f(xk + 0.5 * h * T * k2, um)
+            k4 = f(xk + h * T * k3, ub)
+            xk = xk + h * T / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        g.append(X[:, k + 1] - xk)
+    # end-effector terminal conditions phi (eq. 4.6) from the same model
+    q = ca.SX.sym("q", n)
+    qd = ca.SX.sym("qd", n)
+    l1, l2 = values["r1"], values["r2"] + values["r3"]
+    pos = ca.vertcat(l1 * ca.cos(q[0]) + l2 * ca.cos(q[0] + q[1]),
+                     l1 * ca.sin(q[0]) + l2 * ca.sin(q[0] + q[1]))
+    vel = ca.jacobian(pos, q) @ qd
+    phi = ca.Function("phi", [q, qd], [ca.vertcat(pos, vel)])
+    target = np.concatenate([problem.terminal.target, [0.0, 0.0]])
+    g.append(phi(X[:n, -1], X[n:, -1]) - target)
+    w = ca.vertcat(ca.vec(X), ca.vec(U), T)
+    power = problem.objective.final_time_power
+    nlp = {"x": w, "f": T ** power, "g": ca.vertcat(*g)}
+    solver = ca.nlpsol("ipopt", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": 0, "expand": True,
+                                              "ipopt.max_iter": 500, "ipopt.tol": 1e-8})
+    lbw = np.concatenate([np.full(2 * n * N, -np.inf),
+                          np.tile(problem.control_lower, N), [problem.time_bounds[0]]])
+    ubw = np.concatenate([np.full(2 * n * N, np.inf),
+                          np.tile(problem.control_upper, N), [problem.time_bounds[1]]])
+    ng = int(nlp["g"].shape[0])
+    return solver, lbw, ubw, ng
+
+
+def casadi_start(problem, rng):
+    y = rng.uniform(problem.lower, problem.upper)
+    y[-1] = rng.uniform(0.8, 1.5)
+    U, p = problem.unpack(y)
+    xs, _, _, _ = problem._forward(U, p)
+    X = xs[0, ::problem.steps_per_interval]          # states at the nodes
+    return np.concatenate([X.T.ravel(order="F"), U[0].T.ravel(order="F"), [y[-1]]])
+
+
+def run_casadi(problem, budget, rng):
+    solver, lbw, ubw, ng = casadi_solver(problem)
+    t0 = time.perf_counter()
+    runs, hits, first = 0, 0, None
+    best = (np.inf, np.inf)
+    while time.perf_counter() - t0 < budget:
+        w0 = casadi_start(problem, rng)
+        try:
+            sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.zeros(ng), ubg=np.zeros(ng))
+        except RuntimeError:
+            runs += 1
+            continue
+        runs += 1
+        w = np.asarray(sol["x"]).ravel()
+        viol = float(np.abs(np.asarray(sol["g"]).ravel()).max())
+        tf = float(w[-1])
+        if solver.stats()["success"] and tf < best[0]:
+            best = (tf, viol)
+        if solver.stats()["success"] and reached(tf, viol):
+            hits += 1
+            if first is None:
+                first = time.perf_counter() - t0
+    return {"runs": runs, "hits": hits, "first": first, "best": best,
+            "elapsed": time.perf_counter() - t0}
+
+
+def run_slsqp(problem, budget, rng):
+    from scipy.optimize import minimize
+
+    t0 = time.perf_counter()
+    runs, hits, first = 0, 0, None
+    best = (np.inf, np.inf)
+    while time.perf_counter() - t0 < budget:
+        y0 = rng.uniform(problem.lower, problem.upper)
+        y0[-1] = rng.uniform(0.8, 1.5)
+        r = minimize(problem.cost_and_gradient, y0, jac=True, method="SLSQP",
+                     bounds=list(zip(problem.lower, problem.upper)),
+                     options={"maxiter": 200, "ftol": 1e-10})
+        y, _, _ = polish(problem, r.x, iterations=100)
+        ev = problem.evaluate(y)
+        runs += 1
+        if ev.final_time < best[0] and ev.terminal_violation < 1e-3:
+            best = (ev.final_time, ev.terminal_violation)
+        if reached(ev.final_time, ev.terminal_violation):
+            hits += 1
+            if first is None:
+                first = time.perf_counter() - t0
+    return {"runs": runs, "hits": hits, "first": first, "best": best,
+            "elapsed": time.perf_counter() - t0}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--budget", type=float, default=None,
+                    help="wall-time budget per reference method (default: GA median)")
+    ap.add_argument("--executor", default="serial")
+    ap.add_argument("--skip-ga", action="store_true")
+    args = ap.parse_args(argv)
+    from arm_optimizer.executors import make_executor
+
+    rows, walls = [], []
+    if not args.skip_ga:
+        print(f"hybrid GA-SQP, planar_min_time, 51 nodes, {args.seeds} seeds", flush=True)
+        print(f"{'seed':>4s} {'final time':>10s} {'violation':>10s} {'gens':>5s} "
+              f"{'evals':>7s} {'grads':>7s} {'wall s':>7s}  reached", flush=True)
+        for seed in range(args.seeds):
+            d = load_definition("planar_min_time", seed=seed)
+            ex = make_executor(args.executor)
+            try:
+                r = solve(d, executor=ex)
+            finally:
+                ex.close()
+            ok = reached(r.final_time, r.terminal_violation)
+            rows.append(ok)
+            walls.append(r.wall_time)
+            print(f"{seed:4d} {r.final_time:10.4f} {r.terminal_violation:10.2e} "
+                  f"{r.generations:5d} {r.objective_evaluations:7d} "
+                  f"{r.gradient_evaluations:7d} {r.wall_time:7.1f}  {'yes' if ok else 'no'}",
+                  flush=True)
+        med = float(np.median(walls))
+        print(f"reached the optimum: {sum(rows)}/{len(rows)} (target >= 9/10); median wall "
+              f"{med:.1f} s (target <= 60 s)", flush=True)
+    else:
+        med = 60.0
+    budget = args.budget or med
+    problem = load_definition("planar_min_time").problem
+    print(f"\nreference methods, random starts, wall-time budget {budget:.1f} s each",
+          flush=True)
+    print(f"{'method':>16s} {'runs':>5s} {'reached':>8s} {'fraction':>9s} {'first at s':>11s} "
+          f"{'best tf':>8s}", flush=True)
+    for name, fn in (("CasADi+IPOPT", run_casadi), ("SLSQP", run_slsqp)):
+        res = fn(problem, budget, np.random.default_rng(12345))
+        frac = res["hits"] / max(res["runs"], 1)
+        first = f"{res['first']:.1f}" if res["first"] is not None else "never"
+        print(f"{name:>16s} {res['runs']:5d} {res['hits']:8d} {frac:9.1%} {first:>11s} "
+              f"{res['best'][0]:8.4f}", flush=True)
+    ok = args.skip_ga or (sum(rows) >= 0.9 * len(rows) and med <= 60.0)
+    print("PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,193 @@
+"""Problem definitions: the built-in problems and problems written in YAML.
+
+A definition names a model, the initial state, terminal conditions, control and final-time
+bounds with their resolutions (the GA's encoding), path constraints, objective terms with
+weights, and default GA and SQP settings (see problems/*.yaml). ``load_definition`` applies a
+goal's overrides (seed, population, nodes, settings, weights, load, strict bounds) and returns
+a :class:`Definition` ready to solve.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from arm_model.errors import GraphError, ModelError
+from arm_model.model import load_builtin
+
+from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemError,
+                      ReactionCost, Terminal)
+
+PROBLEMS_DIR = Path(__file__).parent / "problems"
+YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift")
+BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
+
+GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
+           "max_generations"}
+SQP_KEYS = {"n_sqp", "final_iterations", "hybrid"}
+
+
+@dataclass
+class Definition:
+    """A problem with the optimiser settings it is to be solved with."""
+
+    name: str
+    problem: object
+    ga: dict = field(default_factory=dict)
+    sqp: dict = field(default_factory=dict)
+    seed: int = 0
+    description: str = ""
+    source: dict = field(default_factory=dict)
+
+
+def _get(d, key, kind, where):
+    if key not in d:
+        raise ProblemError(f"{where}: missing '{key}'")
+    try:
+        return kind(d[key])
+    except (TypeError, ValueError):
+        raise ProblemError(f"{where}: '{key}' must be {kind.__name__}, got {d[key]!r}") from None
+
+
+def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None):
+    """An :class:`OptimalControlProblem` from a definition mapping (see problems/*.yaml)."""
+    if not isinstance(spec, dict):
+        raise ProblemError("a problem definition must be a mapping")
+    name = str(spec.get("name", "problem"))
+    where = f"problem {name}"
+    model_name = spec.get("model")
+    if not model_name:
+        raise ProblemError(f"{where}: missing 'model'")
+    try:
+        model = load_builtin(str(model_name))
+    except (ModelError, GraphError) as exc:
+        raise ProblemError(f"{where}: {exc}") from None
+    params = dict(spec.get("params") or {})
+    if load is not None and load >= 0:
+        if "eff_load" not in model.parameter_values():
+            raise ProblemError(f"{where}: model {model_name} has no end-effector load")
+        params["eff_load"] = float(load)
+    try:
+        model.parameter_values(params)
+    except ModelError as exc:
+        raise ProblemError(f"{where}: {exc}") from None
+    x0 = np.asarray(spec.get("x0", np.zeros(model.n_x)), dtype=float)
+    term = spec.get("terminal") or {}
+    kind = term.get("kind", "end_effector")
+    if kind == "end_effector" and "target_posture" in term:
+        posture = np.asarray(term["target_posture"], dtype=float)
+        if posture.size != model.n_q:
+            raise ProblemError(f"{where}: target_posture needs {model.n_q} angles")
+        target = model.end_effector(posture[None], params)[0, :2]
+    elif kind == "state":
+        target = np.array([np.nan if v is None else float(v) for v in term.get("target", [])])
+    else:
+        target = np.asarray(term.get("target", []), dtype=float)
+    terminal = Terminal(kind, target, float(term.get("weight", 1000.0)))
+    ctl = spec.get("controls") or {}
+    lo, hi = ctl.get("lower", -1.0), ctl.get("upper", 1.0)
+    if strict_bounds:
+        if "strict_lower" not in ctl:
+            raise ProblemError(f"{where}: has no strict control bounds")
+        lo, hi = ctl["strict_lower"], ctl["strict_upper"]
+    ft = spec.get("final_time") or {}
+    paths = []
+    for pc in spec.get("path_constraints") or []:
+        coord = pc.get("coordinate")
+        if coord not in model.coordinates:
+            raise ProblemError(f"{where}: path constraint on unknown coordinate {coord!r}")
+        paths.append(PathConstraint(model.coordinates.index(coord), float(pc["lower"]),
+                                    float(pc["upper"]), str(pc.get("name", coord))))
+    obj_spec = spec.get("objective") or {}
+    weights = dict(weights or {})
+    unknown = set(weights) - {"final_time", "joint_reaction", "terminal", "path"}
+    if unknown:
+        raise ProblemError(f"{where}: unknown objective weights {sorted(unknown)} (known: "
+                           "final_time, joint_reaction, terminal, path)")
+    tspec = obj_spec.get("final_time") or {"weight": 1.0, "power": 1}
+    rspec = obj_spec.get("joint_reaction")
+    reaction = None
+    if rspec:
+        reaction = ReactionCost(list(rspec["joints"]), [list(map(float, w))
+                                                        for w in rspec["weights"]],
+                                str(rspec.get("form", "listing")))
+        if reaction.form not in ("listing", "linear"):
+            raise ProblemError(f"{where}: joint_reaction form must be listing or linear")
+    objective = Objective(
+        final_time_weight=float(weights.get("final_time", tspec.get("weight", 1.0))),
+        final_time_power=int(tspec.get("power", 1)),
+        reaction_weight=float(weights.get("joint_reaction",
+                                          rspec.get("weight", 1.0) if rspec else 0.0)),
+        reaction=reaction)
+    if objective.reaction_weight and reaction is None:
+        raise ProblemError(f"{where}: a joint_reaction weight needs a joint_reaction term")
+    if "terminal" in weights:
+        terminal.weight = float(weights["terminal"])
+    return OptimalControlProblem(
+        model, x0, terminal, nodes=int(nodes or spec.get("nodes", 21)),
+        control_lower=lo, control_upper=hi,
+        time_bounds=(float(ft.get("lower", 0.1)), float(ft.get("upper", 3.0))),
+        objective=objective, path_constraints=paths,
+        path_weight=float(weights.get("path", spec.get("path_weight", 1000.0))),
+        params=params, steps_per_interval=int(spec.get("steps_per_interval", 4)),
+        control_resolution=float(ctl.get("resolution", 0.1)),
+        time_resolution=float(ft.get("resolution", 0.01)), name=name)
+
+
+def parse_yaml(text):
+    try:
+        spec = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ProblemError(f"bad problem YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(spec, dict):
+        raise ProblemError("problem YAML must be a mapping")
+    return spec
+
+
+def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
+                    settings=None, weights=None, load=None, strict_bounds=False,
+                    dimension=None):
+    """A :class:`Definition` from a built-in name or YAML text plus overrides.
+
+    ``settings`` holds GA settings (population, mutation_rate, mean_crossovers, i_max, d_max,
+    n_g, max_generations) and SQP settings (n_sqp, final_iterations, hybrid)."""
+    settings = dict(settings or {})
+    unknown = set(settings) - GA_KEYS - SQP_KEYS - {"dimension", "seed"}
+    if unknown:
+        raise ProblemError(f"unknown settings {sorted(unknown)}; known: "
+                           f"{sorted(GA_KEYS | SQP_KEYS | {'dimension'})}")
+    if problem and problem_yaml:
+        raise ProblemError("give a built-in problem name or YAML text, not both")
+    if problem == "schaffer_f6":
+        from .problems.schaffer import SchafferF6
+
+        dim = int(settings.pop("dimension", dimension or 2))
+        spec = {"name": "schaffer_f6", "ga": {"population": 20}, "sqp": {"n_sqp": 5}}
+        prob = SchafferF6(dim)
+    else:
+        if problem:
+            if problem not in YAML_PROBLEMS:
+                raise ProblemError(f"unknown problem {problem!r}; built-in problems: "
+                                   f"{', '.join(BUILTIN_PROBLEMS)}")
+            spec = parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+        elif problem_yaml.strip():
+            spec = parse_yaml(problem_yaml)
+        else:
+            raise ProblemError("no problem given (a built-in name or YAML text)")
+        prob = build_problem(spec, load=load, strict_bounds=strict_bounds,
+                             nodes=nodes or None, weights=weights)
+    ga = dict(spec.get("ga") or {})
+    sqp = dict(spec.get("sqp") or {})
+    ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
+    sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
+    if population:
+        ga["population"] = int(population)
+    if int(ga.get("population", 2)) < 2:
+        raise ProblemError(f"population must be at least 2, got {ga.get('population')}")
+    return Definition(name=str(spec.get("name", "problem")), problem=prob, ga=ga, sqp=sqp,
+                      seed=int(seed), description=str(spec.get("description", "")),
+                      source=spec)

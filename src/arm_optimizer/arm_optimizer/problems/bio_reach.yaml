@@ -1,0 +1,27 @@
+# Vertical reach of the five-muscle arm (thesis section 4.2): from rest in the "at ease" posture
+# of the Appendix A.2.2 listing to the hand at rest high above the shoulder, minimising
+# time plus joint-reaction stress (eq. 4.20, 4.26 in the listing's squared form), with the
+# elbow limit 0 <= q2 <= pi (eq. 4.22). The thesis took the end points from its subject's
+# data (eq. 4.27); here the target is the hand position of the posture q = (1.35, 0.35) rad.
+# Controls relaxed to [-1, 2] as the thesis had to (section 4.2.4); strict bounds [0, 1].
+name: bio_reach
+description: Vertical reach of the 5-muscle arm, minimum time + joint-reaction stress (thesis 4.2)
+model: bio_arm
+params: {eff_load: 0.0}
+nodes: 51
+x0: [-1.7453292519943295, 0.3141592653589793, 0.0, 0.0]     # -pi/1.8, pi/10 (listing)
+terminal: {kind: end_effector, target_posture: [1.35, 0.35], weight: 1000.0}
+controls: {lower: -1.0, upper: 2.0, strict_lower: 0.0, strict_upper: 1.0, resolution: 0.2}
+final_time: {lower: 0.1, upper: 1.5, resolution: 0.01}
+path_constraints:
+  - {coordinate: q2, lower: 0.0, upper: 3.141592653589793, name: elbow limit (eq. 4.22)}
+objective:
+  final_time: {weight: 1.0, power: 1}
+  joint_reaction:
+    weight: 1.0
+    form: listing
+    joints: [joint14, joint15]                 # shoulder, elbow
+    weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
+steps_per_interval: 4
+ga: {population: 120, mutation_rate: 0.02, mean_crossovers: 2}
+sqp: {n_sqp: 10, final_iterations: 300}
