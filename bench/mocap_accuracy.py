@@ -1,0 +1,88 @@
+"""Reconstruction accuracy on synthetic sessions against their ground truth.
+
+    python bench/mocap_accuracy.py [--seeds 1 2 3 4 5 6]
+
+Per seed, a whole synthetic session is written as NDI files and processed as a session
+directory (arm_mocap.session.process_session, as `arm-mocap convert` does); the result is
+compared with the generator's truth:
+
+* joint centres: RMS over every frame of every trial of |estimated - true| global position
+  (mm), per joint (target < 10 mm);
+* planar angles q1, q2 of the planar tasks (1, 2, 7): the worst trial's RMS error (deg)
+  (target < 3 deg);
+* movement start and end: the largest |detected - true| frame over the 45 task trials
+  (target <= 2 frames);
+* EMG envelope: max |envelope - scipy filtfilt reference| (target <= 1e-9);
+* segment lengths (Table 5.4): largest |estimated - true| (mm).
+
+Exits 1 if any target is missed.
+"""
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import butter, filtfilt
+
+from arm_mocap.io import read_ndi
+from arm_mocap.session import process_session
+from arm_mocap.synth import generate_session, write_session
+
+
+def evaluate(seed, base):
+    s = generate_session(seed)
+    d = Path(base) / f"s{seed}"
+    write_session(s, d)
+    res = process_session(d)
+    truth = {(t.kind, t.number): t for t in s.trials}
+    jc = {j: [] for j in res.model.joints}
+    planar, start, end = [], [], []
+    for tr in res.trials:
+        t = truth[(tr.kind, tr.number)]
+        for j, p in tr.kin.joint_positions.items():
+            e = np.linalg.norm(p - t.pose.joints[j], axis=1)
+            jc[j].append(e[np.isfinite(e)])
+        if t.planar is not None:
+            err = np.degrees(tr.kin.planar - t.planar)
+            planar.append(np.sqrt(np.nanmean(err ** 2, axis=0)))
+        if tr.kind == "task":
+            start.append(abs(tr.movement.start - t.movement.start))
+            end.append(abs(tr.movement.end - t.movement.end))
+    bg = read_ndi(d / "o#001.0mg").analog.mean(axis=0)
+    b, a = butter(2, 10.0 / 1200.0)
+    env = max(np.abs(tr.emg_envelope - filtfilt(b, a, np.abs(read_ndi(tr.emg_source).analog
+                                                            - bg), axis=0)).max()
+              for tr in res.trials)
+    lengths = max(abs(res.model.lengths[k] - v) for k, v in s.subject.lengths.items())
+    return {"jc": {j: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for j, v in jc.items()},
+            "planar": np.max(planar, axis=0), "start": max(start), "end": max(end),
+            "env": env, "lengths": lengths}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6])
+    args = ap.parse_args()
+    ok = True
+    print("seed | joint-centre RMS (mm)       | planar RMS, worst | start/end | envelope | "
+          "lengths")
+    print("     |    SC    GH  elbow  wrist   | trial (deg) q1  q2 | (frames)  | max err  | "
+          "(mm)")
+    with tempfile.TemporaryDirectory(prefix="mocap_acc_") as base:
+        for seed in args.seeds:
+            r = evaluate(seed, base)
+            j = r["jc"]
+            print(f"{seed:4d} | {j['sternoclavicular']:5.2f} {j['shoulder']:5.2f} "
+                  f"{j['elbow']:6.2f} {j['wrist']:6.2f}   |      {r['planar'][0]:5.2f} "
+                  f"{r['planar'][1]:5.2f} |   {r['start']:d}   {r['end']:d}   | {r['env']:.1e}  | "
+                  f"{r['lengths']:5.2f}")
+            ok &= max(j.values()) < 10.0 and r["planar"].max() < 3.0
+            ok &= r["start"] <= 2 and r["end"] <= 2 and r["env"] <= 1e-9
+    print(("PASS" if ok else "FAIL") + ": joint centres < 10 mm, planar < 3 deg RMS, start/end "
+          "<= 2 frames, envelope <= 1e-9")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

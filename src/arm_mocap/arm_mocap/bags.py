@@ -1,0 +1,284 @@
+"""rosbag2 (version 9, MCAP storage) bags of trials, written and read with rosbags (no ROS).
+
+One bag per trial, a directory ``OUT/<trial>/`` with ``metadata.yaml`` and ``<trial>.mcap``.
+Topics (marker frame k at time t_k = stamp_offset + k / rate, both as the bag's log time and,
+for JointState, as ``header.stamp``):
+
+``/mocap/session``        std_msgs/String, once, at stamp_offset - 1 ms: the session summary
+                          (the YAML of ``session.yaml``).
+``/mocap/markers``        std_msgs/Float64MultiArray per frame: markers x 3 in metres, NaN
+                          for a hidden marker; layout dim[0] = ("marker:M1,M2,...", N, 3N),
+                          dim[1] = ("xyz", 3, 3).
+``/mocap/planar_angles``  sensor_msgs/JointState per frame: names ["q1", "q2"] (bio_arm's
+                          convention), positions (rad), velocities (rad/s); NaN where a
+                          segment is undefined; frame_id "best_plane".
+``/mocap/joint_angles``   sensor_msgs/JointState per frame: the relative-rotation angles
+                          (rad) in the session's sequences (names such as ``shoulder_Z``,
+                          or ``shoulder_elevation`` with ISB), no velocities.
+``/mocap/emg/raw``        std_msgs/Float64MultiArray per marker frame k: the analog samples
+                          30 k ... 30 k + 29 (those starting at the frame's instant), all
+                          channels; layout dim[0] = ("sample", 30, 30 C),
+                          dim[1] = ("channel:teres_major,...", C, C).
+``/mocap/emg/envelope``   the same for the envelopes (section 5.4.3).
+
+Standalone recordings (no reconstruction) have only the session, marker and EMG topics.
+
+A bag is written into ``OUT/.partial-<pid>-<name>/<name>`` and renamed to ``OUT/<name>``
+only when complete, so an interrupted conversion never leaves a half bag under the final
+name (a stale ``.partial-*`` directory is removed by the next conversion into ``OUT``).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MocapError
+
+SESSION_TOPIC = "/mocap/session"
+MARKERS_TOPIC = "/mocap/markers"
+PLANAR_TOPIC = "/mocap/planar_angles"
+ANGLES_TOPIC = "/mocap/joint_angles"
+EMG_RAW_TOPIC = "/mocap/emg/raw"
+EMG_ENV_TOPIC = "/mocap/emg/envelope"
+STAMP_OFFSET = 1.0           # s: the stamp of a trial's first frame
+SESSION_LEAD_NS = 1_000_000  # /mocap/session precedes the first frame by 1 ms
+
+_TS = None
+
+
+def typestore():
+    global _TS
+    if _TS is None:
+        from rosbags.typesys import Stores, get_typestore
+        _TS = get_typestore(Stores.ROS2_JAZZY)
+    return _TS
+
+
+def _stamp(ns):
+    T = typestore().types
+    return T["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000),
+                                            nanosec=int(ns % 1_000_000_000))
+
+
+def _layout(dims):
+    T = typestore().types
+    Dim = T["std_msgs/msg/MultiArrayDimension"]
+    sizes = [s for _, s in dims]
+    strides = [int(np.prod(sizes[i:])) for i in range(len(sizes))]
+    return T["std_msgs/msg/MultiArrayLayout"](
+        dim=[Dim(label=lab, size=int(s), stride=st) for (lab, s), st in zip(dims, strides)],
+        data_offset=0)
+
+
+def _labels(prefix, labels):
+    return prefix + ":" + ",".join(str(x).replace(",", "_") for x in labels)
+
+
+def frame_times_ns(n_frames, rate, stamp_offset=STAMP_OFFSET):
+    k = np.arange(n_frames, dtype=np.int64)
+    return np.int64(round(stamp_offset * 1e9)) + np.round(k * (1e9 / rate)).astype(np.int64)
+
+
+def clean_partials(out_dir):
+    """Remove ``.partial-*`` leftovers of interrupted conversions in ``out_dir``."""
+    out = Path(out_dir)
+    if out.is_dir():
+        for p in out.glob(".partial-*"):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fail_after=None):
+    """Write one trial (:class:`arm_mocap.session.TrialResult`) as ``OUT/<trial.name>``.
+
+    Returns the bag's path. ``_fail_after`` (tests): raise after that many messages.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    ts = typestore()
+    T = ts.types
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    final = out / trial.name
+    tmp_parent = out / f".partial-{os.getpid()}-{trial.name}"
+    if tmp_parent.exists():
+        shutil.rmtree(tmp_parent)
+    tmp_parent.mkdir()
+    tmp = tmp_parent / trial.name
+    ser = ts.serialize_cdr
+    count = [0]
+
+    def write(conn, t, msg, typename):
+        writer.write(conn, int(t), ser(msg, typename))
+        count[0] += 1
+        if _fail_after is not None and count[0] >= _fail_after:
+            raise RuntimeError(f"simulated failure after {count[0]} messages")
+
+    try:
+        writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+        try:
+            writer.set_custom_data("arm_mocap.trial", trial.name)
+            writer.set_custom_data("arm_mocap.kind", trial.kind)
+            writer.set_custom_data("arm_mocap.task", str(trial.task) if trial.task else "")
+            writer.set_custom_data("arm_mocap.source", str(trial.source))
+            writer.set_custom_data("arm_mocap.stamp_offset", repr(float(stamp_offset)))
+            S, F64, JS = ("std_msgs/msg/String", "std_msgs/msg/Float64MultiArray",
+                          "sensor_msgs/msg/JointState")
+            c_sess = writer.add_connection(SESSION_TOPIC, S, typestore=ts)
+            c_mk = writer.add_connection(MARKERS_TOPIC, F64, typestore=ts)
+            kin = trial.kin
+            c_pl = writer.add_connection(PLANAR_TOPIC, JS, typestore=ts) if kin else None
+            c_ang = writer.add_connection(ANGLES_TOPIC, JS, typestore=ts) if kin else None
+            has_emg = trial.emg_raw is not None
+            has_env = has_emg and trial.emg_envelope is not None and trial.emg_envelope.size
+            c_raw = writer.add_connection(EMG_RAW_TOPIC, F64, typestore=ts) if has_emg else None
+            c_env = writer.add_connection(EMG_ENV_TOPIC, F64, typestore=ts) if has_env else None
+
+            times = frame_times_ns(trial.n_frames, trial.rate, stamp_offset)
+            write(c_sess, times[0] - SESSION_LEAD_NS, T[S](data=summary_yaml), S)
+            N = trial.markers.shape[1]
+            mk_layout = _layout([(_labels("marker", trial.labels), N), ("xyz", 3)])
+            mk = np.ascontiguousarray(trial.markers * 1e-3)
+            empty = np.zeros(0)
+            if kin is not None:
+                q, qd, ang = kin.planar, kin.planar_velocity, kin.angles
+                pnames, anames = ["q1", "q2"], list(kin.angle_names)
+            if has_emg:
+                per = trial.per_frame
+                C = trial.emg_raw.shape[1]
+                raw_layout = _layout([("sample", per), (_labels("channel", trial.emg_labels), C)])
+                raw = trial.emg_raw.reshape(trial.n_frames, per * C)
+                if has_env:
+                    Ce = trial.emg_envelope.shape[1]
+                    env_layout = _layout([("sample", per),
+                                          (_labels("channel", trial.envelope_labels), Ce)])
+                    env = trial.emg_envelope.reshape(trial.n_frames, per * Ce)
+            Header = T["std_msgs/msg/Header"]
+            for k, t in enumerate(times):
+                write(c_mk, t, T[F64](layout=mk_layout, data=mk[k].ravel()), F64)
+                if kin is not None:
+                    h = Header(stamp=_stamp(t), frame_id="best_plane")
+                    write(c_pl, t, T[JS](header=h, name=pnames, position=q[k].copy(),
+                                         velocity=qd[k].copy(), effort=empty), JS)
+                    h = Header(stamp=_stamp(t), frame_id=f"{trial.name}:relative_rotations")
+                    write(c_ang, t, T[JS](header=h, name=anames, position=ang[k].copy(),
+                                          velocity=empty, effort=empty), JS)
+                if has_emg:
+                    write(c_raw, t, T[F64](layout=raw_layout, data=raw[k].copy()), F64)
+                    if has_env:
+                        write(c_env, t, T[F64](layout=env_layout, data=env[k].copy()), F64)
+        finally:
+            writer.close()
+        if final.exists():
+            old = out / f".partial-{os.getpid()}-old-{trial.name}"
+            os.rename(final, old)
+            os.rename(tmp, final)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, final)
+    finally:
+        shutil.rmtree(tmp_parent, ignore_errors=True)
+    return final
+
+
+# ----------------------------------------------------------------------------- reading
+def _is_bag(path):
+    p = Path(path)
+    return p.is_dir() and (p / "metadata.yaml").is_file()
+
+
+def open_bag_messages(path):
+    """All messages of a bag, by log time: list of (topic, msgtype, t_ns, cdr bytes).
+
+    Raises :class:`MocapError` naming the bag for a missing, incomplete or corrupt bag.
+    """
+    from rosbags.highlevel import AnyReader
+
+    p = Path(path)
+    if not p.exists():
+        raise MocapError("no such bag", source=str(p))
+    if p.is_dir() and not (p / "metadata.yaml").is_file():
+        raise MocapError("not a rosbag2 bag (no metadata.yaml)", source=str(p))
+    try:
+        with AnyReader([p]) as reader:
+            conns = reader.connections
+            out = [(c.topic, c.msgtype, int(t), bytes(raw))
+                   for c, t, raw in reader.messages(connections=conns)]
+    except MocapError:
+        raise
+    except Exception as exc:  # rosbags raises its own errors for broken files
+        raise MocapError(f"cannot read the bag ({exc.__class__.__name__}: {exc})",
+                         source=str(p)) from None
+    out.sort(key=lambda m: m[2])
+    return out
+
+
+def bag_info(path):
+    """Summary of a bag as plain data (``arm-mocap info BAG --json``)."""
+    import yaml
+    from rosbags.highlevel import AnyReader
+
+    p = Path(path)
+    msgs = open_bag_messages(p)
+    topics = {}
+    for topic, typ, t, _ in msgs:
+        d = topics.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})
+        d["count"] += 1
+        d["last"] = t
+    meta = {}
+    try:
+        meta = yaml.safe_load((p / "metadata.yaml").read_text())["rosbag2_bagfile_information"] \
+            if p.is_dir() else {}
+    except Exception:  # noqa: BLE001
+        meta = {}
+    info = {
+        "path": str(p.resolve()),
+        "storage": meta.get("storage_identifier"),
+        "version": meta.get("version"),
+        "messages": len(msgs),
+        "start": msgs[0][2] * 1e-9 if msgs else None,
+        "end": msgs[-1][2] * 1e-9 if msgs else None,
+        "duration": (msgs[-1][2] - msgs[0][2]) * 1e-9 if msgs else 0.0,
+        "topics": {k: {"type": v["type"], "count": v["count"], "first": v["first"] * 1e-9,
+                       "last": v["last"] * 1e-9} for k, v in sorted(topics.items())},
+        "custom_data": dict(meta.get("custom_data") or {}),
+    }
+    sess = next((m for m in msgs if m[0] == SESSION_TOPIC), None)
+    if sess is not None:
+        ts = typestore()
+        text = ts.deserialize_cdr(sess[3], "std_msgs/msg/String").data
+        summary = yaml.safe_load(text)
+        name = info["custom_data"].get("arm_mocap.trial")
+        trial = next((t for t in summary.get("trials", []) if t.get("name") == name), None)
+        info["trial"] = trial
+        info["session"] = {k: summary.get(k) for k in (
+            "source", "marker_rate", "emg_rate", "emg_channels", "angle_sequences",
+            "joint_angle_names", "segment_lengths", "joint_centres", "stamp_offset")
+            if k in summary}
+    # layouts of the array topics
+    layouts = {}
+    ts = typestore()
+    for topic, typ, _, raw in msgs:
+        if typ == "std_msgs/msg/Float64MultiArray" and topic not in layouts:
+            m = ts.deserialize_cdr(raw, typ)
+            layouts[topic] = [{"label": d.label, "size": int(d.size), "stride": int(d.stride)}
+                              for d in m.layout.dim]
+        if typ == "sensor_msgs/msg/JointState" and topic not in layouts:
+            m = ts.deserialize_cdr(raw, typ)
+            layouts[topic] = {"names": list(m.name)}
+    info["layouts"] = layouts
+    del AnyReader
+    return info
+
+
+def find_bags(path):
+    """Bag directories at or directly under ``path`` (skipping ``.partial-*``)."""
+    p = Path(path)
+    if _is_bag(p):
+        return [p]
+    if p.is_dir():
+        return sorted(q for q in p.iterdir() if _is_bag(q) and not q.name.startswith("."))
+    return []

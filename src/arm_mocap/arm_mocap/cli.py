@@ -1,0 +1,201 @@
+"""`arm-mocap`: motion-capture recordings to bags, bag summaries, synthetic sessions.
+
+    arm-mocap convert INPUT... -o OUT [--sequences thesis|isb] [--strict]
+    arm-mocap info BAG [--json]
+    arm-mocap synth --seed N -o DIR [--order random|thesis]
+    arm-mocap read FILE [--json]
+
+convert: INPUT is a session directory (c#NNN.tsk, o#NNN.tsk, c#NNN.cal, c#NNN.end,
+o#NNN.0mg, optional trial_list.yaml), files of a session, or NDI / C3D recordings; OUT gets
+one MCAP bag per trial, session.yaml and task_stats.npz. info: topics, counts, timing,
+layouts and the trial's summary of a bag (or of every bag in a directory). synth: a whole
+synthetic session (NDI files, trial_list.yaml, truth.json, truth.yaml). read: what a
+recording holds (header, frames, rate, missing values).
+
+Errors print one line on stderr naming the problem and exit with status 2; warnings about
+files that disagree with their header are printed on stderr as they occur.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MocapError, MocapFormatWarning
+
+PROG = "arm-mocap"
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
+
+
+def _convert(args):
+    from .convert import convert
+
+    t0 = time.perf_counter()
+
+    def progress(tr, path):
+        if not args.quiet:
+            print(f"wrote {path}", file=sys.stderr)
+
+    summary, bags = convert(args.inputs, args.output, sequences=args.sequences,
+                            strict=args.strict, fraction=args.threshold_fraction,
+                            progress=progress)
+    out = Path(args.output)
+    print(f"{len(bags)} bag(s) in {out} ({time.perf_counter() - t0:.1f} s); summary "
+          f"{out / 'session.yaml'}")
+    return 0
+
+
+def _info(args):
+    from .bags import bag_info, find_bags
+
+    bags = find_bags(args.bag)
+    if not bags:
+        raise MocapError("no rosbag2 bag here (a directory with metadata.yaml, or a directory "
+                         "of them)", source=args.bag)
+    infos = [bag_info(b) for b in bags]
+    if args.json:
+        print(json.dumps(_jsonable(infos[0] if len(infos) == 1 and Path(args.bag) == bags[0]
+                                   else infos), indent=1))
+        return 0
+    for info in infos:
+        print(f"{info['path']}: {info['messages']} messages, {info['duration']:.3f} s "
+              f"({info['storage']}, rosbag2 v{info['version']})")
+        for topic, d in info["topics"].items():
+            print(f"  {topic:24s} {d['type']:34s} {d['count']:6d}")
+        trial = info.get("trial")
+        if trial:
+            mv = trial.get("movement") or {}
+            print(f"  trial {trial['name']} kind {trial['kind']} task {trial.get('task')} "
+                  f"({trial.get('task_name')}), {trial['frames']} frames at {trial['rate']} Hz"
+                  + (f", movement {mv['start_time']:.3f}-{mv['end_time']:.3f} s"
+                     if mv else ""))
+    return 0
+
+
+def _synth(args):
+    from .synth import generate_session, write_session
+
+    t0 = time.perf_counter()
+    session = generate_session(args.seed, order=args.order, noise_mm=args.noise,
+                               occlusion=not args.no_occlusion, sta_scale=args.sta_scale)
+    files = write_session(session, args.output)
+    print(f"synthetic session seed {args.seed}: {len(session.trials)} trials, {len(files)} "
+          f"NDI files, truth.json/truth.yaml in {args.output} "
+          f"({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _read(args):
+    from .io import C3DRecording, read_recording
+
+    rec = read_recording(args.file, strict=args.strict)
+    if isinstance(rec, C3DRecording):
+        d = {"path": rec.path, "format": "c3d", "markers": rec.markers.shape[1],
+             "frames": rec.n_frames, "rate": rec.rate, "labels": rec.labels,
+             "missing_marker_frames": rec.missing_marker_frames,
+             "header_frames": rec.header_frames, "parameter_frames": rec.parameter_frames,
+             "analog_channels": int(rec.analog.shape[1]), "analog_rate": rec.analog_rate,
+             "analog_labels": rec.analog_labels, "emg_channels": len(rec.emg_channels()),
+             "point_units": rec.point_units, "warnings": rec.warnings}
+    else:
+        h = rec.header
+        d = {"path": rec.path, "format": "ndi", "kind": rec.kind, "items": rec.n_items,
+             "subitems": rec.n_subitems, "frames": rec.n_frames, "rate": rec.rate,
+             "missing_values": rec.missing_count,
+             "missing_marker_frames": rec.missing_marker_frames if rec.kind == "3d" else None,
+             "header": {"frames": h.frames, "user_comment": h.user_comment,
+                        "system_comment": h.system_comment, "description": h.description,
+                        "time": h.time, "date": h.date, "item_size": h.item_size},
+             "warnings": rec.warnings}
+    if args.json:
+        print(json.dumps(_jsonable(d), indent=1))
+    else:
+        for k, v in d.items():
+            if k not in ("labels", "analog_labels") or not v:
+                print(f"{k}: {v}")
+            else:
+                print(f"{k}: {', '.join(v[:8])}{' ...' if len(v) > 8 else ''} ({len(v)})")
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("convert", help="recordings -> one MCAP bag per trial + session.yaml")
+    c.add_argument("inputs", nargs="+", metavar="INPUT")
+    c.add_argument("-o", "--output", required=True, metavar="OUT")
+    c.add_argument("--sequences", default="thesis", choices=["thesis", "isb"],
+                   help="Euler sequences of /mocap/joint_angles (default: the thesis's)")
+    c.add_argument("--threshold-fraction", type=float, default=0.05,
+                   help="movement threshold as a fraction of peak hand speed (default 0.05)")
+    c.add_argument("--strict", action="store_true",
+                   help="reject files that disagree with their header instead of warning")
+    c.add_argument("-q", "--quiet", action="store_true")
+    c.set_defaults(func=_convert)
+    i = sub.add_parser("info", help="summary of a bag (or of the bags in a directory)")
+    i.add_argument("bag", metavar="BAG")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=_info)
+    s = sub.add_parser("synth", help="write a synthetic session with its ground truth")
+    s.add_argument("--seed", type=int, required=True)
+    s.add_argument("-o", "--output", required=True, metavar="DIR")
+    s.add_argument("--order", default="random", choices=["random", "thesis"],
+                   help="trial order: drawn from the seed, or Table 5.1's")
+    s.add_argument("--noise", type=float, default=0.4, help="marker noise SD (mm)")
+    s.add_argument("--sta-scale", type=float, default=1.0, help="soft-tissue artefact scale")
+    s.add_argument("--no-occlusion", action="store_true")
+    s.set_defaults(func=_synth)
+    r = sub.add_parser("read", help="what an NDI or C3D recording holds")
+    r.add_argument("file", metavar="FILE")
+    r.add_argument("--json", action="store_true")
+    r.add_argument("--strict", action="store_true")
+    r.set_defaults(func=_read)
+    return p
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, MocapFormatWarning):
+            print(f"{PROG}: warning: {message}", file=sys.stderr)
+        else:
+            print(warnings.formatwarning(message, category, filename, lineno, line),
+                  file=sys.stderr, end="")
+
+    old = warnings.showwarning
+    warnings.showwarning = show
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", MocapFormatWarning)
+            warnings.showwarning = show
+            return args.func(args)
+    except (MocapError, ValueError, OSError, KeyError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 2
+    finally:
+        warnings.showwarning = old
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""``arm-mocap convert``: recordings -> one MCAP bag per trial, ``session.yaml`` and
+``task_stats.npz`` in the output directory.
+
+Inputs: a session directory (the lab's scheme, see :mod:`arm_mocap.session`), files of a
+session (``c#004.tsk``: the session in its directory is processed, only those trials are
+written), or standalone NDI / C3D recordings (markers and analog only). At most one session
+per output directory.
+
+``session.yaml`` is written last (atomically), after every bag: its presence means the
+conversion finished. ``task_stats.npz`` (sessions): for task K and curve C in
+``planar_angles``, ``joint_angles``, ``emg_envelope``: ``taskK_C_mean``, ``taskK_C_sd``
+(normalised time x channels; 101 points, EMG 1000), ``taskK_C_labels``; ``taskK_trials``,
+``taskK_performance_times`` (s).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .bags import STAMP_OFFSET, clean_partials, write_trial_bag
+from .errors import MocapError
+from .io import parse_name
+from .session import process_recording, process_session, summary_dict
+
+
+def _classify(inputs):
+    """(session directory or None, its files to convert or None for all, standalone files)."""
+    session_dir, whole, files, standalone = None, False, [], []
+    for raw in inputs:
+        p = Path(raw)
+        if not p.exists():
+            raise MocapError("no such file or directory", source=str(p))
+        if p.is_dir():
+            if not any(parse_name(q) is not None for q in p.iterdir()):
+                # not a session: every NDI (.n3d) or C3D recording in it, standalone
+                found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower()
+                               in (".n3d", ".c3d"))
+                if not found:
+                    raise MocapError("neither a session (c#NNN.tsk, c#NNN.cal, ...) nor any "
+                                     ".n3d / .c3d recording", source=str(p))
+                standalone += found
+                continue
+            d = p
+            whole = True
+        elif parse_name(p) is not None and any(
+                (parse_name(q) is not None and parse_name(q).kind == "calibration")
+                for q in p.parent.iterdir()):
+            d = p.parent
+            files.append(p)
+        else:
+            standalone.append(p)
+            continue
+        if session_dir is not None and d.resolve() != session_dir.resolve():
+            raise MocapError(f"a second session ({d}); convert one session per output "
+                             "directory", source=str(session_dir))
+        session_dir = d
+    return session_dir, (None if whole else files), standalone
+
+
+def save_task_stats(path, stats):
+    arrays = {}
+    for k, s in stats.items():
+        arrays[f"task{k}_trials"] = np.array(s.trials)
+        arrays[f"task{k}_performance_times"] = np.array(s.performance_times)
+        for name, c in s.curves.items():
+            arrays[f"task{k}_{name}_mean"] = c["mean"]
+            arrays[f"task{k}_{name}_sd"] = c["sd"]
+            arrays[f"task{k}_{name}_labels"] = np.array(s.labels[name])
+    tmp = Path(str(path) + ".part.npz")
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAMP_OFFSET,
+            fraction=0.05, progress=None):
+    """Convert; returns (summary dict, [bag paths])."""
+    import yaml
+
+    if not inputs:
+        raise MocapError("no input given")
+    session_dir, only, standalone = _classify(inputs)
+    result = None
+    if session_dir is not None:
+        result = process_session(session_dir, sequences=sequences, strict=strict,
+                                 fraction=fraction)
+        if only is not None:
+            wanted = {(parse_name(p).kind, parse_name(p).number) for p in only}
+            result.trials = [t for t in result.trials if (t.kind, t.number) in wanted]
+    recordings = []
+    used = {t.name for t in result.trials} if result else set()
+    for p in standalone:
+        tr = process_recording(p, strict=strict)
+        base, i = tr.name, 2
+        while tr.name in used:
+            tr.name = f"{base}_{i}"
+            i += 1
+        used.add(tr.name)
+        recordings.append(tr)
+    summary = summary_dict(result, recordings, stamp_offset=stamp_offset, sequences=sequences)
+    text = yaml.safe_dump(summary, sort_keys=False, width=100)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    clean_partials(out)
+    bags = []
+    for tr in (result.trials if result else []) + recordings:
+        bags.append(write_trial_bag(out, tr, text, stamp_offset=stamp_offset))
+        if progress:
+            progress(tr, bags[-1])
+    if result is not None and result.task_stats:
+        save_task_stats(out / "task_stats.npz", result.task_stats)
+    tmp = out / ".session.yaml.part"
+    tmp.write_text(text)
+    os.replace(tmp, out / "session.yaml")
+    return summary, bags

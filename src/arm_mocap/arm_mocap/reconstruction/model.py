@@ -1,0 +1,251 @@
+"""The subject's kinematic model from a session (section 5.3.4) and the reconstruction of
+trials with it.
+
+:meth:`KinematicModel.build`: local segment frames from the calibration trial
+(eq. 5.1-5.4), the best rotation of every segment in every frame of every trial (eq. 5.5),
+the joint centres over all those frames (eq. 5.6-5.9), the segment lengths (Table 5.4) and,
+for the ISB option, the anatomical alignment of each segment in the calibration posture.
+
+:meth:`KinematicModel.reconstruct`: for one trial, segment rotations, joint-centre
+trajectories, relative rotations (eq. 5.11) and their angles, the best plane of motion and
+the planar angles (section 5.8.1), and the markers re-created from the rotations with their
+residuals (Figures 5.7-5.8).
+
+Marker arrays are (F, N, 3) in mm with marker number m at index m - 1 (Table 5.2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..protocol import CHAIN, JOINTS, SEGMENTS, SEGMENT_LENGTH_ENDS
+from . import angles as angles_mod
+from .frames import best_rotation, calibrate_segment, recreate_markers
+from .joint_centres import fit_joint_centre, joint_centre_positions
+from .planar import Plane, best_plane, planar_angles
+
+LAB_AXES = np.eye(3)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def _columns(markers, numbers, source="markers"):
+    X = np.asarray(markers, float)
+    if X.ndim != 3 or X.shape[2] != 3:
+        raise ValueError(f"{source}: marker array must be (frames, markers, 3), got {X.shape}")
+    top = max(numbers)
+    if X.shape[1] < top:
+        raise ValueError(f"{source}: {X.shape[1]} markers, but the segment definitions use "
+                         f"marker {top}")
+    return X[:, [m - 1 for m in numbers]]
+
+
+@dataclass
+class TrialKinematics:
+    """Everything reconstructed from one trial (angles in rad, lengths in mm)."""
+    motions: dict                 # segment -> SegmentMotion
+    joint_positions: dict         # joint -> (F, 3)
+    relative: dict                # segment -> (F, 3, 3) relative rotation R_i (eq. 5.11)
+    angles: np.ndarray            # (F, 15)
+    angle_names: list
+    plane: Plane
+    planar: np.ndarray            # (F, 2) q1, q2
+    planar_velocity: np.ndarray   # (F, 2) rad/s
+    recreated: dict               # segment -> (F, M, 3)
+    residual_rms: dict            # segment -> {marker: RMS |observed - recreated| (mm)}
+    defined_fraction: dict        # segment -> fraction of frames with a rotation
+    segment_markers: dict = None  # segment -> marker numbers (order of ``recreated``)
+
+    def marker_recreated(self, number, segment):
+        seg_markers = self.segment_markers[segment]
+        return self.recreated[segment][:, seg_markers.index(number)]
+
+
+@dataclass
+class KinematicModel:
+    segments: dict                    # name -> SegmentDefinition
+    joints: dict                      # name -> JointCentre
+    lengths: dict                     # segment -> mm (Table 5.4)
+    alignment: dict                   # segment -> 3x3, anatomical axes in local coordinates
+    calibration_check: dict = field(default_factory=dict)   # segment -> mm
+    rate: float = 80.0
+    hand_in_forearm: np.ndarray = None   # marker 1 in the forearm frame, calibration posture
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def build(cls, calibration, trials, segments=None, end_calibration=None, rate=80.0):
+        """From the calibration trial (F, N, 3) and all trials (list of (F, N, 3)) used for
+        the joint centres (the calibration trial is added to them)."""
+        segments = dict(segments or SEGMENTS)
+        for name in CHAIN:
+            if name not in segments:
+                raise ValueError(f"segment definitions lack {name!r} (chain: {CHAIN})")
+        defs = {}
+        for name in CHAIN:
+            nums = segments[name]
+            defs[name] = calibrate_segment(name, nums, _columns(calibration, nums,
+                                                                "calibration trial"))
+        check = {}
+        if end_calibration is not None:
+            for name in CHAIN:
+                nums = segments[name]
+                try:
+                    d = calibrate_segment(name, nums, _columns(end_calibration, nums,
+                                                               "end calibration"))
+                except ValueError:
+                    check[name] = float("nan")
+                    continue
+                # compare shapes independent of the frame: inter-marker distances
+                a, b = defs[name].local, d.local
+                da = np.linalg.norm(a[:, None] - a[None], axis=2)
+                db = np.linalg.norm(b[:, None] - b[None], axis=2)
+                check[name] = float(np.abs(da - db).max())
+        model = cls(segments=defs, joints={}, lengths={}, alignment={},
+                    calibration_check=check, rate=float(rate))
+        all_trials = [np.asarray(calibration, float)] + [np.asarray(t, float) for t in trials]
+        motions = [model.segment_motions(t) for t in all_trials]
+        for j in JOINTS:
+            model.joints[j.name] = fit_joint_centre(
+                j.name, j.proximal, j.distal, [m[j.proximal] for m in motions],
+                [m[j.distal] for m in motions])
+        model.lengths = model._segment_lengths()
+        model.alignment = model._anatomical_alignment(motions[0])
+        fm = motions[0]["forearm"]
+        cal = np.asarray(calibration, float)
+        if cal.shape[1] >= 1:
+            v = np.einsum("fij,fj->fi", fm.R, cal[:, 0] - fm.o)
+            with np.errstate(invalid="ignore"):
+                model.hand_in_forearm = np.nanmean(v, axis=0)
+        return model
+
+    def segment_motions(self, markers):
+        """Best rotation (eq. 5.5) of every segment in every frame: segment -> SegmentMotion."""
+        return {name: best_rotation(d.local, _columns(markers, d.markers))
+                for name, d in self.segments.items()}
+
+    def _segment_lengths(self):
+        J = self.joints
+        out = {}
+        for seg, (a, b) in SEGMENT_LENGTH_ENDS.items():
+            pts = []
+            for kind, what in (a, b):
+                if kind == "origin":
+                    pts.append(np.zeros(3))
+                elif kind == "marker":
+                    d = self.segments[seg]
+                    pts.append(d.local[d.markers.index(what)])
+                else:
+                    jc = J[what]
+                    pts.append(jc.c_proximal if jc.proximal == seg else jc.c_distal)
+            out[seg] = float(np.linalg.norm(pts[1] - pts[0]))
+        return out
+
+    def _anatomical_alignment(self, calib_motions):
+        """Constant C per segment so that R^T C is the anatomical frame (ISB option)."""
+        Gm = {s: angles_mod.mean_rotation(m.G) for s, m in calib_motions.items()}
+        jp = {}
+        for j in JOINTS:
+            pos = joint_centre_positions(self.joints[j.name], calib_motions[j.proximal],
+                                         calib_motions[j.distal])
+            jp[j.name] = np.nanmean(pos, axis=0)
+        hand = self.segments["hand"]
+        m = calib_motions["hand"]
+        tip = np.nanmean(m.o + np.einsum("fji,j->fi", m.R, hand.local[hand.markers.index(1)])
+                         if 1 in hand.markers else np.full((1, 3), np.nan), axis=0)
+        X, Y, Z = LAB_AXES
+        axes = {"sternum": np.eye(3)}
+        zc = _unit(jp["shoulder"] - jp["sternoclavicular"])
+        xc = _unit(np.cross(Y, zc))
+        axes["clavicle"] = np.column_stack([xc, np.cross(zc, xc), zc])
+        for seg, (prox, dist) in {"humerus": (jp["shoulder"], jp["elbow"]),
+                                  "forearm": (jp["elbow"], jp["wrist"]),
+                                  "hand": (jp["wrist"], tip)}.items():
+            y = _unit(prox - dist)
+            z = _unit(Z - np.dot(Z, y) * y)
+            axes[seg] = np.column_stack([np.cross(y, z), y, z])
+        return {s: Gm[s].T @ axes[s] for s in CHAIN if np.isfinite(axes[s]).all()}
+
+    # ------------------------------------------------------------------ trials
+    def joint_positions(self, motions):
+        return {j.name: joint_centre_positions(self.joints[j.name], motions[j.proximal],
+                                               motions[j.distal]) for j in JOINTS}
+
+    def reconstruct(self, markers, sequences="thesis", plane=None):
+        """:class:`TrialKinematics` of one trial (F, N, 3)."""
+        X = np.asarray(markers, float)
+        motions = self.segment_motions(X)
+        jp = self.joint_positions(motions)
+        seqs = angles_mod.sequences(sequences)
+        isb = sequences.lower() == "isb"
+        relative, cols, names = {}, [], []
+        prev = None
+        for seq in seqs:
+            seg = seq.segment
+            Rp = motions[prev].R if prev else None
+            relative[seg] = angles_mod.relative_rotations(Rp, motions[seg].R)
+            O = angles_mod.orientation(
+                seqs, Rp, motions[seg].R,
+                align_prox=self.alignment.get(prev) if (isb and prev) else None,
+                align_dist=self.alignment.get(seg) if isb else None)
+            cols.append(angles_mod.decompose(O, seq))
+            names += list(seq.names)
+            prev = seg
+        if plane is None:
+            plane = best_plane([motions["humerus"].G, motions["forearm"].G])
+        q = planar_angles(jp["shoulder"], jp["elbow"], jp["wrist"], plane)
+        qd = np.gradient(q, 1.0 / self.rate, axis=0) if len(q) > 1 else np.zeros_like(q)
+        recreated, resid, frac = {}, {}, {}
+        for name, d in self.segments.items():
+            rec = recreate_markers(d, motions[name])
+            recreated[name] = rec
+            obs = _columns(X, d.markers)
+            err = np.linalg.norm(obs - rec, axis=2)
+            with np.errstate(invalid="ignore"):
+                resid[name] = {int(m): (float(np.sqrt(np.nanmean(err[:, i] ** 2)))
+                                        if np.isfinite(err[:, i]).any() else float("nan"))
+                               for i, m in enumerate(d.markers)}
+            frac[name] = float(motions[name].defined.mean()) if len(X) else 0.0
+        tk = TrialKinematics(motions=motions, joint_positions=jp, relative=relative,
+                             angles=np.column_stack(cols), angle_names=names, plane=plane,
+                             planar=q, planar_velocity=qd, recreated=recreated,
+                             residual_rms=resid, defined_fraction=frac,
+                             segment_markers={n: list(d.markers)
+                                              for n, d in self.segments.items()})
+        return tk
+
+    def hand_marker(self, markers, kin, number=1):
+        """Marker ``number``'s (the hand's, marker 1) path with its gaps filled.
+
+        Where the marker is hidden, its position follows the forearm (the hand held at the
+        wrist angle of the gap's edges): the difference between the observed marker and its
+        position carried rigidly by the forearm frame (calibration posture) is interpolated
+        linearly across the gap and added to the forearm-carried position. Where the forearm
+        is undefined as well, the path is interpolated linearly.
+        """
+        from ..trials import fill_gaps
+        X = np.asarray(markers, float)[:, number - 1].copy()
+        if number != 1 or self.hand_in_forearm is None or "forearm" not in kin.motions:
+            return fill_gaps(X)
+        fm = kin.motions["forearm"]
+        carried = fm.o + np.einsum("fji,j->fi", fm.R, self.hand_in_forearm)
+        diff = fill_gaps(X - carried)
+        filled = np.where(np.isfinite(X), X, carried + diff)
+        return fill_gaps(filled)
+
+    # ------------------------------------------------------------------ summary
+    def to_dict(self, unit=1.0):
+        """Summary (lengths in mm times ``unit``; 1e-3 gives metres)."""
+        return {
+            "segments": {n: {"markers": [int(m) for m in d.markers],
+                             "calibration_frames": int(d.frames_used),
+                             "local": {f"M{int(m)}": [float(x) * unit for x in d.local[i]]
+                                       for i, m in enumerate(d.markers)}}
+                         for n, d in self.segments.items()},
+            "joint_centres": {n: jc.to_dict(unit) for n, jc in self.joints.items()},
+            "segment_lengths": {n: float(v) * unit for n, v in self.lengths.items()},
+            "calibration_check_max_distance_change": {n: float(v) * unit
+                                                      for n, v in self.calibration_check.items()},
+        }

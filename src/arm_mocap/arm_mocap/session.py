@@ -1,0 +1,432 @@
+"""Processing of recordings: a whole session directory in the lab's scheme, or single files.
+
+A *session directory* holds NDI files named ``c#NNN.tsk`` / ``o#NNN.tsk`` (task trials),
+``c#NNN.cal`` / ``o#NNN.cal`` (calibration), ``c#NNN.end`` / ``o#NNN.end`` (end calibration)
+and ``o#NNN.0mg`` (background EMG), optionally ``trial_list.yaml`` (``trials: {number:
+task}``, as Table 5.1). :func:`process_session` builds the subject's kinematic model from the
+calibration and all trials (joint centres over every frame, section 5.3.4) and reconstructs
+each trial: segment rotations, joint centres, relative-rotation angles, planar angles
+(section 5.8.1), movement start and end and EMG envelopes; then per task the mean and SD
+curves and the mean performance time (sections 5.6.2-5.6.3).
+
+Which task a trial performed comes from ``trial_list.yaml`` when present, else from the 3D
+file's header (description or user comment "task N"); otherwise it is unknown (null).
+
+Any other file (an ``.n3d`` or ``.c3d`` recording) is a *standalone recording*: markers and
+analog channels are carried over as they are, EMG-labelled analog channels get envelopes;
+there is no segment reconstruction (its markers are not those of Table 5.2).
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import emg as emg_mod
+from .errors import MocapError, MocapFormatError
+from .io import parse_name, read_c3d, read_ndi, sniff
+from .protocol import (EMG_CHANNELS, JOINTS, MARKER_LABELS, N_MARKERS, SEGMENTS, TASKS,
+                       marker_label)
+from .reconstruction import KinematicModel
+from .reconstruction.angles import angle_names
+from .trials import Movement, detect_movement, task_statistics
+
+_TASK_IN_TEXT = re.compile(r"\btask\s*#?\s*(\d+)\b|\bT\s*(\d)\b", re.I)
+
+
+@dataclass
+class TrialResult:
+    """One converted trial (lengths mm, angles rad, EMG in the file's units)."""
+    name: str
+    kind: str                       # task / calibration / end_calibration / recording
+    source: str                     # marker (or C3D) file
+    rate: float
+    markers: np.ndarray             # (F, N, 3) mm
+    labels: list
+    number: int = None
+    task: int = None
+    emg_source: str = None
+    emg_raw: np.ndarray = None      # (F * per_frame, C)
+    emg_envelope: np.ndarray = None # (F * per_frame, C') envelope channels
+    emg_labels: list = None
+    envelope_labels: list = None
+    envelope_index: list = None     # indices of the enveloped channels in emg_raw
+    emg_rate: float = None
+    per_frame: int = None
+    kin: object = None              # TrialKinematics
+    movement: Movement = None
+    recorded: str = ""
+    warnings: list = field(default_factory=list)
+
+    @property
+    def n_frames(self):
+        return int(self.markers.shape[0])
+
+    @property
+    def duration(self):
+        return self.n_frames / self.rate
+
+
+@dataclass
+class SessionResult:
+    source: str
+    trials: list
+    model: KinematicModel = None
+    sequences: str = "thesis"
+    task_stats: dict = field(default_factory=dict)
+    emg_offset: np.ndarray = None
+    emg_offset_source: str = None
+    calibration: str = None
+    end_calibration: str = None
+    warnings: list = field(default_factory=list)
+
+    def trial(self, name):
+        for t in self.trials:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _task_from_header(rec):
+    for text in (rec.header.description, rec.header.user_comment):
+        m = _TASK_IN_TEXT.search(text or "")
+        if m:
+            n = int(m.group(1) or m.group(2))
+            if n in TASKS:
+                return n
+    return None
+
+
+def _read_trial_list(directory):
+    p = Path(directory) / "trial_list.yaml"
+    if not p.is_file():
+        return None
+    import yaml
+    try:
+        data = yaml.safe_load(p.read_text())
+        trials = data["trials"] if isinstance(data, dict) and "trials" in data else data
+        out = {int(k): int(v) for k, v in dict(trials).items()}
+    except Exception as exc:  # noqa: BLE001
+        raise MocapError(f"cannot read the trial list ({exc})", source=str(p),
+                         field="trials") from None
+    for k, v in out.items():
+        if v not in TASKS:
+            raise MocapError(f"trial {k} has task {v}; tasks are 1..9", source=str(p),
+                             field="trials")
+    return out
+
+
+def _bag_name(kind, number, task):
+    if kind == "task":
+        return f"trial_{number:03d}" + (f"_task{task}" if task else "")
+    return f"{kind}_{number:03d}"
+
+
+def _fit_length(x, n, src, warns):
+    """EMG of a trial cut or NaN-padded to ``n`` samples, with a warning when it is not."""
+    if x.shape[0] == n:
+        return x
+    from .errors import format_warning
+    if x.shape[0] > n:
+        format_warning(f"{x.shape[0]} samples, {n} expected from the marker frames; the "
+                       f"last {x.shape[0] - n} dropped", source=src, field="frames", sink=warns)
+        return x[:n]
+    format_warning(f"{x.shape[0]} samples, {n} expected from the marker frames; the missing "
+                   "ones are NaN", source=src, field="frames", sink=warns)
+    out = np.full((n, x.shape[1]), np.nan)
+    out[:x.shape[0]] = x
+    return out
+
+
+def _envelope_nan_safe(raw, rate, offset):
+    """Envelope of the finite part (a NaN-padded tail stays NaN)."""
+    good = np.isfinite(raw).all(axis=1)
+    env = np.full(raw.shape, np.nan)
+    if good.sum() > 12:
+        last = int(np.flatnonzero(good)[-1]) + 1
+        env[:last] = emg_mod.envelope(np.nan_to_num(raw[:last]), rate, offset)
+    return env
+
+
+def discover(directory):
+    """{(kind, number): {"markers": path, "analog": path}} and background files."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise MocapError("not a directory", source=str(d))
+    groups, background = {}, []
+    for p in sorted(d.iterdir()):
+        name = parse_name(p)
+        if name is None or not p.is_file():
+            continue
+        if name.kind == "background":
+            if name.signal == "analog":
+                background.append(p)
+            continue
+        groups.setdefault((name.kind, name.number), {})[name.signal] = p
+    return groups, background
+
+
+# ----------------------------------------------------------------------------- session
+def process_session(directory, sequences="thesis", fraction=0.05, threshold=None,
+                    segments=None, strict=False):
+    """A :class:`SessionResult` for a session directory (see the module docstring)."""
+    d = Path(directory)
+    groups, background = discover(d)
+    if not groups:
+        raise MocapError("no recordings named in the lab's scheme (c#NNN.tsk, c#NNN.cal, ...)",
+                         source=str(d))
+    cal_keys = sorted(k for k in groups if k[0] == "calibration" and "markers" in groups[k])
+    if not cal_keys:
+        raise MocapError("no calibration trial (c#NNN.cal): the segment frames need one "
+                         "(section 5.3.4)", source=str(d))
+    angle_names(sequences)      # validates the name
+    trial_list = _read_trial_list(d)
+    warnings = []
+    # background EMG: the offset of every channel
+    offset, offset_src = None, None
+    if background:
+        recs = [read_ndi(p, strict=strict, expect="analog") for p in background]
+        for r in recs:
+            warnings += r.warnings
+        offset = np.mean([emg_mod.background_offset(r.analog) for r in recs], axis=0)
+        offset_src = ", ".join(p.name for p in background)
+
+    def order(k):
+        return ({"calibration": 0, "task": 1, "end_calibration": 2}[k[0]], k[1])
+
+    trials = []
+    rate = None
+    for key in sorted(groups, key=order):
+        kind, number = key
+        files = groups[key]
+        if "markers" not in files:
+            warnings.append(f"{files['analog']}: no marker file c#{number:03d} beside it; skipped")
+            continue
+        rec = read_ndi(files["markers"], strict=strict, expect="3d")
+        if rec.n_items < N_MARKERS:
+            raise MocapFormatError(f"is {rec.n_items}; a session's 3D files hold the "
+                                   f"{N_MARKERS} markers of Table 5.2", source=rec.path,
+                                   field="items")
+        if rate is None:
+            rate = rec.rate
+        elif abs(rec.rate - rate) > 1e-6:
+            raise MocapFormatError(f"is {rec.rate} Hz; the session's other trials are at {rate} "
+                                   "Hz", source=rec.path, field="frequency")
+        task = None
+        if kind == "task":
+            task = trial_list.get(number) if trial_list else None
+            if task is None:
+                task = _task_from_header(rec)
+        tr = TrialResult(name=_bag_name(kind, number, task), kind=kind, source=rec.path,
+                         rate=rec.rate, markers=rec.markers, labels=list(MARKER_LABELS) + [
+                             marker_label(i) for i in range(N_MARKERS + 1, rec.n_items + 1)],
+                         number=number, task=task,
+                         recorded=f"{rec.header.date} {rec.header.time}".strip(),
+                         warnings=list(rec.warnings))
+        if "analog" in files:
+            arec = read_ndi(files["analog"], strict=strict, expect="analog")
+            tr.warnings += arec.warnings
+            per = emg_mod.samples_per_frame(arec.rate, rec.rate)
+            raw = _fit_length(arec.analog, tr.n_frames * per, arec.path, tr.warnings)
+            nch = raw.shape[1]
+            labels = (list(EMG_CHANNELS) if nch == len(EMG_CHANNELS)
+                      else [f"channel{i + 1}" for i in range(nch)])
+            off = offset if offset is not None and len(offset) == nch else None
+            if offset is not None and off is None:
+                tr.warnings.append(f"{arec.path}: {nch} channels but the background EMG has "
+                                   f"{len(offset)}; the trial's own mean is removed")
+            tr.emg_source, tr.emg_raw, tr.emg_rate, tr.per_frame = arec.path, raw, arec.rate, per
+            tr.emg_labels = labels
+            tr.envelope_index = list(range(nch))
+            tr.envelope_labels = labels
+            tr.emg_envelope = _envelope_nan_safe(raw, arec.rate, off)
+        trials.append(tr)
+
+    cal = next(t for t in trials if t.kind == "calibration")
+    end = next((t for t in trials if t.kind == "end_calibration"), None)
+    motion_trials = [t.markers for t in trials if t.kind != "calibration"]
+    try:
+        model = KinematicModel.build(cal.markers, motion_trials, segments=segments or SEGMENTS,
+                                     end_calibration=end.markers if end is not None else None,
+                                     rate=rate)
+    except ValueError as exc:
+        raise MocapError(str(exc), source=cal.source) from None
+    for tr in trials:
+        tr.kin = model.reconstruct(tr.markers, sequences=sequences)
+        if tr.kind == "task":
+            try:
+                path = model.hand_marker(tr.markers, tr.kin, 1)
+                tr.movement = detect_movement(path, tr.rate, fraction=fraction,
+                                              threshold=threshold)
+            except ValueError as exc:
+                tr.warnings.append(f"{tr.source}: no movement detected ({exc})")
+            if tr.movement is None:
+                tr.warnings.append(f"{tr.source}: the hand marker never moves faster than the "
+                                   "threshold; no start/end")
+    result = SessionResult(source=str(d.resolve()), trials=trials, model=model,
+                           sequences=sequences, emg_offset=offset, emg_offset_source=offset_src,
+                           calibration=cal.name, end_calibration=end.name if end else None,
+                           warnings=warnings)
+    result.task_stats = session_task_statistics(result)
+    return result
+
+
+def session_task_statistics(result):
+    """Per task (section 5.6.2-5.6.3): mean and SD of the clipped, time-normalised planar
+    angles, joint angles (101 points) and EMG envelopes (1000 points), performance times."""
+    by_task = {}
+    for tr in result.trials:
+        if tr.kind == "task" and tr.task and tr.movement is not None and tr.movement.complete:
+            by_task.setdefault(tr.task, []).append(tr)
+    out = {}
+    for task, trs in sorted(by_task.items()):
+        items = []
+        for tr in trs:
+            curves = {"planar_angles": (tr.kin.planar, 1, ["q1", "q2"]),
+                      "joint_angles": (tr.kin.angles, 1, tr.kin.angle_names)}
+            if tr.emg_envelope is not None:
+                curves["emg_envelope"] = (tr.emg_envelope, tr.per_frame, tr.envelope_labels)
+            items.append({"name": tr.name, "movement": tr.movement, "curves": curves})
+        out[task] = task_statistics(task, items, samples={"emg_envelope": 1000})
+    return out
+
+
+# ----------------------------------------------------------------------------- single files
+def _sanitize(name):
+    return re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_") or "recording"
+
+
+def process_recording(path, strict=False, name=None):
+    """A standalone recording (NDI 3D or C3D) as a :class:`TrialResult`, no reconstruction."""
+    p = Path(path)
+    kind = sniff(p)
+    warns = []
+    if kind == "c3d":
+        rec = read_c3d(p, strict=strict)
+        tr = TrialResult(name=name or _sanitize(f"{p.stem}_{p.suffix.lstrip('.')}"),
+                         kind="recording", source=rec.path, rate=rec.rate, markers=rec.markers,
+                         labels=[lab.replace(",", "_") for lab in rec.labels],
+                         warnings=list(rec.warnings))
+        per = rec.analog_per_frame
+        if rec.analog.shape[1] and per:
+            raw = _fit_length(rec.analog, tr.n_frames * per, rec.path, tr.warnings)
+            idx = rec.emg_channels()
+            tr.emg_source, tr.emg_raw = rec.path, raw
+            tr.emg_rate, tr.per_frame = rec.analog_rate, per
+            tr.emg_labels = [lab.replace(",", "_") for lab in rec.analog_labels]
+            tr.envelope_index = idx
+            tr.envelope_labels = [tr.emg_labels[i] for i in idx]
+            tr.emg_envelope = (_envelope_nan_safe(raw[:, idx], rec.analog_rate, None)
+                               if idx else None)
+        elif rec.analog.shape[1]:
+            tr.warnings.append(f"{rec.path}: analog rate {rec.analog_rate} Hz is not a whole "
+                               f"multiple of the point rate {rec.rate} Hz; analog not converted")
+        return tr
+    nm = parse_name(p)
+    rec = read_ndi(p, strict=strict)
+    if rec.kind != "3d":
+        raise MocapFormatError("an analog (ODAU) file alone has no marker frames to align with; "
+                               "convert its c# marker file (or the session directory)",
+                               source=rec.path, field="subitems")
+    warns += rec.warnings
+    stem = nm.trial_id if nm else _sanitize(f"{p.stem}_{p.suffix.lstrip('.')}")
+    return TrialResult(name=name or stem, kind="recording", source=rec.path, rate=rec.rate,
+                       markers=rec.markers,
+                       labels=[marker_label(i + 1) for i in range(rec.n_items)],
+                       recorded=f"{rec.header.date} {rec.header.time}".strip(), warnings=warns)
+
+
+# ----------------------------------------------------------------------------- summary
+def _m(v):
+    return [float(x) * 1e-3 for x in v]
+
+
+def trial_summary(tr, stamp_offset):
+    d = {"name": tr.name, "bag": tr.name, "kind": tr.kind, "number": tr.number,
+         "task": tr.task, "task_name": TASKS[tr.task].name if tr.task else None,
+         "marker_file": Path(tr.source).name, "emg_file": Path(tr.emg_source).name
+         if tr.emg_source else None, "recorded": tr.recorded or None,
+         "frames": tr.n_frames, "rate": float(tr.rate), "duration": float(tr.duration),
+         "first_stamp": float(stamp_offset),
+         "last_stamp": float(stamp_offset + (tr.n_frames - 1) / tr.rate)}
+    if tr.movement is not None:
+        mv = tr.movement.to_dict()
+        d["movement"] = {"start_frame": mv["start_frame"], "end_frame": mv["end_frame"],
+                         "start_time": mv["start_time"], "end_time": mv["end_time"],
+                         "start_stamp": float(stamp_offset + mv["start_time"]),
+                         "end_stamp": float(stamp_offset + mv["end_time"]),
+                         "performance_time": mv["performance_time"],
+                         "threshold": mv["threshold_mm_s"] * 1e-3,
+                         "complete": mv["complete"]}
+    elif tr.kind == "task":
+        d["movement"] = None
+    if tr.kin is not None:
+        d["plane"] = {k: (v if not isinstance(v, list) else [float(x) for x in v])
+                      for k, v in tr.kin.plane.to_dict().items()}
+        d["segments_defined"] = {k: round(v, 4) for k, v in tr.kin.defined_fraction.items()}
+        d["marker_residual_rms"] = {
+            seg: {marker_label(m): (None if not np.isfinite(v) else round(v * 1e-3, 6))
+                  for m, v in r.items()} for seg, r in tr.kin.residual_rms.items()}
+    d["warnings"] = list(tr.warnings)
+    return d
+
+
+def summary_dict(result=None, recordings=(), stamp_offset=1.0, sequences="thesis"):
+    """The session summary (``session.yaml`` and the ``/mocap/session`` message), metres."""
+    from . import __version__
+    trials = list(result.trials) if result is not None else []
+    trials += list(recordings)
+    first = trials[0] if trials else None
+    out = {
+        "format": "arm_mocap.session/1",
+        "created_by": f"arm_mocap {__version__}",
+        "source": result.source if result is not None else None,
+        "units": {"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
+        "stamp_offset": float(stamp_offset),
+        "stamp_rule": "header stamp and bag time of marker frame k = stamp_offset + k / rate "
+                      "(s since the trial's first frame plus the offset); /mocap/session is "
+                      "at stamp_offset - 0.001",
+        "marker_rate": float(first.rate) if first else None,
+        "topics": {
+            "/mocap/session": "std_msgs/msg/String",
+            "/mocap/markers": "std_msgs/msg/Float64MultiArray",
+            "/mocap/planar_angles": "sensor_msgs/msg/JointState",
+            "/mocap/joint_angles": "sensor_msgs/msg/JointState",
+            "/mocap/emg/raw": "std_msgs/msg/Float64MultiArray",
+            "/mocap/emg/envelope": "std_msgs/msg/Float64MultiArray",
+        },
+    }
+    if result is not None and result.model is not None:
+        m = result.model
+        em = next((t for t in result.trials if t.emg_rate), None)
+        out.update({
+            "emg_rate": float(em.emg_rate) if em else None,
+            "emg_per_frame": int(em.per_frame) if em else None,
+            "emg_channels": list(em.emg_labels) if em else None,
+            "emg_offset": ({"source": result.emg_offset_source,
+                            "values": [float(x) for x in result.emg_offset]}
+                           if result.emg_offset is not None else
+                           {"source": "each trial's own mean", "values": None}),
+            "markers": list(MARKER_LABELS),
+            "angle_sequences": result.sequences,
+            "joint_angle_names": angle_names(result.sequences),
+            "planar_names": ["q1", "q2"],
+            "segments": {n: [int(x) for x in d.markers] for n, d in m.segments.items()},
+            "joint_centres": {n: jc.to_dict(1e-3) for n, jc in m.joints.items()},
+            "joint_order": [j.name for j in JOINTS],
+            "segment_lengths": {n: float(v) * 1e-3 for n, v in m.lengths.items()},
+            "calibration": {"trial": result.calibration, "end_trial": result.end_calibration,
+                            "max_distance_change": {n: float(v) * 1e-3 for n, v in
+                                                    m.calibration_check.items()}},
+            "tasks": {int(k): {"name": TASKS[k].name,
+                               "trials": list(s.trials),
+                               "mean_performance_time": s.mean_performance_time,
+                               "sd_performance_time": s.sd_performance_time}
+                      for k, s in result.task_stats.items()},
+        })
+    out["trials"] = [trial_summary(t, stamp_offset) for t in trials]
+    out["warnings"] = list(result.warnings) if result is not None else []
+    return out

@@ -1,0 +1,261 @@
+"""A complete synthetic session in the thesis's protocol (section 5.2.5) and formats.
+
+``generate_session(seed)``: one subject; a calibration trial (arm relaxed alongside, all
+markers in view), a background EMG recording, the 9 tasks x 5 trials in a randomised order
+(Table 5.1; ``order="thesis"`` uses the printed one), an end-calibration trial. Markers at
+80 Hz with soft-tissue artefact (worst on the humerus), noise and occlusions; 8 EMG channels
+at 2400 Hz. ``write_session(session, dir)`` writes the NDI files in the lab's naming scheme
+(``c#001.cal``, ``o#001.cal``, ``o#001.0mg``, ``c#001.tsk`` ... ``c#045.tsk``, ``o#...``,
+``c#001.end``, ``o#001.end``), ``trial_list.yaml`` (trial number -> task, as Table 5.1) and
+the ground truth beside them: ``truth.json`` (everything, with per-frame arrays) and
+``truth.yaml`` (the same without the arrays).
+
+Every random draw comes from ``numpy.random.SeedSequence(seed)``: the same seed gives the
+same session, byte for byte.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..io.naming import trial_filename
+from ..io.ndi import write_ndi
+from ..protocol import (EMG_CHANNELS, EMG_PER_FRAME, MARKER_RATE, TABLE_5_1, TASKS,
+                        TRIALS_PER_TASK, task_of)
+from ..reconstruction.planar import Plane, plane_axes, planar_angles
+from ..trials import detect_movement
+from . import emg as emg_mod
+from .kinematics import forward, observe
+from .motion import shoulder_rotation, static_motion, task_motion
+from .subject import make_subject
+
+SESSION_START = _dt.datetime(1998, 11, 7, 9, 30, 0)    # section 5.5
+
+
+@dataclass
+class SynthTrial:
+    number: int
+    kind: str                      # task / calibration / end_calibration
+    task: int = None
+    repetition: int = None
+    motion: object = None
+    pose: object = None
+    observed: np.ndarray = None    # (F, 18, 3) mm, NaN hidden
+    activation: np.ndarray = None  # (F, 8)
+    emg: np.ndarray = None         # (F * 30, 8) V
+    movement: object = None        # trials.Movement of the noise-free hand marker
+    plane_normal: np.ndarray = None
+    planar: np.ndarray = None      # (F, 2) true q1, q2 (planar tasks)
+    start_time: _dt.datetime = None
+
+    @property
+    def ext(self):
+        return {"task": "tsk", "calibration": "cal", "end_calibration": "end"}[self.kind]
+
+    @property
+    def marker_file(self):
+        return trial_filename("c", self.number, self.ext)
+
+    @property
+    def emg_file(self):
+        return trial_filename("o", self.number, self.ext)
+
+    @property
+    def name(self):
+        stem = {"task": "trial", "calibration": "calibration",
+                "end_calibration": "end_calibration"}[self.kind]
+        return f"{stem}_{self.number:03d}"
+
+    @property
+    def n_frames(self):
+        return int(self.observed.shape[0])
+
+
+@dataclass
+class SynthSession:
+    seed: int
+    subject: object
+    amplifier: object
+    trials: list
+    background: np.ndarray          # (N, 8) V
+    order: list                     # task of each task trial 1..45
+    rate: float = MARKER_RATE
+    options: dict = field(default_factory=dict)
+
+    def trial(self, name):
+        for t in self.trials:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+    @property
+    def task_trials(self):
+        return [t for t in self.trials if t.kind == "task"]
+
+
+def _planar_truth(trial, subject):
+    """True plane normal and q1, q2 of a planar task trial, from the generator's parameters:
+    the shoulder turns about one axis (fixed in the clavicle, which is held), the plane
+    normal, and the elbow's flexion axis is parallel to it."""
+    m = trial.motion
+    p0, p1 = m.params["start"], m.params["end"]
+    R0 = shoulder_rotation(p0["phi"], p0["alpha"], p0["psi"], p0["yaw"])
+    R1 = shoulder_rotation(p1["phi"], p1["alpha"], p1["psi"], p1["yaw"])
+    v = (R0.inv() * R1).as_rotvec()
+    axis_clav = R0.apply(v / np.linalg.norm(v))
+    Gc = trial.pose.G["clavicle"]
+    normal = Gc[0] @ axis_clav
+    n, x, y = plane_axes(normal)
+    plane = Plane(n, x, y, residual=0.0)
+    J = trial.pose.joints
+    return n, planar_angles(J["shoulder"], J["elbow"], J["wrist"], plane)
+
+
+def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, tasks=None,
+                     noise_mm=0.4, occlusion=True, sta_scale=1.0, variability=1.0,
+                     rate=MARKER_RATE):
+    """A :class:`SynthSession` (see the module docstring)."""
+    seed = int(seed)
+    ss = np.random.SeedSequence(seed)
+    s_subject, s_amp, s_order, s_trials = ss.spawn(4)
+    subject = make_subject(np.random.default_rng(s_subject))
+    amp = emg_mod.make_amplifier(np.random.default_rng(s_amp))
+    tasks = list(tasks) if tasks is not None else sorted(TASKS)
+    for t in tasks:
+        task_of(t)
+    if order == "thesis":
+        if sorted(tasks) != sorted(TASKS) or trials_per_task != TRIALS_PER_TASK:
+            raise ValueError("order='thesis' (Table 5.1) needs all 9 tasks x 5 trials")
+        seq = list(TABLE_5_1)
+    elif order == "random":
+        # section 5.2.5: a list of tasks x trials, drawn at random without replacement
+        seq = [t for t in tasks for _ in range(trials_per_task)]
+        seq = [seq[i] for i in np.random.default_rng(s_order).permutation(len(seq))]
+    else:
+        raise ValueError(f"order must be 'random' or 'thesis', got {order!r}")
+    n_trials = len(seq) + 3
+    trial_seeds = s_trials.spawn(n_trials)
+    trials = []
+    clock = SESSION_START
+    reps = {}
+
+    def finish(trial, rng, load):
+        pose = forward(subject, trial.motion)
+        trial.pose = pose
+        trial.observed = observe(pose, rng, noise_mm=noise_mm,
+                                 occlusion=occlusion and trial.kind == "task",
+                                 sta_scale=sta_scale)
+        trial.activation = emg_mod.activations(pose, subject, rate, load_kg=load)
+        trial.emg = emg_mod.raw_emg(trial.activation, amp, rng, rate)
+        trial.movement = (detect_movement(pose.markers[:, 0], rate) if trial.kind == "task"
+                          else None)
+        trial.start_time = clock
+        trials.append(trial)
+
+    rng = np.random.default_rng(trial_seeds[0])
+    finish(SynthTrial(1, "calibration", motion=static_motion(rng, rate)), rng, 0.0)
+    rng_bg = np.random.default_rng(trial_seeds[1])
+    background = emg_mod.background_emg(amp, rng_bg, rate, int(2.0 * rate))
+    for i, task in enumerate(seq):
+        clock = clock + _dt.timedelta(minutes=5)
+        rng = np.random.default_rng(trial_seeds[2 + i])
+        reps[task] = reps.get(task, 0) + 1
+        tr = SynthTrial(i + 1, "task", task=int(task), repetition=reps[task],
+                        motion=task_motion(task, rng, rate, variability))
+        finish(tr, rng, TASKS[task].load_kg)
+        if tr.motion.planar:
+            tr.plane_normal, tr.planar = _planar_truth(tr, subject)
+    clock = clock + _dt.timedelta(minutes=5)
+    rng = np.random.default_rng(trial_seeds[-1])
+    finish(SynthTrial(1, "end_calibration", motion=static_motion(rng, rate)), rng, 0.0)
+    return SynthSession(seed=seed, subject=subject, amplifier=amp, trials=trials,
+                        background=background, order=seq, rate=float(rate),
+                        options={"order": order, "trials_per_task": trials_per_task,
+                                 "tasks": tasks, "noise_mm": noise_mm, "occlusion": occlusion,
+                                 "sta_scale": sta_scale, "variability": variability})
+
+
+# ----------------------------------------------------------------------------- writing
+def _header_fields(session, trial_time, description):
+    return dict(user_comment=f"arm_mocap synthetic subject, seed {session.seed}"[:60],
+                description=description[:30], time=trial_time.strftime("%H:%M:%S"),
+                date=trial_time.strftime("%d/%m/%y"))
+
+
+def _r(a, nd):
+    a = np.round(np.asarray(a, float), nd)
+    return [[None if not np.isfinite(v) else float(v) for v in row] for row in a] \
+        if a.ndim == 2 else [None if not np.isfinite(v) else float(v) for v in a]
+
+
+def truth_dict(session, arrays=True):
+    """The ground truth of a session as plain data (``arrays=False``: no per-frame arrays)."""
+    trials = []
+    for t in session.trials:
+        d = {"name": t.name, "kind": t.kind, "number": t.number, "marker_file": t.marker_file,
+             "emg_file": t.emg_file, "frames": t.n_frames,
+             "start_time": t.start_time.isoformat()}
+        if t.kind == "task":
+            d.update(task=t.task, task_name=TASKS[t.task].name, repetition=t.repetition,
+                     onset_s=float(t.motion.onset), offset_s=float(t.motion.offset),
+                     movement=t.movement.to_dict() if t.movement else None)
+        if t.planar is not None:
+            d["plane_normal"] = [float(x) for x in t.plane_normal]
+        if arrays:
+            d["joint_centres_mm"] = {j: _r(p, 2) for j, p in t.pose.joints.items()}
+            if t.planar is not None:
+                d["planar_rad"] = {"q1": _r(t.planar[:, 0], 6), "q2": _r(t.planar[:, 1], 6)}
+            d["activation"] = {"channels": list(EMG_CHANNELS), "values": _r(t.activation, 4)}
+        trials.append(d)
+    return {
+        "format": "arm_mocap.synth.truth/1",
+        "seed": session.seed,
+        "options": session.options,
+        "marker_rate": session.rate,
+        "emg_rate": session.rate * EMG_PER_FRAME,
+        "emg_channels": list(EMG_CHANNELS),
+        "subject": session.subject.to_dict(),
+        "amplifier": session.amplifier.to_dict(),
+        "order": [int(x) for x in session.order],
+        "trials": trials,
+        "notes": ("Lengths in mm, angles in rad. Joint centres: laboratory frame (X anterior, "
+                  "Y up, Z right). planar_rad: q1, q2 as in bio_arm, for the planar tasks "
+                  "(1, 2, 7), in the plane of the true normal. movement: the detector of "
+                  "arm_mocap.trials on the noise-free hand marker 1 (frames)."),
+    }
+
+
+def write_session(session, directory):
+    """Write the session's NDI files, trial_list.yaml, truth.json and truth.yaml."""
+    import yaml
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    rate = session.rate
+    emg_rate = rate * EMG_PER_FRAME
+    written = []
+    for t in session.trials:
+        desc = (f"task {t.task} trial {t.repetition}" if t.kind == "task"
+                else t.kind.replace("_", " "))
+        hf = _header_fields(session, t.start_time, desc)
+        written.append(write_ndi(d / t.marker_file, t.observed, rate, kind="3d", **hf))
+        written.append(write_ndi(d / t.emg_file, t.emg, emg_rate, kind="analog", **hf))
+    cal = session.trials[0]
+    bg_time = cal.start_time + _dt.timedelta(minutes=1)
+    written.append(write_ndi(d / trial_filename("o", 1, "0mg"), session.background, emg_rate,
+                             kind="analog",
+                             **_header_fields(session, bg_time, "background EMG")))
+    trial_list = {
+        "description": "trial number -> task (section 5.2.4), the collection order (Table 5.1)",
+        "source": f"arm_mocap synthetic session, seed {session.seed}",
+        "trials": {int(t.number): int(t.task) for t in session.task_trials},
+    }
+    (d / "trial_list.yaml").write_text(yaml.safe_dump(trial_list, sort_keys=False))
+    (d / "truth.json").write_text(json.dumps(truth_dict(session, arrays=True)))
+    (d / "truth.yaml").write_text(yaml.safe_dump(truth_dict(session, arrays=False),
+                                                 sort_keys=False))
+    return written
