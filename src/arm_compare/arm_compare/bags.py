@@ -1,0 +1,697 @@
+"""Bag readers for predicted and observed motion, and the writer of the comparison bag.
+
+Read (rosbag2 MCAP directories, with ``rosbags``; no ROS needed):
+
+* a *predicted* bag (``arm_optimizer.recording.write_result_bag``): ``/optimizer/trajectory``
+  sensor_msgs/JointState per sample (q1, q2 in rad; header stamps = start + t),
+  ``/optimizer/controls`` Float64MultiArray per sample (1 x m, ``dim[1].label =
+  "control:u1,..."``), ``/optimizer/feedback`` Float64MultiArray per generation (1 x 8,
+  ``"field:generation,best_cost,..."``), ``/optimizer/result`` String (YAML summary);
+* an *observed* trial bag (arm_mocap, one bag per trial): ``/mocap/planar_angles``
+  JointState (q1, q2 in the model's convention, section 5.8.1), ``/mocap/emg/envelope``
+  Float64MultiArray per marker frame (``("sample", 30) x ("channel:a,b,...", C)``, section
+  5.4.3), ``/mocap/session`` String (YAML session summary: this trial's task and movement
+  start/end, section 5.6.2).
+
+Only the kinematic topic of each kind is required; the others are used when present (EMG,
+controls and feedback are compared or drawn only if there). Errors name the bag and the
+missing topic, and list the topics the bag has.
+
+Written: the comparison bag (:func:`write_comparison_bag`) with both arms as
+visualization_msgs/MarkerArray and /tf, for Foxglove Studio (see README).
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import CompareError
+from .tasks import parse_task, problem_task, task_name
+
+PRED_TRAJECTORY = "/optimizer/trajectory"
+PRED_CONTROLS = "/optimizer/controls"
+PRED_FEEDBACK = "/optimizer/feedback"
+PRED_RESULT = "/optimizer/result"
+OBS_ANGLES = "/mocap/planar_angles"
+OBS_ENVELOPE = "/mocap/emg/envelope"
+OBS_SESSION = "/mocap/session"
+
+JS = "sensor_msgs/msg/JointState"
+F64 = "std_msgs/msg/Float64MultiArray"
+STR = "std_msgs/msg/String"
+
+_TS = None
+
+
+def typestore():
+    """The rosbags type store of ROS 2 Jazzy, with arm_interfaces/msg/MotionComparison."""
+    global _TS
+    if _TS is None:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+        from .interfaces import MOTION_COMPARISON_MSG, MOTION_COMPARISON_TYPE
+        ts = get_typestore(Stores.ROS2_JAZZY)
+        ts.register(get_types_from_msg(MOTION_COMPARISON_MSG, MOTION_COMPARISON_TYPE))
+        _TS = ts
+    return _TS
+
+
+# ----------------------------------------------------------------------------- data
+@dataclass
+class PredictedMotion:
+    """An optimizer result: t (s from the start), q (N, n) rad, controls (N, m)."""
+    source: str
+    t: np.ndarray
+    q: np.ndarray
+    joint_names: list
+    qd: np.ndarray = None
+    controls: np.ndarray = None
+    control_names: list = field(default_factory=list)
+    feedback: dict = None                 # field -> array over generations
+    summary: dict = field(default_factory=dict)
+    problem: str = None
+    task: int = None
+    warnings: list = field(default_factory=list)
+
+    @property
+    def final_time(self):
+        ft = self.summary.get("final_time") if self.summary else None
+        if isinstance(ft, (int, float)) and math.isfinite(ft) and ft > 0:
+            return float(ft)
+        return float(self.t[-1] - self.t[0])
+
+
+@dataclass
+class ObservedTrial:
+    """One observed trial: angles over the whole recording, movement start/end (bag time s),
+    EMG envelopes (K, C) at emg_t (bag time s)."""
+    source: str
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    joint_names: list
+    start: float
+    end: float
+    task: int = None
+    task_name: str = None
+    emg_t: np.ndarray = None
+    emg: np.ndarray = None
+    emg_channels: list = field(default_factory=list)
+    segment_lengths: dict = None          # humerus, forearm (m), when the session has them
+    movement_source: str = "session"      # "session" or "detected"
+    warnings: list = field(default_factory=list)
+
+    @property
+    def performance_time(self):
+        return float(self.end - self.start)
+
+
+# ----------------------------------------------------------------------------- reading
+def _read_bag(path, kind):
+    """{topic: (msgtype, [(log_ns, msg), ...])} of a bag; CompareError names the bag."""
+    from rosbags.highlevel import AnyReader
+
+    p = Path(path)
+    if not p.exists():
+        raise CompareError(f"no such {kind} bag", source=p)
+    if p.is_dir() and not (p / "metadata.yaml").is_file():
+        raise CompareError(f"not a rosbag2 bag directory (no metadata.yaml); a {kind} bag "
+                           "is a folder with metadata.yaml and an .mcap file", source=p)
+    ts = typestore()
+    out = {}
+    try:
+        with AnyReader([p], default_typestore=ts) as reader:
+            for conn in reader.connections:
+                out.setdefault(conn.topic, (conn.msgtype, []))
+            for conn, t, raw in reader.messages(connections=reader.connections):
+                out[conn.topic][1].append((int(t), reader.deserialize(raw, conn.msgtype)))
+    except CompareError:
+        raise
+    except Exception as exc:  # rosbags raises its own errors for broken files
+        raise CompareError(f"cannot read the {kind} bag ({exc.__class__.__name__}: {exc})",
+                           source=p) from None
+    for _, msgs in out.values():
+        msgs.sort(key=lambda m: m[0])
+    return out
+
+
+def _custom_data(path):
+    try:
+        meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
+        return dict(meta["rosbag2_bagfile_information"].get("custom_data") or {})
+    except Exception:  # noqa: BLE001 - custom data is optional
+        return {}
+
+
+def _topics_text(topics):
+    return ", ".join(f"{k} ({v[0]})" for k, v in sorted(topics.items())) or "no topics"
+
+
+def _require(topics, topic, msgtype, path, kind, hint=""):
+    if topic not in topics or not topics[topic][1]:
+        what = "no messages on" if topic in topics else "no topic"
+        raise CompareError(f"{kind} bag has {what} {topic} ({msgtype}) {hint}; it has: "
+                           f"{_topics_text(topics)}", source=path)
+    typ = topics[topic][0]
+    if typ != msgtype:
+        raise CompareError(f"{topic} in the {kind} bag is {typ}, expected {msgtype}",
+                           source=path)
+    return topics[topic][1]
+
+
+def _stamp_s(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def joint_series(msgs, path, topic):
+    """(t s, q (N, n), qd (N, n) or None, names) from JointState messages; header stamps,
+    or the log time when the stamps are all zero."""
+    names = list(msgs[0][1].name)
+    n = len(names)
+    if n == 0:
+        raise CompareError(f"{topic}: the JointState messages name no joints", source=path)
+    t, q, qd = [], [], []
+    for ns, m in msgs:
+        if list(m.name) != names:
+            raise CompareError(f"{topic}: joint names change within the bag ({names} then "
+                               f"{list(m.name)})", source=path)
+        pos = np.asarray(m.position, dtype=float)
+        if pos.size != n:
+            raise CompareError(f"{topic}: {pos.size} positions for {n} joint names",
+                               source=path)
+        t.append((_stamp_s(m), ns * 1e-9))
+        q.append(pos)
+        vel = np.asarray(m.velocity, dtype=float)
+        qd.append(vel if vel.size == n else np.full(n, np.nan))
+    t = np.asarray(t)
+    stamps = t[:, 0] if np.any(t[:, 0] != 0.0) else t[:, 1]
+    order = np.argsort(stamps, kind="stable")
+    stamps, q, qd = stamps[order], np.asarray(q)[order], np.asarray(qd)[order]
+    keep = np.concatenate([[True], np.diff(stamps) > 0])    # drop duplicate stamps
+    qd = qd[keep]
+    return stamps[keep], q[keep], (None if np.all(np.isnan(qd)) else qd), names
+
+
+def _labels(dim):
+    label = dim.label or ""
+    return [s for s in label.split(":", 1)[1].split(",")] if ":" in label else []
+
+
+def read_predicted(path, trajectory_topic=PRED_TRAJECTORY, controls_topic=PRED_CONTROLS,
+                   feedback_topic=PRED_FEEDBACK, result_topic=PRED_RESULT):
+    """Read an optimizer result bag into a :class:`PredictedMotion`."""
+    return predicted_from_topics(path, _read_bag(path, "predicted"), trajectory_topic,
+                                 controls_topic, feedback_topic, result_topic)
+
+
+def predicted_from_topics(path, topics, trajectory_topic=PRED_TRAJECTORY,
+                          controls_topic=PRED_CONTROLS, feedback_topic=PRED_FEEDBACK,
+                          result_topic=PRED_RESULT, kind="predicted"):
+    """:class:`PredictedMotion` from ``{topic: (msgtype, [(log_ns, msg), ...])}`` (a bag's
+    or, in the node, what was received; rosbags and rclpy messages alike)."""
+    hint = ""
+    if trajectory_topic not in topics and OBS_ANGLES in topics:
+        hint = "(this looks like an observed arm_mocap trial bag, not an optimizer result)"
+    msgs = _require(topics, trajectory_topic, JS, path, kind, hint)
+    t, q, qd, names = joint_series(msgs, path, trajectory_topic)
+    if len(t) < 2:
+        raise CompareError(f"{trajectory_topic} has {len(t)} sample(s); a motion needs 2 or "
+                           "more", source=path)
+    warnings = []
+    summary = {}
+    if result_topic in topics and topics[result_topic][1]:
+        try:
+            summary = yaml.safe_load(topics[result_topic][1][-1][1].data) or {}
+            if not isinstance(summary, dict):
+                raise ValueError("not a mapping")
+        except Exception as exc:  # noqa: BLE001
+            warnings.append(f"{result_topic}: summary is not YAML ({exc}); ignored")
+            summary = {}
+    else:
+        warnings.append(f"no {result_topic}: problem (so task) and final time from the "
+                        "trajectory alone")
+    controls, cnames = None, []
+    if controls_topic in topics and topics[controls_topic][1]:
+        rows = []
+        for _, m in topics[controls_topic][1]:
+            rows.append(np.asarray(m.data, dtype=float))
+            if not cnames and len(m.layout.dim) >= 2:
+                cnames = _labels(m.layout.dim[1])
+        sizes = {r.size for r in rows}
+        if len(sizes) != 1:
+            warnings.append(f"{controls_topic}: control vectors of different lengths; ignored")
+        elif len(rows) != len(t):
+            warnings.append(f"{controls_topic}: {len(rows)} control samples for {len(t)} "
+                            "trajectory samples; ignored")
+        else:
+            controls = np.vstack(rows)
+            if len(cnames) != controls.shape[1]:
+                cnames = summary.get("controls") or [f"u{i + 1}" for i in
+                                                     range(controls.shape[1])]
+                cnames = [str(c) for c in cnames][:controls.shape[1]]
+    else:
+        warnings.append(f"no {controls_topic}: controls are not compared with EMG")
+    feedback = None
+    if feedback_topic in topics and topics[feedback_topic][1]:
+        fields, rows = [], []
+        for _, m in topics[feedback_topic][1]:
+            if not fields and len(m.layout.dim) >= 2:
+                fields = _labels(m.layout.dim[1])
+            rows.append(np.asarray(m.data, dtype=float))
+        if fields and all(r.size == len(fields) for r in rows):
+            arr = np.vstack(rows)
+            feedback = {f: arr[:, i] for i, f in enumerate(fields)}
+        else:
+            warnings.append(f"{feedback_topic}: unlabelled or ragged rows; ignored")
+    problem = summary.get("problem")
+    if summary.get("coordinates") and list(summary["coordinates"]) != names:
+        warnings.append(f"summary coordinates {summary['coordinates']} differ from the "
+                        f"trajectory's joint names {names}")
+    t = t - t[0]
+    return PredictedMotion(source=str(path), t=t, q=q, qd=qd, joint_names=names,
+                           controls=controls, control_names=cnames, feedback=feedback,
+                           summary=summary, problem=problem, task=problem_task(problem),
+                           warnings=warnings)
+
+
+def session_trial(summary, bag_name, custom=None, frames=None):
+    """This trial's entry in a session summary: by the bag's custom data (arm_mocap.trial),
+    by name/bag = the bag folder's name, the only task trial, the only task trial of
+    ``frames`` frames (a replay on topics), or the summary itself when it is a single-trial
+    summary (top-level ``task``/``movement``)."""
+    custom = custom or {}
+    trials = summary.get("trials") if isinstance(summary, dict) else None
+    if isinstance(trials, list) and trials:
+        want = [custom.get("arm_mocap.trial"), bag_name]
+        for w in want:
+            if not w:
+                continue
+            for tr in trials:
+                if isinstance(tr, dict) and w in (tr.get("name"), tr.get("bag")):
+                    return tr
+        tasks = [tr for tr in trials if isinstance(tr, dict) and tr.get("kind", "task") == "task"]
+        if len(tasks) == 1:
+            return tasks[0]
+        if frames:
+            same = [tr for tr in tasks if tr.get("frames") == frames]
+            if len(same) == 1:
+                return same[0]
+        return None
+    if isinstance(summary, dict) and ("task" in summary or "movement" in summary):
+        return summary
+    return None
+
+
+def movement_from_entry(entry, first_stamp):
+    """(start, end) in bag time (s) from a trial entry's ``movement``, or None."""
+    mv = entry.get("movement") if isinstance(entry, dict) else None
+    if not isinstance(mv, dict):
+        return None
+    if mv.get("complete") is False:
+        return None
+    s, e = mv.get("start_stamp"), mv.get("end_stamp")
+    if s is None or e is None:
+        s0, e0 = mv.get("start_time"), mv.get("end_time")
+        if s0 is None or e0 is None:
+            return None
+        base = entry.get("first_stamp", first_stamp)
+        s, e = float(base) + float(s0), float(base) + float(e0)
+    s, e = float(s), float(e)
+    return (s, e) if e > s else None
+
+
+def detect_movement(t, q, fraction=0.05, frames=5):
+    """Movement start/end from the joint angular speed, as section 5.6.2 does with the hand:
+    the first instant the speed exceeds ``fraction`` of its peak and the last before it stays
+    below for ``frames`` or more frames. Returns (start, end) in the time base of ``t``."""
+    if len(t) < 3:
+        return None
+    speed = np.linalg.norm(np.gradient(q, t, axis=0), axis=1)
+    speed = np.nan_to_num(speed)
+    thr = fraction * speed.max()
+    if thr <= 0:
+        return None
+    above = speed > thr
+    idx = np.flatnonzero(above)
+    i0 = idx[0]
+    i1 = idx[-1]
+    # the end: first time after the peak the speed stays below for `frames` frames
+    ipk = int(np.argmax(speed))
+    run = 0
+    for i in range(ipk, len(speed)):
+        run = run + 1 if not above[i] else 0
+        if run >= frames:
+            i1 = i - frames + 1
+            break
+    return (float(t[i0]), float(t[i1])) if t[i1] > t[i0] else None
+
+
+def fill_gaps(t, q, source, topic):
+    """Interpolate NaN angles (a hidden marker, section 5.6.1); too few valid is an error."""
+    q = np.array(q, dtype=float, copy=True)
+    for j in range(q.shape[1]):
+        good = np.isfinite(q[:, j])
+        if good.sum() < max(2, 0.5 * len(good)):
+            raise CompareError(f"{topic}: joint {j + 1} is undefined (NaN) in "
+                               f"{100 * (1 - good.mean()):.0f}% of the frames", source=source)
+        if not good.all():
+            q[:, j] = np.interp(t, t[good], q[good, j])
+    return q
+
+
+def envelope_series(msgs, path, topic, emg_rate=None):
+    """(times (K,), envelope (K, C), channel names) from per-frame Float64MultiArray
+    messages of ``samples x channels``; sample j of a frame at log time t_k is at
+    t_k + j / emg_rate (the frame rate times the samples per frame when not given)."""
+    first = msgs[0][1]
+    dims = first.layout.dim
+    if len(dims) < 2:
+        raise CompareError(f"{topic}: layout has {len(dims)} dimension(s), expected "
+                           "samples x channels", source=path)
+    per, C = int(dims[0].size), int(dims[1].size)
+    channels = _labels(dims[1])
+    if len(channels) != C:
+        channels = [f"channel{i + 1}" for i in range(C)]
+    log_t = np.array([ns * 1e-9 for ns, _ in msgs])
+    if emg_rate is None or not emg_rate:
+        dt = np.median(np.diff(log_t)) if len(log_t) > 1 else 1.0 / 80.0
+        emg_rate = per / dt
+    blocks = []
+    for _, m in msgs:
+        d = np.asarray(m.data, dtype=float)
+        if d.size != per * C:
+            raise CompareError(f"{topic}: a message has {d.size} values for {per} x {C}",
+                               source=path)
+        blocks.append(d.reshape(per, C))
+    env = np.concatenate(blocks, axis=0)
+    times = (log_t[:, None] + np.arange(per)[None, :] / float(emg_rate)).ravel()
+    return times, env, channels
+
+
+def read_observed(path, angles_topic=OBS_ANGLES, envelope_topic=OBS_ENVELOPE,
+                  session_topic=OBS_SESSION):
+    """Read an arm_mocap trial bag into an :class:`ObservedTrial` (movement start/end from
+    the session summary; detected from the angles, with a warning, when it has none)."""
+    p = Path(path)
+    return observed_from_topics(p, _read_bag(p, "observed"), _custom_data(p), p.name,
+                                angles_topic, envelope_topic, session_topic)
+
+
+def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS_ANGLES,
+                         envelope_topic=OBS_ENVELOPE, session_topic=OBS_SESSION,
+                         kind="observed"):
+    """:class:`ObservedTrial` from ``{topic: (msgtype, [(log_ns, msg), ...])}``;
+    ``custom``/``bag_name`` identify the trial in the session summary."""
+    hint = ""
+    if angles_topic not in topics and PRED_TRAJECTORY in topics:
+        hint = "(this looks like an optimizer result bag, not an observed trial)"
+    elif angles_topic not in topics and "/mocap/markers" in topics:
+        hint = "(a standalone recording without reconstruction has no planar angles)"
+    msgs = _require(topics, angles_topic, JS, p, kind, hint)
+    session_msgs = _require(topics, session_topic, STR, p, kind,
+                            "(needed for the trial's task and movement start/end)")
+    t, q, _, names = joint_series(msgs, p, angles_topic)
+    q = fill_gaps(t, q, p, angles_topic)
+    warnings = []
+    try:
+        summary = yaml.safe_load(session_msgs[-1][1].data)
+    except Exception as exc:  # noqa: BLE001
+        raise CompareError(f"{session_topic}: the session summary is not YAML ({exc})",
+                           source=p) from None
+    if not isinstance(summary, dict):
+        raise CompareError(f"{session_topic}: the session summary is not a YAML mapping",
+                           source=p)
+    custom = custom or {}
+    entry = session_trial(summary, bag_name, custom, frames=len(t))
+    if entry is None:
+        raise CompareError(f"{session_topic}: the session summary has no entry for this "
+                           f"trial (looked for '{custom.get('arm_mocap.trial') or bag_name}' "
+                           f"or a trial of {len(t)} frames in its trials)", source=p)
+    task = parse_task(entry.get("task")) or parse_task(entry.get("task_name")) or \
+        parse_task(custom.get("arm_mocap.task"))
+    mv = movement_from_entry(entry, float(t[0]))
+    source = "session"
+    if mv is None:
+        mv = detect_movement(t, q)
+        source = "detected"
+        if mv is None:
+            raise CompareError(f"{session_topic} gives no movement start/end for this trial "
+                               f"and no movement is detectable in {angles_topic}", source=p)
+        warnings.append(f"{Path(str(p)).name}: movement start/end not in the session summary; detected "
+                        f"from the angular speed ({mv[0]:.3f}-{mv[1]:.3f} s)")
+    start, end = mv
+    if start < t[0] - 1e-6 or end > t[-1] + 1e-6:
+        raise CompareError(f"movement {start:.3f}-{end:.3f} s lies outside the recorded "
+                           f"{angles_topic} ({t[0]:.3f}-{t[-1]:.3f} s)", source=p)
+    emg_t = emg = None
+    channels = []
+    if envelope_topic in topics and topics[envelope_topic][1]:
+        emg_t, emg, channels = envelope_series(topics[envelope_topic][1], p, envelope_topic,
+                                               summary.get("emg_rate"))
+        labels = summary.get("emg_channels")
+        if channels[0].startswith("channel") and isinstance(labels, list) and \
+                len(labels) == len(channels):
+            channels = [str(c) for c in labels]
+    else:
+        warnings.append(f"{Path(str(p)).name}: no {envelope_topic}; no EMG from this trial")
+    lengths = summary.get("segment_lengths")
+    seg = None
+    if isinstance(lengths, dict) and "humerus" in lengths and "forearm" in lengths:
+        try:
+            seg = {"humerus": float(lengths["humerus"]), "forearm": float(lengths["forearm"])}
+        except (TypeError, ValueError):
+            seg = None
+    return ObservedTrial(source=str(p), name=str(entry.get("name") or bag_name or p), t=t, q=q,
+                         joint_names=names, start=start, end=end, task=task,
+                         task_name=entry.get("task_name") or task_name(task), emg_t=emg_t,
+                         emg=emg, emg_channels=channels, segment_lengths=seg,
+                         movement_source=source, warnings=warnings)
+
+
+def find_bags(path):
+    """A bag directory, or the bag directories directly inside a folder (sorted)."""
+    p = Path(path)
+    if (p / "metadata.yaml").is_file():
+        return [p]
+    if p.is_dir():
+        found = sorted(q for q in p.iterdir() if (q / "metadata.yaml").is_file()
+                       and not q.name.startswith("."))
+        if found:
+            return found
+        raise CompareError("folder holds no bags (no */metadata.yaml)", source=p)
+    return [p]  # read_observed reports it
+
+
+# ----------------------------------------------------------------------------- writing
+def _time(ts, t):
+    sec = int(math.floor(t))
+    return ts.types["builtin_interfaces/msg/Time"](
+        sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def _quat_z(angle):
+    return (0.0, 0.0, math.sin(angle / 2.0), math.cos(angle / 2.0))
+
+
+def planar_points(q, l1, l2):
+    """Shoulder, elbow and wrist (3, 2) in the plane (x anterior, y up) for q = (q1, q2):
+    q1 the humerus angle from +x, q2 the elbow flexion (bio_arm's convention)."""
+    q1, q2 = float(q[0]), float(q[1])
+    elbow = np.array([l1 * math.cos(q1), l1 * math.sin(q1)])
+    wrist = elbow + np.array([l2 * math.cos(q1 + q2), l2 * math.sin(q1 + q2)])
+    return np.vstack([[0.0, 0.0], elbow, wrist])
+
+
+class _BagWriter:
+    def __init__(self, path):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.path = Path(path)
+        # written as <parent>/.partial-<pid>-<name>/<name> (so the .mcap inside has its final
+        # name) and moved into place when complete: never a half bag under the final name
+        self.tmp_parent = self.path.parent / f".partial-{os.getpid()}-{self.path.name}"
+        if self.tmp_parent.exists():
+            shutil.rmtree(self.tmp_parent)
+        self.tmp_parent.mkdir(parents=True)
+        self.tmp = self.tmp_parent / self.path.name
+        self.ts = typestore()
+        self.w = Writer(self.tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.conns = {}
+
+    def __enter__(self):
+        self.w.open()
+        return self
+
+    def conn(self, topic, typ, latched=False):
+        if topic not in self.conns:
+            qos = ()
+            if latched:
+                from rosbags.rosbag2.metadata import (Qos, QosDurability, QosHistory,
+                                                      QosLiveliness, QosReliability, QosTime)
+                inf = QosTime(2147483647, 4294967295)
+                qos = [Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE,
+                           QosDurability.TRANSIENT_LOCAL, inf, inf, QosLiveliness.AUTOMATIC,
+                           inf, False)]
+            try:
+                self.conns[topic] = self.w.add_connection(topic, typ, typestore=self.ts,
+                                                          offered_qos_profiles=qos)
+            except Exception:  # noqa: BLE001 - older QoS API: write without profiles
+                self.conns[topic] = self.w.add_connection(topic, typ, typestore=self.ts)
+        return self.conns[topic]
+
+    def write(self, topic, typ, t, msg, latched=False):
+        self.w.write(self.conn(topic, typ, latched), int(round(t * 1e9)),
+                     self.ts.serialize_cdr(msg, typ))
+
+    def write_raw(self, topic, typ, t_ns, raw):
+        self.w.write(self.conn(topic, typ), int(t_ns), bytes(raw))
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.w.close()
+            if exc_type is None:
+                if self.path.exists():
+                    shutil.rmtree(self.path)
+                os.replace(self.tmp, self.path)
+        finally:
+            shutil.rmtree(self.tmp_parent, ignore_errors=True)
+        return False
+
+
+ARM_COLOURS = {"predicted": (0.85, 0.2, 0.15, 1.0), "observed": (0.15, 0.35, 0.85, 1.0)}
+FRAME_WORLD = "world"
+FRAME_PLANE = "motion_plane"
+
+
+def _arm_markers(ts, stamp, who, pts, path_pts, colour):
+    T = ts.types
+    Marker, Point = T["visualization_msgs/msg/Marker"], T["geometry_msgs/msg/Point"]
+    Header, Color = T["std_msgs/msg/Header"], T["std_msgs/msg/ColorRGBA"]
+    Pose, Vec, Quat = (T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/Vector3"],
+                       T["geometry_msgs/msg/Quaternion"])
+    Dur = T["builtin_interfaces/msg/Duration"]
+
+    def mk(mid, mtype, scale, points, c, text=""):
+        return Marker(
+            header=Header(stamp=stamp, frame_id=FRAME_PLANE), ns=who, id=mid, type=mtype,
+            action=0, pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
+                                orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)),
+            scale=Vec(x=scale, y=scale, z=scale), color=Color(r=c[0], g=c[1], b=c[2], a=c[3]),
+            lifetime=Dur(sec=0, nanosec=0), frame_locked=False,
+            points=[Point(x=float(p[0]), y=float(p[1]), z=0.0) for p in points], colors=[],
+            texture_resource="", texture=T["sensor_msgs/msg/CompressedImage"](
+                header=Header(stamp=stamp, frame_id=""), format="", data=np.zeros(0, np.uint8)),
+            uv_coordinates=[], text=text, mesh_resource="",
+            mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
+            mesh_use_embedded_materials=False)
+
+    faded = (colour[0], colour[1], colour[2], 0.5)
+    markers = [mk(0, Marker.LINE_STRIP, 0.02, pts, colour),
+               mk(1, Marker.SPHERE_LIST, 0.04, pts, colour),
+               mk(2, Marker.LINE_STRIP, 0.006, path_pts if len(path_pts) > 1 else
+                  [path_pts[0], path_pts[0]], faded)]
+    lab = mk(3, Marker.TEXT_VIEW_FACING, 0.05, [], colour, text=who)
+    lab.pose.position.x, lab.pose.position.y = float(pts[2][0]), float(pts[2][1]) + 0.06
+    markers.append(lab)
+    return T["visualization_msgs/msg/MarkerArray"](markers=markers)
+
+
+def _tf(ts, stamp, parent, child, x, y, angle):
+    T = ts.types
+    qx, qy, qz, qw = _quat_z(angle)
+    return T["geometry_msgs/msg/TransformStamped"](
+        header=T["std_msgs/msg/Header"](stamp=stamp, frame_id=parent), child_frame_id=child,
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=0.0),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw)))
+
+
+def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None,
+                         report_text=None, rate=60.0, t0=1.0):
+    """Write both motions for Foxglove Studio.
+
+    ``arms``: {"predicted": (q (P, 2) on ``tau``, (l1, l2)), "observed": (q_mean, (l1, l2),
+    q_sd)}. The animation runs in normalised time scaled to ``duration`` (the observed mean
+    performance time, section 5.6.2) from ``t0`` s. Topics: ``/tf_static`` (world ->
+    motion_plane: the plane x anterior, y up, shown upright), ``/tf`` (per arm
+    ``<arm>/humerus``, ``<arm>/forearm``, ``<arm>/hand``), ``/compare/<arm>/arm``
+    (MarkerArray: links, joints, hand path, label), ``/compare/<arm>/joint_states``,
+    ``/compare/observed/joint_states_sd``, ``/compare/result`` (MotionComparison) and
+    ``/compare/report`` (String, the Markdown report).
+    """
+    ts = typestore()
+    T = ts.types
+    Header = T["std_msgs/msg/Header"]
+    duration = float(duration) if duration and duration > 0 else 1.0
+    n = max(2, int(round(duration * rate)) + 1)
+    grid = np.linspace(0.0, 1.0, n)
+    series = {}
+    for who, spec in arms.items():
+        q = np.asarray(spec[0], dtype=float)
+        qi = np.column_stack([np.interp(grid, tau, q[:, j]) for j in range(q.shape[1])])
+        sd = None
+        if len(spec) > 2 and spec[2] is not None:
+            sdv = np.asarray(spec[2], dtype=float)
+            sd = np.column_stack([np.interp(grid, tau, sdv[:, j]) for j in range(sdv.shape[1])])
+        series[who] = (qi, spec[1], sd)
+    with _BagWriter(path) as bw:
+        st0 = _time(ts, t0)
+        # the plane (x anterior, y up) upright in a z-up viewer: +90 deg about world x
+        s = math.sin(math.pi / 4)
+        tf_static = T["geometry_msgs/msg/TransformStamped"](
+            header=Header(stamp=st0, frame_id=FRAME_WORLD), child_frame_id=FRAME_PLANE,
+            transform=T["geometry_msgs/msg/Transform"](
+                translation=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=1.5),
+                rotation=T["geometry_msgs/msg/Quaternion"](x=s, y=0.0, z=0.0, w=s)))
+        bw.write("/tf_static", "tf2_msgs/msg/TFMessage", t0,
+                 T["tf2_msgs/msg/TFMessage"](transforms=[tf_static]), latched=True)
+        paths = {who: [] for who in series}
+        for k in range(n):
+            t = t0 + grid[k] * duration
+            stamp = _time(ts, t)
+            tfs = []
+            for who, (qi, (l1, l2), sd) in series.items():
+                q = qi[k]
+                pts = planar_points(q, l1, l2)
+                paths[who].append(pts[2])
+                tfs += [_tf(ts, stamp, FRAME_PLANE, f"{who}/humerus", 0.0, 0.0, q[0]),
+                        _tf(ts, stamp, f"{who}/humerus", f"{who}/forearm", l1, 0.0, q[1]),
+                        _tf(ts, stamp, f"{who}/forearm", f"{who}/hand", l2, 0.0, 0.0)]
+                bw.write(f"/compare/{who}/arm", "visualization_msgs/msg/MarkerArray", t,
+                         _arm_markers(ts, stamp, who, pts, paths[who],
+                                      ARM_COLOURS.get(who, (0.2, 0.2, 0.2, 1.0))))
+                hdr = Header(stamp=stamp, frame_id=FRAME_PLANE)
+                bw.write(f"/compare/{who}/joint_states", JS, t, T[JS](
+                    header=hdr, name=list(joint_names), position=q.copy(),
+                    velocity=np.zeros(0), effort=np.zeros(0)))
+                if sd is not None:
+                    bw.write(f"/compare/{who}/joint_states_sd", JS, t, T[JS](
+                        header=hdr, name=list(joint_names), position=sd[k].copy(),
+                        velocity=np.zeros(0), effort=np.zeros(0)))
+            bw.write("/tf", "tf2_msgs/msg/TFMessage", t, T["tf2_msgs/msg/TFMessage"](
+                transforms=tfs))
+        t_end = t0 + duration
+        if result_msg is not None:
+            from .interfaces import MOTION_COMPARISON_TYPE
+            bw.write("/compare/result", MOTION_COMPARISON_TYPE, t_end, result_msg)
+        if report_text is not None:
+            bw.write("/compare/report", STR, t_end, T[STR](data=report_text))
+    return Path(path)
+
+
+def write_raw_bag(path, messages):
+    """Record received messages as they came: ``messages`` = [(topic, msgtype, t_ns,
+    cdr bytes or a rosbags message object)]."""
+    with _BagWriter(path) as bw:
+        for topic, typ, t_ns, payload in sorted(messages, key=lambda m: m[2]):
+            if isinstance(payload, (bytes, bytearray, memoryview)):
+                bw.write_raw(topic, typ, t_ns, payload)
+            else:
+                bw.write(topic, typ, t_ns * 1e-9, payload)
+    return Path(path)

@@ -1,0 +1,207 @@
+"""Constructed predicted and observed bags in the exact layouts of arm_optimizer and arm_mocap,
+for tests and demonstrations (``arm-compare demo``): a vertical reach with a counter-movement
+(section 5.8.2), trials that vary in timing and amplitude, and EMG envelopes whose bursts
+follow the order described in section 5.8.3 (biceps and brachioradialis first, the deltoids
+as the elbow reaches maximum flexion, triceps at the end).
+
+Observed bags are written here with rosbags exactly as arm_mocap lays them out; predicted
+bags through ``arm_optimizer.recording.write_result_bag`` itself (duck-typed result).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import yaml
+
+from .bags import OBS_ANGLES, OBS_ENVELOPE, OBS_SESSION, _BagWriter, typestore
+from .tasks import task_name
+
+EMG_CHANNELS = ["teres_major", "deltoid_anterior", "deltoid_middle", "deltoid_posterior",
+                "pectoralis_major", "biceps_brachii", "triceps_brachii", "brachioradialis"]
+# (centre, width, amplitude) of each channel's burst in normalised time
+EMG_BURSTS = {"biceps_brachii": (0.12, 0.12, 1.0), "brachioradialis": (0.18, 0.12, 0.7),
+              "deltoid_anterior": (0.62, 0.16, 0.9), "deltoid_middle": (0.68, 0.16, 0.6),
+              "deltoid_posterior": (0.08, 0.08, 0.3), "triceps_brachii": (0.82, 0.10, 0.8),
+              "teres_major": (0.45, 0.2, 0.25), "pectoralis_major": (0.5, 0.25, 0.2)}
+MARKER_RATE = 80.0
+PER_FRAME = 30
+
+
+def min_jerk(s):
+    s = np.clip(s, 0.0, 1.0)
+    return 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+
+
+def reach_angles(tau, q0=(-1.745, 0.314), qf=(1.35, 0.35), cm_amplitude=0.08, cm_time=0.12,
+                 elbow_peak=1.5, elbow_time=0.4):
+    """(q1, q2) rad over normalised time ``tau`` in [0, 1]: the shoulder first extends by
+    ``cm_amplitude`` (its lowest point exactly at ``cm_time``), then flexes to qf[0] by a
+    minimum-jerk profile; the elbow flexes to about ``elbow_peak`` and extends to qf[1]."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    q1 = np.empty_like(tau)
+    a = tau <= cm_time
+    q1[a] = q0[0] - cm_amplitude * np.sin(0.5 * math.pi * tau[a] / cm_time) ** 2
+    s = (tau[~a] - cm_time) / (1.0 - cm_time)
+    q1[~a] = q0[0] - cm_amplitude + (qf[0] - q0[0] + cm_amplitude) * min_jerk(s)
+    bump = np.sin(math.pi * np.clip(tau / (2 * elbow_time), 0, 1)) ** 2 * (tau <= 2 * elbow_time)
+    late = np.where(tau > 2 * elbow_time, 0.0, 1.0)
+    q2 = q0[1] + (qf[1] - q0[1]) * min_jerk(tau) + (elbow_peak - q0[1]) * bump * late
+    return np.column_stack([q1, q2])
+
+
+def envelope(tau, channel, scale=2e-4, baseline=1e-5):
+    c, w, a = EMG_BURSTS.get(channel, (0.5, 0.3, 0.1))
+    return baseline + scale * a * np.exp(-0.5 * ((np.asarray(tau) - c) / w) ** 2)
+
+
+def _time(t):
+    from .bags import _time as tm
+    return tm(typestore(), t)
+
+
+def session_yaml(trials, segment_lengths=(0.3257, 0.2845)):
+    """A session summary in arm_mocap's form (``trials`` entries as from trial_summary)."""
+    return yaml.safe_dump({
+        "format": "arm_mocap.session/1", "created_by": "arm_compare.synthetic",
+        "units": {"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
+        "stamp_offset": 1.0, "marker_rate": MARKER_RATE, "emg_rate": MARKER_RATE * PER_FRAME,
+        "emg_per_frame": PER_FRAME, "emg_channels": list(EMG_CHANNELS),
+        "planar_names": ["q1", "q2"],
+        "segment_lengths": {"humerus": float(segment_lengths[0]),
+                            "forearm": float(segment_lengths[1])},
+        "trials": trials}, sort_keys=False)
+
+
+def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, post=0.4,
+                       angles=None, joint_names=("q1", "q2"), noise=0.0, seed=0,
+                       emg=True, channels=EMG_CHANNELS, emg_shift=0.0, with_session=True,
+                       with_angles=True, movement_in_session=True, session_trials=None,
+                       **shape):
+    """Write one trial bag ``out_dir/name`` in arm_mocap's layout.
+
+    The movement lasts ``performance_time`` s after ``pre`` s of rest; ``angles(tau)`` (or
+    :func:`reach_angles` with ``shape``) gives q over the movement's normalised time.
+    Returns the bag path.
+    """
+    rng = np.random.default_rng(seed)
+    ts = typestore()
+    T = ts.types
+    f = angles or (lambda tau: reach_angles(tau, **shape))
+    n = int(round((pre + performance_time + post) * MARKER_RATE)) + 1
+    t = 1.0 + np.arange(n) / MARKER_RATE
+    start, end = 1.0 + pre, 1.0 + pre + performance_time
+    tau = (t - start) / performance_time
+    q = f(np.clip(tau, 0, 1)) + noise * rng.standard_normal((n, 2))
+    qd = np.gradient(q, t, axis=0)
+    entry = {"name": name, "bag": name, "kind": "task", "number": 1, "task": task,
+             "task_name": task_name(task), "frames": n, "rate": MARKER_RATE,
+             "duration": n / MARKER_RATE, "first_stamp": 1.0, "last_stamp": float(t[-1])}
+    if movement_in_session:
+        entry["movement"] = {"start_frame": int(round(pre * MARKER_RATE)),
+                             "end_frame": int(round((pre + performance_time) * MARKER_RATE)),
+                             "start_time": pre, "end_time": pre + performance_time,
+                             "start_stamp": start, "end_stamp": end,
+                             "performance_time": performance_time, "threshold": 0.05,
+                             "complete": True}
+    path = Path(out_dir) / name
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    with _BagWriter(path) as bw:
+        bw.w.set_custom_data("arm_mocap.trial", name)
+        bw.w.set_custom_data("arm_mocap.task", str(task))
+        if with_session:
+            trials = session_trials if session_trials is not None else [entry]
+            bw.write(OBS_SESSION, "std_msgs/msg/String", t[0] - 0.001,
+                     T["std_msgs/msg/String"](data=session_yaml(trials)))
+        Dim = T["std_msgs/msg/MultiArrayDimension"]
+        lay = T["std_msgs/msg/MultiArrayLayout"](
+            dim=[Dim(label="sample", size=PER_FRAME, stride=PER_FRAME * len(channels)),
+                 Dim(label="channel:" + ",".join(channels), size=len(channels),
+                     stride=len(channels))], data_offset=0)
+        for k in range(n):
+            hdr = T["std_msgs/msg/Header"](stamp=_time(t[k]), frame_id="best_plane")
+            if with_angles:
+                bw.write(OBS_ANGLES, "sensor_msgs/msg/JointState", t[k],
+                         T["sensor_msgs/msg/JointState"](
+                             header=hdr, name=list(joint_names), position=q[k].copy(),
+                             velocity=qd[k].copy(), effort=np.zeros(0)))
+            if emg:
+                ts_k = t[k] + np.arange(PER_FRAME) / (MARKER_RATE * PER_FRAME)
+                tau_k = (ts_k - start) / performance_time - emg_shift
+                block = np.column_stack([envelope(tau_k, c) for c in channels])
+                block *= 1.0 + 0.05 * rng.standard_normal(block.shape) if noise else 1.0
+                bw.write(OBS_ENVELOPE, "std_msgs/msg/Float64MultiArray", t[k],
+                         T["std_msgs/msg/Float64MultiArray"](layout=lay,
+                                                             data=block.ravel().copy()))
+    return path
+
+
+def predicted_result(final_time=0.328, problem="bio_reach", nodes=51, angles=None,
+                     generations=25, controls=None, **shape):
+    """A duck-typed arm_optimizer SolveResult (summary(), evaluation, history) of a reach."""
+    tau = np.linspace(0.0, 1.0, 4 * (nodes - 1) + 1)
+    f = angles or (lambda s: reach_angles(s, **shape))
+    q = f(tau)
+    t = tau * final_time
+    qd = np.gradient(q, t, axis=0)
+    if controls is None:
+        def bump(c, w, a):
+            return a * np.exp(-0.5 * ((tau - c) / w) ** 2)
+        u = np.column_stack([bump(0.55, 0.15, 1.2) - bump(0.05, 0.04, 0.6),   # deltoid (push)
+                             bump(0.15, 0.1, 1.5),                             # biceps
+                             bump(0.25, 0.12, 0.8),                            # brachioradialis
+                             bump(0.85, 0.08, 1.8),                            # triceps
+                             bump(0.4, 0.2, 0.3)])                             # teres major
+    else:
+        u = controls(tau)
+    ev = SimpleNamespace(tau=tau, final_time=final_time, x=np.hstack([q, qd]), u=u)
+    gens = np.arange(1, generations + 1)
+    cost = 0.4 + 5.0 * np.exp(-gens / 5.0)
+    history = [{"generation": int(g), "best_cost": float(c), "best_final_time":
+                float(final_time + 0.3 * math.exp(-g / 6.0)), "terminal_violation":
+                float(0.1 * math.exp(-g / 3.0)), "dominance": 0.5, "mutation_rate": 0.02,
+                "evaluations": int(120 * g), "elapsed": float(0.5 * g)}
+               for g, c in zip(gens, cost)]
+    summary = {"problem": problem, "final_time": float(final_time), "cost": float(cost[-1]),
+               "terminal_violation": 1e-9, "generations": int(generations),
+               "objective_evaluations": 120 * generations, "gradient_evaluations": 0,
+               "sqp_steps": 0, "wall_time_s": 1.0, "seed": 0, "converged": True,
+               "reason": "synthetic", "cancelled": False}
+    return SimpleNamespace(evaluation=ev, history=history, summary=lambda: dict(summary))
+
+
+def write_predicted_bag(path, coordinates=("q1", "q2"),
+                        control_names=("u1", "u2", "u3", "u4", "u5"), **kw):
+    """Write a predicted bag with arm_optimizer's own writer (``kw``: of
+    :func:`predicted_result`). Returns the path."""
+    from arm_optimizer.recording import write_result_bag
+    res = predicted_result(**kw)
+    n_u = res.evaluation.u.shape[1]
+    return write_result_bag(path, res, list(coordinates), list(control_names)[:n_u],
+                            t_start_ns=2_000_000_000)
+
+
+def write_demo(out_dir, task=1, trials=5, seed=1):
+    """A prediction and ``trials`` observed trials of ``task`` under ``out_dir``:
+    (predicted bag, [trial bags])."""
+    out = Path(out_dir)
+    rng = np.random.default_rng(seed)
+    load = task == 7
+    pred = write_predicted_bag(out / "predicted", final_time=0.715 if load else 0.328,
+                               problem="bio_lift" if load else "bio_reach",
+                               cm_amplitude=0.06, cm_time=0.1, elbow_peak=1.7,
+                               elbow_time=0.35)
+    mean_t = 1.318 if load else 1.13
+    bags = []
+    for i in range(trials):
+        bags.append(write_observed_bag(
+            out / "observed", f"task{task}_trial{i + 1}", task=task,
+            performance_time=float(mean_t * (1 + 0.04 * rng.standard_normal())),
+            cm_amplitude=float((0.12 if load else 0.08) * (1 + 0.2 * rng.standard_normal())),
+            cm_time=float(0.13 + 0.02 * rng.standard_normal()),
+            elbow_peak=float(1.5 + 0.08 * rng.standard_normal()),
+            elbow_time=float(0.4 + 0.03 * rng.standard_normal()),
+            noise=0.003, seed=seed + i, emg_shift=float(0.02 * rng.standard_normal())))
+    return pred, bags

@@ -1,0 +1,49 @@
+"""Task numbers of the collection protocol (thesis section 5.2.4) and the optimizer problems
+that predict them (section 4.2.4: the vertical reach without and with a 5 kg load are tasks
+1 and 7, section 5.8)."""
+from __future__ import annotations
+
+TASK_NAMES = {
+    1: "vertical_reach",
+    2: "horizontal_reach",
+    3: "diagonal_reach",
+    4: "diagonal_reach_fast",
+    5: "horizontal_pass",
+    6: "body_avoidance",
+    7: "vertical_lift",
+    8: "load_placement",
+    9: "load_removal",
+}
+TASK_BY_NAME = {v: k for k, v in TASK_NAMES.items()}
+
+# optimizer problem name -> thesis task number
+PROBLEM_TASKS = {"bio_reach": 1, "bio_lift": 7}
+# optimizer problem name -> arm_model model
+PROBLEM_MODELS = {"bio_reach": "bio_arm", "bio_lift": "bio_arm"}
+
+
+def task_name(task):
+    return TASK_NAMES.get(task) if task else None
+
+
+def parse_task(value):
+    """A task number from an int, "7", "task 7" or a task name; None if unknown/empty."""
+    if value is None or value == "" or value is False:
+        return None
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return int(value) if int(value) > 0 else None
+    text = str(value).strip().lower()
+    if text.startswith("task"):
+        text = text[4:].strip(" _#-")
+    if text.isdigit():
+        return int(text) or None
+    return TASK_BY_NAME.get(text.replace(" ", "_"))
+
+
+def problem_task(problem):
+    """Task predicted by an optimizer problem (bio_reach -> 1, bio_lift -> 7), else None."""
+    if not problem:
+        return None
+    return PROBLEM_TASKS.get(str(problem).strip())
