@@ -1,0 +1,151 @@
+"""`arm-optimize`: solve an optimal control problem in process.
+
+    arm-optimize PROBLEM [--seed N] [--population P] [--nodes N] [--json] [--bag DIR]
+                 [--set NAME=VALUE ...] [--weight NAME=VALUE ...] [--load KG] [--strict]
+                 [--executor serial|processes[:N]|dask://HOST:PORT|dask-local[:N]]
+
+PROBLEM is a built-in problem (schaffer_f6, planar_min_time, bio_reach, bio_lift) or a YAML
+problem file. A progress bar goes to stderr (one line per generation); --json prints the
+result as a JSON object on stdout; --bag DIR records the result as an MCAP bag in DIR.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from arm_model.errors import GraphError, ModelError
+
+from .definitions import BUILTIN_PROBLEMS, load_definition
+from .problem import OptimalControlProblem, ProblemError
+
+
+def _pairs(items, what):
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ProblemError(f"{what} must be NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ProblemError(f"{what} {k}: {v!r} is not a number") from None
+    return out
+
+
+class Progress:
+    """One status line per generation on stderr (rewritten in place on a terminal)."""
+
+    def __init__(self, stream=sys.stderr, max_generations=None):
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.max = max_generations
+
+    def __call__(self, info):
+        g = info.get("generation", 0)
+        width = 20
+        frac = min(1.0, g / self.max) if self.max else 0.0
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        tf = info.get("best_final_time")
+        line = (f"[{bar}] gen {g:4d}  best {info.get('best_cost', math.nan):.6g}"
+                + (f"  tf {tf:.4f}" if tf is not None and tf == tf else "")
+                + f"  D {info.get('dominance', math.nan):.2f}"
+                + f"  mut {info.get('mutation_rate', math.nan):.3f}"
+                + f"  evals {info.get('evaluations', 0)}  {info.get('elapsed', 0.0):.1f}s")
+        if self.tty:
+            self.stream.write("\r" + line[:150])
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+
+
+def feedback_info(problem, info):
+    """Add final time and terminal violation of the best individual to a GA info dict."""
+    info = dict(info)
+    y = info.get("best_y")
+    if isinstance(problem, OptimalControlProblem) and y is not None:
+        info["best_final_time"] = float(y[-1])
+        S, _ = problem._terminal(problem._forward(*problem.unpack(y))[0][:, -1])
+        info["terminal_violation"] = float((S[0] ** 2).sum() ** 0.5)
+    return info
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="arm-optimize", description=__doc__.split("\n")[0])
+    parser.add_argument("problem", help=f"built-in ({', '.join(BUILTIN_PROBLEMS)}) or a YAML file")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--population", type=int, default=0)
+    parser.add_argument("--nodes", type=int, default=0)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--bag", help="record the result as an MCAP bag in this folder")
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE",
+                        help="GA/SQP setting, e.g. max_generations=50, n_sqp=5, dimension=4")
+    parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
+                        help="objective weight: final_time, joint_reaction, terminal, path")
+    parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")
+    parser.add_argument("--strict", action="store_true", help="strict control bounds [0, 1]")
+    parser.add_argument("--executor", default="serial")
+    args = parser.parse_args(argv)
+    try:
+        settings = _pairs(args.set, "--set")
+        weights = _pairs(args.weight, "--weight")
+        name, text = args.problem, ""
+        if name not in BUILTIN_PROBLEMS and (name.endswith((".yaml", ".yml"))
+                                             or os.path.exists(name)):
+            try:
+                text = Path(name).read_text()
+            except OSError as exc:
+                raise ProblemError(f"cannot read {name}: {exc.strerror}") from None
+            name = ""
+        definition = load_definition(name, text, seed=args.seed, population=args.population,
+                                     nodes=args.nodes, settings=settings, weights=weights,
+                                     load=args.load, strict_bounds=args.strict)
+        from .executors import make_executor
+        from .solver import solve
+
+        progress = Progress(max_generations=definition.ga.get("max_generations"))
+        problem = definition.problem
+        executor = make_executor(args.executor)
+        try:
+            result = solve(definition, executor=executor,
+                           callback=lambda info: progress(feedback_info(problem, info)))
+        finally:
+            progress.close()
+            executor.close()
+        bag = None
+        if args.bag and result.evaluation is not None:
+            from .recording import write_result_bag
+
+            out = Path(args.bag)
+            out.mkdir(parents=True, exist_ok=True)
+            bag = out / f"{definition.name}_seed{args.seed}_{time.strftime('%Y%m%d_%H%M%S')}"
+            write_result_bag(bag, result, problem.model.coordinates, problem.model.controls,
+                             t_start_ns=time.time_ns())
+        summary = result.summary()
+        if bag:
+            summary["bag"] = str(bag)
+        if args.json:
+            print(json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                              for k, v in summary.items()}))
+        else:
+            print(f"{definition.name}: cost {result.cost:.6g}, final time "
+                  f"{result.final_time:.4f} s, terminal violation "
+                  f"{result.terminal_violation:.2e}, {result.generations} generations, "
+                  f"{result.objective_evaluations} evaluations, {result.wall_time:.1f} s"
+                  + (f"; bag {bag}" if bag else ""))
+        return 0
+    except (ProblemError, ModelError, GraphError) as exc:
+        print(f"arm-optimize: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,211 @@
+"""Optimizer action server: predicts a motion by optimal control (hybrid GA-SQP).
+
+    ros2 run arm_optimizer optimizer_server [--ros-args -p output_dir:=results]
+
+Action ``~/optimize`` (arm_interfaces/action/OptimizeMotion): the goal names a built-in
+problem or carries YAML text, with overrides. Feedback every generation; a cancel stops the
+run within one generation and returns the best so far. The result carries the optimal
+trajectory, the controls, final time, cost, violation and run statistics, and is recorded to an
+MCAP bag. Goals it cannot run are aborted with the reason; the server keeps serving.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from builtin_interfaces.msg import Duration
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from arm_interfaces.action import OptimizeMotion
+from arm_model.errors import GraphError, ModelError
+
+from ..cli import feedback_info
+from ..definitions import load_definition
+from ..problem import OptimalControlProblem, ProblemError
+
+
+def _duration(t):
+    sec = int(np.floor(t))
+    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+class OptimizerServer(Node):
+    def __init__(self):
+        super().__init__("optimizer_server")
+        self.declare_parameter("output_dir", "optimizer_results")
+        self.declare_parameter("executor", "serial")
+        self.declare_parameter("record", True)
+        self._lock = threading.Lock()
+        self._server = ActionServer(
+            self, OptimizeMotion, "~/optimize", execute_callback=self._execute,
+            goal_callback=self._on_goal, cancel_callback=self._on_cancel,
+            callback_group=ReentrantCallbackGroup())
+        self.get_logger().info("optimizer server ready (action ~/optimize)")
+
+    def _on_goal(self, goal):
+        self.get_logger().info(f"goal received: problem={goal.problem or '(yaml)'} "
+                               f"seed={goal.seed}")
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle):
+        self.get_logger().info("cancel requested")
+        return CancelResponse.ACCEPT
+
+    def _definition(self, goal):
+        if len(goal.setting_names) != len(goal.setting_values):
+            raise ProblemError("setting_names and setting_values differ in length")
+        if len(goal.weight_names) != len(goal.weight_values):
+            raise ProblemError("weight_names and weight_values differ in length")
+        return load_definition(
+            goal.problem, goal.problem_yaml, seed=int(goal.seed),
+            population=int(goal.population), nodes=int(goal.nodes),
+            settings=dict(zip(goal.setting_names, goal.setting_values)),
+            weights=dict(zip(goal.weight_names, goal.weight_values)),
+            load=float(goal.load) if goal.load >= 0 else None,
+            strict_bounds=bool(goal.strict_bounds))
+
+    def _execute(self, goal_handle):
+        goal = goal_handle.request
+        result = OptimizeMotion.Result()
+        with self._lock:
+            try:
+                definition = self._definition(goal)
+            except (ProblemError, ModelError, GraphError) as exc:
+                return self._abort(goal_handle, result, str(exc))
+            except Exception as exc:  # noqa: BLE001 - the server keeps serving
+                self.get_logger().error(traceback.format_exc())
+                return self._abort(goal_handle, result, f"internal error: {exc}")
+            problem = definition.problem
+            started = time.monotonic()
+
+            def on_generation(info):
+                if goal_handle.is_cancel_requested:
+                    return False
+                info = feedback_info(problem, info)
+                fb = OptimizeMotion.Feedback()
+                fb.generation = int(info.get("generation", 0))
+                fb.best_cost = float(info.get("best_cost", np.nan))
+                fb.best_final_time = float(info.get("best_final_time", np.nan))
+                fb.terminal_violation = float(info.get("terminal_violation", np.nan))
+                fb.dominance = float(info.get("dominance", np.nan))
+                fb.mutation_rate = float(info.get("mutation_rate", np.nan))
+                fb.evaluations = int(info.get("evaluations", 0))
+                fb.elapsed = time.monotonic() - started
+                goal_handle.publish_feedback(fb)
+                return None
+
+            from ..executors import make_executor
+            from ..solver import solve
+
+            try:
+                executor = make_executor(self.get_parameter("executor").value)
+                try:
+                    res = solve(definition, executor=executor, callback=on_generation)
+                finally:
+                    executor.close()
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().error(traceback.format_exc())
+                return self._abort(goal_handle, result, f"optimisation failed: {exc}")
+            self._fill(result, res, problem)
+            if self.get_parameter("record").value and res.evaluation is not None:
+                try:
+                    result.bag_path = str(self._record(goal, definition, res, problem))
+                except Exception as exc:  # noqa: BLE001 - the result is still returned
+                    self.get_logger().error(f"recording failed: {exc}")
+                    result.message += f"; recording failed: {exc}"
+            if res.cancelled or goal_handle.is_cancel_requested:
+                result.message = "cancelled; best so far. " + result.message
+                goal_handle.canceled()
+            else:
+                goal_handle.succeed()
+            self.get_logger().info(f"goal done: {result.message}")
+            return result
+
+    def _abort(self, goal_handle, result, message):
+        self.get_logger().warning(f"goal aborted: {message}")
+        result.success = False
+        result.message = message
+        goal_handle.abort()
+        return result
+
+    def _fill(self, result, res, problem):
+        result.success = True
+        result.final_time = float(res.final_time)
+        result.cost = float(res.cost)
+        result.terminal_violation = float(res.terminal_violation)
+        result.generations = int(res.generations)
+        result.objective_evaluations = int(res.objective_evaluations)
+        result.gradient_evaluations = int(res.gradient_evaluations)
+        result.sqp_steps = int(res.sqp_steps)
+        result.wall_time = float(res.wall_time)
+        result.message = (f"{res.name}: final time {res.final_time:.4f} s, cost "
+                          f"{res.cost:.6g}, violation {res.terminal_violation:.2e}, "
+                          f"{res.generations} generations ({res.reason})")
+        if isinstance(problem, OptimalControlProblem) and res.evaluation is not None:
+            ev, model = res.evaluation, problem.model
+            n = model.n_q
+            jt = JointTrajectory()
+            jt.header.stamp = self.get_clock().now().to_msg()
+            jt.header.frame_id = "datum"
+            jt.joint_names = model.coordinates
+            t = ev.tau * ev.final_time
+            for k in range(len(t)):
+                pt = JointTrajectoryPoint()
+                pt.positions = ev.x[k, :n].tolist()
+                pt.velocities = ev.x[k, n:].tolist()
+                pt.time_from_start = _duration(float(t[k]))
+                jt.points.append(pt)
+            result.trajectory = jt
+            msg = Float64MultiArray()
+            msg.layout.dim = [
+                MultiArrayDimension(label="sample", size=len(t), stride=ev.u.size),
+                MultiArrayDimension(label="control:" + ",".join(model.controls),
+                                    size=model.n_u, stride=model.n_u)]
+            msg.data = ev.u.ravel().tolist()
+            result.controls = msg
+
+    def _record(self, goal, definition, res, problem):
+        from ..recording import write_result_bag
+
+        out = Path(goal.bag_path or self.get_parameter("output_dir").value)
+        out.mkdir(parents=True, exist_ok=True)
+        stamp = time.strftime("%Y%m%d_%H%M%S")
+        path = out / f"{definition.name}_seed{definition.seed}_{stamp}"
+        k = 1
+        while path.exists():
+            path = out / f"{definition.name}_seed{definition.seed}_{stamp}_{k}"
+            k += 1
+        return write_result_bag(path, res, problem.model.coordinates, problem.model.controls,
+                                t_start_ns=self.get_clock().now().nanoseconds)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = OptimizerServer()
+        executor = rclpy.executors.MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

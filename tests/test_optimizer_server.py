@@ -1,0 +1,132 @@
+"""The optimizer action server, started as its installed executable: a client process sends
+goals, receives feedback and results, cancels, and reads the recorded bag."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.action import ActionClient
+
+from arm_interfaces.action import OptimizeMotion
+from ros_harness import wait_for
+
+ACTION = "/optimizer_server/optimize"
+
+
+@pytest.fixture
+def server(start_node, tmp_path):
+    node = start_node("arm_optimizer", "optimizer_server",
+                      ros_args=["-p", f"output_dir:={tmp_path / 'results'}"])
+    node.wait_for_output("optimizer server ready", timeout=60)
+    return node
+
+
+def _goal(problem="planar_min_time", **kw):
+    g = OptimizeMotion.Goal()
+    g.problem = problem
+    g.seed = kw.pop("seed", 3)
+    g.population = kw.pop("population", 8)
+    g.nodes = kw.pop("nodes", 6)
+    settings = kw.pop("settings", {"max_generations": 3, "n_sqp": 2, "final_iterations": 20})
+    g.setting_names = list(settings)
+    g.setting_values = [float(v) for v in settings.values()]
+    g.load = kw.pop("load", -1.0)
+    for k, v in kw.items():
+        setattr(g, k, v)
+    return g
+
+
+def _send(ros_node, goal, feedback=None, timeout=240):
+    client = ActionClient(ros_node.node, OptimizeMotion, ACTION)
+    assert client.wait_for_server(timeout_sec=30), "optimizer action server not available"
+    fut = client.send_goal_async(goal, feedback_callback=(
+        (lambda msg: feedback.append(msg.feedback)) if feedback is not None else None))
+    handle = ros_node.wait_for_future(fut, timeout=30)
+    return client, handle
+
+
+def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
+    feedback = []
+    client, handle = _send(ros_node, _goal(), feedback)
+    assert handle.accepted
+    res = ros_node.wait_for_future(handle.get_result_async(), timeout=300).result
+    assert res.success, res.message
+    assert len(feedback) >= 1
+    gens = [f.generation for f in feedback]
+    assert gens == sorted(gens)
+    assert all(math.isfinite(f.best_cost) for f in feedback)
+    assert feedback[-1].evaluations > 0 and 0.0 <= feedback[-1].dominance <= 1.0
+    assert 0.5 <= res.final_time <= 2.0 and res.cost > 0
+    assert res.objective_evaluations > 0 and res.gradient_evaluations > 0
+    traj = res.trajectory
+    assert list(traj.joint_names) == ["q1", "q2"] and len(traj.points) > 10
+    end = traj.points[-1].time_from_start
+    assert abs(end.sec + end.nanosec * 1e-9 - res.final_time) < 1e-6
+    assert [d.size for d in res.controls.layout.dim][1] == 2
+    # the recorded bag decodes with rosbags and with the mcap library
+    bag = Path(res.bag_path)
+    assert (bag / "metadata.yaml").is_file()
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+        assert topics["/optimizer/trajectory"] == len(traj.points)
+        assert topics["/optimizer/feedback"] >= 1 and topics["/optimizer/result"] == 1
+        conn = [c for c in reader.connections if c.topic == "/optimizer/trajectory"]
+        positions = [reader.deserialize(raw, c.msgtype).position
+                     for c, _, raw in reader.messages(connections=conn)]
+    np.testing.assert_allclose(positions[-1], traj.points[-1].positions, rtol=1e-12)
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    files = list(bag.glob("*.mcap"))
+    with open(files[0], "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        n = sum(1 for _ in reader.iter_decoded_messages(topics=["/optimizer/trajectory"]))
+    assert n == len(traj.points)
+
+
+def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):
+    feedback = []
+    goal = _goal("bio_reach", population=12, nodes=11,
+                 settings={"max_generations": 200, "n_sqp": 3, "i_max": 500,
+                           "final_iterations": 10})
+    client, handle = _send(ros_node, goal, feedback)
+    assert handle.accepted
+    wait_for(lambda: len(feedback) >= 2, timeout=240, message="two feedback messages")
+    n_before = len(feedback)
+    cancel = ros_node.wait_for_future(handle.cancel_goal_async(), timeout=30)
+    assert len(cancel.goals_canceling) == 1
+    out = ros_node.wait_for_future(handle.get_result_async(), timeout=240)
+    res = out.result
+    assert out.status == 5   # GoalStatus.STATUS_CANCELED
+    assert res.success and "cancelled" in res.message
+    assert res.generations < 200
+    assert len(feedback) <= n_before + 2
+    assert math.isfinite(res.final_time) and len(res.trajectory.points) > 0
+
+
+BAD_GOALS = [
+    (_goal("tripod"), "unknown problem 'tripod'"),
+    (_goal("", problem_yaml="model: [unclosed"), "bad problem YAML"),
+    (_goal(population=1), "population must be at least 2"),
+    (_goal(nodes=1), "nodes must be at least 2"),
+    (_goal("", problem_yaml="name: rev\nmodel: planar_manipulator\n"
+                            "controls: {lower: 5, upper: -5}\n"
+                            "terminal: {kind: end_effector, target: [0, 0.65]}\n"),
+     "control bounds reversed"),
+]
+
+
+def test_goals_it_cannot_run_are_aborted_with_the_reason(server, ros_node):
+    for goal, reason in BAD_GOALS:
+        _, handle = _send(ros_node, goal)
+        out = ros_node.wait_for_future(handle.get_result_async(), timeout=120)
+        assert out.status == 6, reason   # GoalStatus.STATUS_ABORTED
+        assert not out.result.success and reason in out.result.message
+    # and the server still serves
+    _, handle = _send(ros_node, _goal(settings={"max_generations": 1, "n_sqp": 1,
+                                                "final_iterations": 2}))
+    ok = ros_node.wait_for_future(handle.get_result_async(), timeout=300)
+    assert ok.result.success, ok.result.message
+    assert server.is_running()
