@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>arm_interfaces</exec_depend>
   <exec_depend>arm_model</exec_depend>
+  <exec_depend>arm_optimizer</exec_depend>
+  <exec_depend>arm_mocap</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -22,6 +22,7 @@ setup(
         'console_scripts': [
             'compare_node = arm_compare.node.compare_node:main',
             'arm-compare = arm_compare.cli:main',
+            'arm-suite = arm_compare.main_job:main',
         ],
     },
 )

@@ -104,7 +104,9 @@ def batch_sqp(problem, Y, max_iterations=10, gtol=1e-7, max_halvings=40):
             sbs = np.einsum("pi,pi->p", s, bs)
             sy = np.einsum("pi,pi->p", s, yk)
             # Powell damping keeps B positive definite
-            theta = np.where(sy >= 0.2 * sbs, 1.0, 0.8 * sbs / np.maximum(sbs - sy, 1e-300))
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                theta = np.where(sy >= 0.2 * sbs, 1.0,
+                                 0.8 * sbs / np.maximum(sbs - sy, 1e-300))
             r = theta[:, None] * yk + (1 - theta)[:, None] * bs
             sr = np.einsum("pi,pi->p", s, r)
             upd = (sbs > 1e-300) & (sr > 1e-300)

@@ -1,0 +1,315 @@
+"""The suite's main job: predict a vertical reach (or 5 kg lift) by optimal control, replay the
+observed trials of the same task, compare, and leave everything in one folder.
+
+    arm-suite [-o OUT] [--task reach|lift] [--full] [--bags DIR] [--seed N]
+
+Steps (each node a separate process, as `ros2 run` would start it):
+  1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
+     (arm-mocap convert) in OUT/session and OUT/bags;
+  2. start model_server, optimizer_server, mocap_player and compare_node;
+  3. ask the model server to describe bio_arm; send the optimizer the bio_reach (or bio_lift)
+     goal, with settings that finish here in minutes (--full: the thesis's GA settings),
+     printing its feedback; the result bag lands in OUT/optimizer;
+  4. replay every observed trial of the task with mocap_player (at 4x speed);
+  5. ask compare_node to compare the prediction with those trials: report, figures and the
+     Foxglove bag in OUT/compare;
+  6. print where everything is and the headline numbers; stop every process (also on Ctrl-C).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+TASKS = {"reach": ("bio_reach", 1), "lift": ("bio_lift", 7)}
+QUICK = {"population": 16, "nodes": 11,
+         "settings": {"max_generations": 15, "n_sqp": 5, "final_iterations": 100, "i_max": 6}}
+FULL = {"population": 120, "nodes": 51, "settings": {}}
+
+
+def installed(package, executable):
+    from ament_index_python.packages import get_package_prefix
+
+    return str(Path(get_package_prefix(package)) / "lib" / package / executable)
+
+
+class Processes:
+    """Node processes of the job; all stopped by ``stop_all`` (SIGINT, then harder)."""
+
+    def __init__(self, log_dir):
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs = []
+
+    def start(self, package, executable, *ros_args):
+        log = open(self.log_dir / f"{executable}.log", "w")
+        cmd = [installed(package, executable)]
+        if ros_args:
+            cmd += ["--ros-args", *ros_args]
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                             start_new_session=True)
+        self.procs.append((executable, p, log))
+        return p
+
+    def wait_ready(self, executable, text, timeout=120):
+        path = self.log_dir / f"{executable}.log"
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in path.read_text(errors="replace"):
+                return
+            for name, p, _ in self.procs:
+                if name == executable and p.poll() is not None:
+                    raise RuntimeError(f"{executable} exited (code {p.returncode}); log {path}")
+            time.sleep(0.1)
+        raise TimeoutError(f"{executable} not ready after {timeout} s; log {path}")
+
+    def stop_all(self):
+        for name, p, log in reversed(self.procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p, log in reversed(self.procs):
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.terminate()
+                try:
+                    p.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+            log.close()
+        self.procs.clear()
+
+
+def _run(cmd, what):
+    print(f"== {what}: {' '.join(cmd)}", flush=True)
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"{what} failed ({out.returncode}): {out.stderr.strip()}")
+    return out.stdout
+
+
+class Client:
+    """The job's own rclpy node: service calls and the action client."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("arm_suite_main_job", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, future, timeout):
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError("no answer in time")
+            self.executor.spin_once(timeout_sec=0.1)
+        return future.result()
+
+    def call(self, srv_type, name, request, timeout=300):
+        client = self.node.create_client(srv_type, name)
+        try:
+            deadline = time.monotonic() + 60
+            while not client.wait_for_service(timeout_sec=0.5):
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"service {name} not available")
+            return self.spin_until(client.call_async(request), timeout)
+        finally:
+            self.node.destroy_client(client)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def optimize(client, problem, settings, out_dir, seed):
+    from rclpy.action import ActionClient
+
+    from arm_interfaces.action import OptimizeMotion
+
+    goal = OptimizeMotion.Goal(problem=problem, seed=seed, population=settings["population"],
+                               nodes=settings["nodes"], load=-1.0, bag_path=str(out_dir))
+    goal.setting_names = list(settings["settings"])
+    goal.setting_values = [float(v) for v in settings["settings"].values()]
+    ac = ActionClient(client.node, OptimizeMotion, "/optimizer_server/optimize")
+    if not ac.wait_for_server(timeout_sec=60):
+        raise TimeoutError("optimizer action server not available")
+
+    def on_feedback(msg):
+        f = msg.feedback
+        print(f"   generation {f.generation:3d}  best cost {f.best_cost:10.5g}  final time "
+              f"{f.best_final_time:.3f} s  violation {f.terminal_violation:.2e}  "
+              f"evaluations {f.evaluations}  {f.elapsed:.0f} s", flush=True)
+
+    handle = client.spin_until(ac.send_goal_async(goal, feedback_callback=on_feedback), 60)
+    if not handle.accepted:
+        raise RuntimeError("optimizer rejected the goal")
+    res = client.spin_until(handle.get_result_async(), 24 * 3600).result
+    if not res.success:
+        raise RuntimeError(f"optimizer: {res.message}")
+    return res
+
+
+def replay(client, bags, rate=4.0):
+    from std_msgs.msg import String
+
+    from arm_interfaces.srv import PlayBag
+
+    done = []
+    sub = client.node.create_subscription(String, "/mocap_player/done",
+                                          lambda m: done.append(m.data), 10)
+    try:
+        for bag in bags:
+            n = len(done)
+            r = client.call(PlayBag, "/mocap_player/play",
+                            PlayBag.Request(bag_path=str(bag), rate=rate))
+            if not r.success:
+                raise RuntimeError(f"mocap_player: {r.message}")
+            deadline = time.monotonic() + r.duration / rate + 30
+            while len(done) == n and time.monotonic() < deadline:
+                client.executor.spin_once(timeout_sec=0.1)
+            print(f"   replayed {Path(bag).name}: {r.messages} messages, {r.duration:.2f} s",
+                  flush=True)
+    finally:
+        client.node.destroy_subscription(sub)
+
+
+def task_bags(bags_dir, task):
+    import yaml
+
+    summary = Path(bags_dir) / "session.yaml"
+    if summary.is_file():
+        s = yaml.safe_load(summary.read_text())
+        out = [Path(bags_dir) / t["bag"] if not os.path.isabs(t["bag"]) else Path(t["bag"])
+               for t in s.get("trials", []) if t.get("task") == task and t.get("bag")]
+        if out:
+            return out
+    raise RuntimeError(f"no trial bags of task {task} found in {bags_dir} (session.yaml)")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="arm-suite", description=__doc__.split("\n")[0])
+    ap.add_argument("-o", "--output", default="output/main_job")
+    ap.add_argument("--task", choices=sorted(TASKS), default="reach")
+    ap.add_argument("--full", action="store_true", help="the thesis's GA settings (hours)")
+    ap.add_argument("--bags", help="a folder of converted trial bags (with session.yaml)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--population", type=int, help="override the GA population")
+    ap.add_argument("--nodes", type=int, help="override the number of control nodes")
+    ap.add_argument("--generations", type=int, help="override max_generations")
+    args = ap.parse_args(argv)
+    out = Path(args.output).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 101))
+    problem, task = TASKS[args.task]
+    t0 = time.monotonic()
+    procs = Processes(out / "logs")
+    client = None
+    interrupted = False
+
+    def on_sigint(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+    signal.signal(signal.SIGTERM, on_sigint)
+    try:
+        if args.bags:
+            bags_dir = Path(args.bags).resolve()
+        else:
+            bags_dir = out / "bags"
+            if not (bags_dir / "session.yaml").is_file():
+                _run([installed("arm_mocap", "arm-mocap"), "synth", "--seed", str(args.seed),
+                      "-o", str(out / "session")], "synthetic session")
+                _run([installed("arm_mocap", "arm-mocap"), "convert", str(out / "session"),
+                      "-o", str(bags_dir)], "convert to bags")
+        observed = task_bags(bags_dir, task)
+        print(f"== {len(observed)} observed trials of task {task} in {bags_dir}", flush=True)
+        print("== starting nodes", flush=True)
+        procs.start("arm_model", "model_server")
+        procs.start("arm_optimizer", "optimizer_server", "-p",
+                    f"output_dir:={out / 'optimizer'}")
+        procs.start("arm_mocap", "mocap_player")
+        procs.start("arm_compare", "compare_node", "-p", f"output_dir:={out / 'compare'}")
+        procs.wait_ready("model_server", "model server ready")
+        procs.wait_ready("optimizer_server", "optimizer server ready")
+        client = Client()
+        from arm_interfaces.srv import CompareMotion, DescribeModel
+
+        d = client.call(DescribeModel, "/model_server/describe_model",
+                        DescribeModel.Request(name="bio_arm"))
+        if not d.success:
+            raise RuntimeError(f"model_server: {d.message}")
+        print(f"== model bio_arm: coordinates {list(d.coordinates)}, actuators "
+              f"{list(d.actuators)}", flush=True)
+        settings = json.loads(json.dumps(FULL if args.full else QUICK))
+        if args.population:
+            settings["population"] = args.population
+        if args.nodes:
+            settings["nodes"] = args.nodes
+        if args.generations:
+            settings["settings"]["max_generations"] = args.generations
+        print(f"== optimizing {problem} (population {settings['population']}, nodes "
+              f"{settings['nodes']}{', quick settings' if not args.full else ''})", flush=True)
+        res = optimize(client, problem, settings, out / "optimizer", args.seed)
+        print(f"== prediction: final time {res.final_time:.3f} s, cost {res.cost:.4g}, "
+              f"violation {res.terminal_violation:.2e}, {res.generations} generations; bag "
+              f"{res.bag_path}", flush=True)
+        print("== replaying the observed trials (mocap_player, 4x)", flush=True)
+        replay(client, observed)
+        print("== comparing (compare_node)", flush=True)
+        c = client.call(CompareMotion, "/compare_node/compare", CompareMotion.Request(
+            predicted_bag=res.bag_path, observed_bags=[str(b) for b in observed],
+            output_dir=str(out / "compare")), timeout=600)
+        if not c.success:
+            raise RuntimeError(f"compare_node: {c.message}")
+        cmp = c.comparison
+        headline = {
+            "task": task, "problem": problem, "trials": len(observed),
+            "predicted_final_time_s": res.final_time,
+            "observed_time_mean_s": cmp.observed_time_mean,
+            "time_ratio": cmp.time_ratio,
+            "rms_error_deg": {j: float(v) * 57.29577951308232
+                              for j, v in zip(cmp.joint_names, cmp.rms_error)}
+            if hasattr(cmp, "joint_names") else {},
+            "report": c.report_path, "optimizer_bag": res.bag_path,
+            "comparison_bag": cmp.bag_path, "wall_time_s": time.monotonic() - t0,
+        }
+        (out / "headline.json").write_text(json.dumps(headline, indent=1))
+        print("\n== done in %.0f s" % headline["wall_time_s"])
+        print(f"   output folder: {out}")
+        print(f"   report:        {c.report_path}")
+        print(f"   prediction:    final time {res.final_time:.3f} s vs observed "
+              f"{cmp.observed_time_mean:.3f} s (ratio {cmp.time_ratio:.2f})")
+        for j, v in headline["rms_error_deg"].items():
+            print(f"   RMS error {j}: {v:.1f} deg")
+        return 0
+    except KeyboardInterrupt:
+        interrupted = True
+        print("\n== interrupted: stopping the nodes", file=sys.stderr)
+        return 130
+    except (RuntimeError, TimeoutError) as exc:
+        print(f"arm-suite: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if client is not None:
+            client.close()
+        procs.stop_all()
+        if interrupted:
+            print("== all nodes stopped", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
