@@ -76,23 +76,31 @@ def polish(problem, y, iterations=300, tol=1e-10):
     free.terminal = copy.copy(problem.terminal)
     free.terminal.weight = 0.0
     counts = {"n": 0}
+    memo = {}
 
     def fun(v):
         counts["n"] += 1
         return free.cost_and_gradient(np.clip(v, problem.lower, problem.upper))
 
+    def terminal(v):   # SLSQP asks for the value and the Jacobian at the same point
+        key = np.asarray(v, dtype=float).tobytes()
+        if key not in memo:
+            memo.clear()
+            memo[key] = problem.terminal_and_jacobian(np.clip(v, problem.lower,
+                                                              problem.upper))
+        return memo[key]
+
     res = minimize(fun, np.clip(y, problem.lower, problem.upper), jac=True, method="SLSQP",
                    bounds=list(zip(problem.lower, problem.upper)),
-                   constraints=[{"type": "eq",
-                                 "fun": lambda v: problem.terminal_and_jacobian(v)[0],
-                                 "jac": lambda v: problem.terminal_and_jacobian(v)[1]}],
+                   constraints=[{"type": "eq", "fun": lambda v: terminal(v)[0],
+                                 "jac": lambda v: terminal(v)[1]}],
                    options={"maxiter": int(iterations), "ftol": tol})
     y_new = np.clip(res.x, problem.lower, problem.upper)
-    # keep the polished point only if it is feasible and no worse in the full cost
+    # keep the polished point when it meets the terminal conditions better: the penalised
+    # cost of a feasible point is higher than the penalised optimum's by construction
     S_old = np.linalg.norm(problem.terminal_and_jacobian(y)[0])
     S_new = np.linalg.norm(problem.terminal_and_jacobian(y_new)[0])
-    if np.isfinite(S_new) and (S_new <= max(S_old, 1e-6)
-                               and problem.cost(y_new) <= problem.cost(y) + 1e-9):
+    if np.isfinite(S_new) and np.isfinite(problem.cost(y_new)) and S_new < S_old:
         return y_new, int(res.nit), counts["n"]
     return y, int(res.nit), counts["n"]
 

@@ -23,5 +23,5 @@ objective:
     joints: [joint14, joint15]                 # shoulder, elbow
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
 steps_per_interval: 4
-ga: {population: 120, mutation_rate: 0.02, mean_crossovers: 2}
+ga: {population: 120, mutation_rate: 0.02, mean_crossovers: 2, i_max: 10, max_generations: 100}
 sqp: {n_sqp: 10, final_iterations: 300}

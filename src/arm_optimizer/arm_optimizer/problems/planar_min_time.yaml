@@ -12,5 +12,5 @@ final_time: {lower: 0.5, upper: 2.0, resolution: 0.01}
 objective:
   final_time: {weight: 1.0, power: 2}
 steps_per_interval: 4
-ga: {population: 80, mutation_rate: 0.02, mean_crossovers: 2}
+ga: {population: 80, mutation_rate: 0.02, mean_crossovers: 2, i_max: 10, max_generations: 60}
 sqp: {n_sqp: 10, final_iterations: 300}
