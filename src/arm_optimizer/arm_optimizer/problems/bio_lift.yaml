@@ -12,7 +12,7 @@ nodes: 51
 x0: [-1.7453292519943295, 0.3141592653589793, 0.0, 0.0]     # -pi/1.8, pi/10 (listing)
 terminal: {kind: end_effector, target_posture: [1.35, 0.35], weight: 1000.0}
 controls: {lower: -1.0, upper: 2.0, strict_lower: 0.0, strict_upper: 1.0, resolution: 0.2}
-final_time: {lower: 0.1, upper: 2.5, resolution: 0.01}
+final_time: {lower: 0.3, upper: 2.5, resolution: 0.01}   # below 0.3 s the GA finds "do not move"
 path_constraints:
   - {coordinate: q2, lower: 0.0, upper: 3.141592653589793, name: elbow limit (eq. 4.22)}
 objective:
