@@ -21,9 +21,6 @@ import numpy as np
 import rclpy
 import rclpy.executors
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from builtin_interfaces.msg import Duration
 
 from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, LoadGraph,
                                 Simulate)
@@ -31,23 +28,7 @@ from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, Loa
 from ..errors import GraphError, ModelError
 from ..model import BUILTIN, load_builtin, load_graph_text
 from ..simulate import simulate
-
-
-def multiarray(data, labels):
-    """std_msgs/Float64MultiArray of a 2-D array with labelled dimensions."""
-    data = np.asarray(data, dtype=float)
-    msg = Float64MultiArray()
-    stride = int(np.prod(data.shape)) if data.size else 0
-    for size, label in zip(data.shape, labels):
-        msg.layout.dim.append(MultiArrayDimension(label=label, size=int(size), stride=stride))
-        stride = stride // size if size else 0
-    msg.data = data.ravel().tolist()
-    return msg
-
-
-def _duration(t):
-    sec = int(np.floor(t))
-    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+from .messages import joint_trajectory, multiarray
 
 
 class ModelServer(Node):
@@ -216,18 +197,8 @@ class ModelServer(Node):
             traj = simulate(model, x0, float(request.final_time),
                             controls.reshape(nodes, model.n_u), samples=int(request.samples),
                             params=self._params(request))
-            jt = JointTrajectory()
-            jt.header.stamp = self.get_clock().now().to_msg()
-            jt.header.frame_id = "datum"
-            jt.joint_names = model.coordinates
-            n = model.n_q
-            for k, t in enumerate(traj.t):
-                pt = JointTrajectoryPoint()
-                pt.positions = traj.x[k, :n].tolist()
-                pt.velocities = traj.x[k, n:].tolist()
-                pt.accelerations = traj.qdd[k].tolist()
-                pt.time_from_start = _duration(float(t))
-                jt.points.append(pt)
+            jt = joint_trajectory(model.coordinates, traj.t, traj.x, traj.qdd,
+                                  stamp=self.get_clock().now().to_msg())
             response.trajectory = jt
             response.controls = multiarray(traj.u, ["sample", "control:" + ",".join(
                 model.controls)])

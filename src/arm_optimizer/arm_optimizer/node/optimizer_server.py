@@ -19,24 +19,17 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import rclpy.executors
-from builtin_interfaces.msg import Duration
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from arm_interfaces.action import OptimizeMotion
 from arm_model.errors import GraphError, ModelError
+from arm_model.node.messages import joint_trajectory, multiarray
 
 from ..cli import feedback_info
 from ..definitions import load_definition
 from ..problem import OptimalControlProblem, ProblemError
-
-
-def _duration(t):
-    sec = int(np.floor(t))
-    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 class OptimizerServer(Node):
@@ -153,26 +146,11 @@ class OptimizerServer(Node):
                           f"{res.generations} generations ({res.reason})")
         if isinstance(problem, OptimalControlProblem) and res.evaluation is not None:
             ev, model = res.evaluation, problem.model
-            n = model.n_q
-            jt = JointTrajectory()
-            jt.header.stamp = self.get_clock().now().to_msg()
-            jt.header.frame_id = "datum"
-            jt.joint_names = model.coordinates
-            t = ev.tau * ev.final_time
-            for k in range(len(t)):
-                pt = JointTrajectoryPoint()
-                pt.positions = ev.x[k, :n].tolist()
-                pt.velocities = ev.x[k, n:].tolist()
-                pt.time_from_start = _duration(float(t[k]))
-                jt.points.append(pt)
-            result.trajectory = jt
-            msg = Float64MultiArray()
-            msg.layout.dim = [
-                MultiArrayDimension(label="sample", size=len(t), stride=ev.u.size),
-                MultiArrayDimension(label="control:" + ",".join(model.controls),
-                                    size=model.n_u, stride=model.n_u)]
-            msg.data = ev.u.ravel().tolist()
-            result.controls = msg
+            result.trajectory = joint_trajectory(
+                model.coordinates, ev.tau * ev.final_time, ev.x,
+                stamp=self.get_clock().now().to_msg())
+            result.controls = multiarray(ev.u, ["sample", "control:" + ",".join(
+                model.controls)])
 
     def _record(self, goal, definition, res, problem):
         from ..recording import write_result_bag
