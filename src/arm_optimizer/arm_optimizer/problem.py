@@ -271,15 +271,17 @@ class OptimalControlProblem:
         return L, Lx, Lu
 
     def _cost_parts(self, U, p, xs, ug):
-        P = U.shape[0]
-        obj = self.objective
         S, _ = self._terminal(xs[:, -1])
         L, _, _ = self._running(xs.reshape(-1, self.n_x), ug.reshape(-1, self.n_u))
-        L = L.reshape(P, self.K)
-        running = p * (L @ self.trapezoid)
+        L = L.reshape(U.shape[0], self.K)
+        return self._assemble(p, S, L), S, L
+
+    def _assemble(self, p, S, L):
+        """J from the final times p, terminal violations S and running costs L on the grid."""
+        obj = self.objective
         time_term = obj.final_time_weight * p ** obj.final_time_power
-        terminal = self.terminal.weight * np.sum(S * S, axis=1)
-        return time_term + running + terminal, S, L
+        return (time_term + p * (L @ self.trapezoid)
+                + self.terminal.weight * np.sum(S * S, axis=1))
 
     # ---- the problem protocol -------------------------------------------------------------
     def penalised_cost(self, Y):
@@ -304,22 +306,20 @@ class OptimalControlProblem:
         U, p = self.unpack(Y)
         P = U.shape[0]
         xs, ug, um, stages = self._forward(U, p, keep_stages=True)
-        with np.errstate(all="ignore"):
-            J, S, _ = self._cost_parts(U, p, xs, ug)
-        self.counters["cost"] += P
-        self.counters["gradient"] += P
-        if not np.all(np.isfinite(J)):
-            bad = ~np.isfinite(J)
-            J = np.where(bad, 1e12, J)
         obj = self.objective
         n_x, n_u, K = self.n_x, self.n_u, self.K
-        Lg, Lx, Lu = self._running(xs.reshape(-1, n_x), ug.reshape(-1, n_u), True)
-        Lg = Lg.reshape(P, K)
+        with np.errstate(all="ignore"):
+            S, dS = self._terminal(xs[:, -1])
+            Lg, Lx, Lu = self._running(xs.reshape(-1, n_x), ug.reshape(-1, n_u), True)
+            Lg = Lg.reshape(P, K)
+            J = self._assemble(p, S, Lg)
+        self.counters["cost"] += P
+        self.counters["gradient"] += P
+        J = np.where(np.isfinite(J), J, 1e12)
         Lx = Lx.reshape(P, K, n_x) * (p[:, None, None] * self.trapezoid[None, :, None])
         Lu = Lu.reshape(P, K, n_u) * (p[:, None, None] * self.trapezoid[None, :, None])
         dp = obj.final_time_weight * obj.final_time_power * p ** (obj.final_time_power - 1)
         dp = dp + Lg @ self.trapezoid
-        _, dS = self._terminal(xs[:, -1])
         lam = 2 * self.terminal.weight * np.einsum("pk,pkx->px", S, dS)   # eq. 4.19
         jac = self._stage_jacobians(stages, ug, um)
         dU, dp_sweep = self._backward(stages, jac, p, lam, Lx, Lu)
