@@ -1,8 +1,12 @@
-"""mocap_player, started as its installed executable, replays converted trials: this process
-receives every message in order, byte for byte, with the recorded spacing within 5 ms; bad
+"""mocap_player, started as its installed executable, replays converted trials: another
+process receives every message in order, byte for byte, with the recorded spacing within
+5 ms; bad
 bags get error responses and the node keeps playing the next request."""
+import pickle
+import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +24,7 @@ from ros_harness import wait_for
 TYPES = {"std_msgs/msg/String": String, "std_msgs/msg/Float64MultiArray": Float64MultiArray,
          "sensor_msgs/msg/JointState": JointState}
 TIMING_TOLERANCE = 0.005        # s
+RECEIVER = Path(__file__).with_name("timing_receiver.py")
 
 
 @pytest.fixture(scope="module")
@@ -69,21 +74,27 @@ def player(start_node):
 
 
 def test_mocap_player_replays_every_message_in_order_at_the_recorded_timing(
-        player, ros_node, bags):
+        player, ros_node, bags, start_process, tmp_path):
     bag = _task_bag(bags)
     msgs = open_bag_messages(bag)
     topics = {m[0]: m[1] for m in msgs}
-    rec = Recorder(ros_node, topics)
+    # the receiving side is another process (timing_receiver.py: middleware threads at
+    # real-time priority where allowed, like the player's playback thread)
+    out = tmp_path / "received.pickle"
+    receiver = start_process([sys.executable, str(RECEIVER), str(out), "/mocap_player/done",
+                              *(f"{t}={typ}" for t, typ in topics.items())],
+                             name="timing_receiver")
+    receiver.wait_for_output("receiver ready", timeout=60)
     r = ros_node.call(PlayBag, "/mocap_player/play", PlayBag.Request(bag_path=str(bag)),
                       timeout=30)
     assert r.success, r.message
     assert r.messages == len(msgs) and sorted(r.topics) == sorted(topics)
     assert r.duration == pytest.approx((msgs[-1][2] - msgs[0][2]) * 1e-9)
-    wait_for(lambda: rec.done, timeout=60, message="/mocap_player/done")
-    assert rec.done[0].data == str(bag)
-    time.sleep(0.2)
-    with rec.lock:
-        got = list(rec.got)
+    wait_for(lambda: out.exists(), timeout=60, message="the receiver's record")
+    wait_for(lambda: receiver.returncode is not None, timeout=10, message="receiver exit")
+    assert receiver.returncode == 0, receiver.read_output()
+    got = [(topic, t_rx, raw, t_src) for topic, t_rx, t_src, raw in
+           pickle.loads(out.read_bytes())]
     # every message, per topic in order, byte for byte (the middleware pads a serialized
     # message to a multiple of 4 bytes)
     for topic in topics:
