@@ -89,9 +89,11 @@ def casadi_solver(problem):
     l1, l2 = values["r1"], values["r2"] + values["r3"]
     pos = ca.vertcat(l1 * ca.cos(q[0]) + l2 * ca.cos(q[0] + q[1]),
                      l1 * ca.sin(q[0]) + l2 * ca.sin(q[0] + q[1]))
-    vel = ca.jacobian(pos, q) @ qd
+    # velocity rows: phi's (eq. 4.6), or the joint rates when the problem asks for rest in
+    # every joint (planar_min_time: the stretched target is a singular posture)
+    vel = qd if problem.terminal.rest == "joints" else ca.jacobian(pos, q) @ qd
     phi = ca.Function("phi", [q, qd], [ca.vertcat(pos, vel)])
-    target = np.concatenate([problem.terminal.target, [0.0, 0.0]])
+    target = np.concatenate([problem.terminal.target, np.zeros(n)])
     g.append(phi(X[:n, -1], X[n:, -1]) - target)
     w = ca.vertcat(ca.vec(X), ca.vec(U), T)
     power = problem.objective.final_time_power

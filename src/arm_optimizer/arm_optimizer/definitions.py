@@ -26,7 +26,7 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
-SQP_KEYS = {"n_sqp", "final_iterations", "hybrid"}
+SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "hybrid"}
 
 
 @dataclass
@@ -85,7 +85,8 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
         target = np.array([np.nan if v is None else float(v) for v in term.get("target", [])])
     else:
         target = np.asarray(term.get("target", []), dtype=float)
-    terminal = Terminal(kind, target, float(term.get("weight", 1000.0)))
+    terminal = Terminal(kind, target, float(term.get("weight", 1000.0)),
+                        rest=str(term.get("rest", "end_effector")))
     ctl = spec.get("controls") or {}
     lo, hi = ctl.get("lower", -1.0), ctl.get("upper", 1.0)
     if strict_bounds:

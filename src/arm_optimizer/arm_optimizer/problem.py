@@ -42,6 +42,7 @@ class Terminal:
     kind: str
     target: np.ndarray
     weight: float = 1000.0   # rho of eq. 4.9
+    rest: str = "end_effector"   # 'end_effector': phi's velocity rows (eq. 4.6); 'joints': q' = 0
 
 
 @dataclass
@@ -165,6 +166,9 @@ class OptimalControlProblem:
             if t.target.size not in (2, 3):
                 raise ProblemError("end-effector target needs 2 or 3 coordinates")
             self.model.end_effector_state(self.x0[None], self.params)  # names an end effector
+            if t.rest not in ("end_effector", "joints"):
+                raise ProblemError(f"terminal rest must be 'end_effector' or 'joints', got "
+                                   f"{t.rest!r}")
         elif t.kind == "state":
             if t.target.size != self.n_x:
                 raise ProblemError(f"terminal state needs {self.n_x} values (NaN = free)")
@@ -222,8 +226,17 @@ class OptimalControlProblem:
         if t.kind == "end_effector":
             d = t.target.size
             pos, vel, dpos, dvel = self.model.end_effector_state(xK, self.params)
-            S = np.concatenate([pos[:, :d] - t.target, vel[:, :d]], axis=1)
-            dS = np.concatenate([dpos[:, :d], dvel[:, :d]], axis=1)
+            if t.rest == "joints":
+                # at rest in every joint: at a singular target (the arm stretched, eq. 4.7)
+                # a zero end-effector velocity leaves one joint-rate combination free
+                n = self.n_q
+                vel = xK[:, n:]
+                dvel = np.broadcast_to(np.eye(self.n_x)[n:], (xK.shape[0], n, self.n_x))
+                S = np.concatenate([pos[:, :d] - t.target, vel], axis=1)
+                dS = np.concatenate([dpos[:, :d], dvel], axis=1)
+            else:
+                S = np.concatenate([pos[:, :d] - t.target, vel[:, :d]], axis=1)
+                dS = np.concatenate([dpos[:, :d], dvel[:, :d]], axis=1)
         else:
             mask = ~np.isnan(t.target)
             S = (xK - np.nan_to_num(t.target))[:, mask]
@@ -276,12 +289,14 @@ class OptimalControlProblem:
         L = L.reshape(U.shape[0], self.K)
         return self._assemble(p, S, L), S, L
 
-    def _assemble(self, p, S, L):
+    def _assemble(self, p, S, L, terminal_weight=None):
         """J from the final times p, terminal violations S and running costs L on the grid."""
         obj = self.objective
+        if terminal_weight is None:
+            terminal_weight = self.terminal.weight
         time_term = obj.final_time_weight * p ** obj.final_time_power
         return (time_term + p * (L @ self.trapezoid)
-                + self.terminal.weight * np.sum(S * S, axis=1))
+                + terminal_weight * np.sum(S * S, axis=1))
 
     # ---- the problem protocol -------------------------------------------------------------
     def penalised_cost(self, Y):
@@ -303,16 +318,43 @@ class OptimalControlProblem:
     def cost_and_gradient_batch(self, Y):
         """J and dJ/dy (P, n_vars) by the discrete costate (adjoint) method: the backward
         sweep through the RK4 steps (eq. 3.27-3.32 in discrete form)."""
+        J, grad, _, _ = self._sweeps(Y, terminal_jacobian=False)
+        return J, grad
+
+    def objective_terminal_gradients(self, Y, posture=None):
+        """For the constrained SQP, with the terminal conditions S = 0 explicit: the objective
+        without the terminal penalty f (P,), df/dy (P, n_vars), S (P, k) and dS/dy
+        (P, k, n_vars), from one forward pass and its costate sweeps (one for f, one per
+        component of S, eq. 4.14-4.19)."""
+        return self._sweeps(Y, terminal_jacobian=True, posture=posture)
+
+    def objective_and_terminal(self, Y, posture=None):
+        """f (the objective without the terminal penalty) and S for a population at once
+        (with ``posture`` (P, n): S in the joint-space form at rest, see final_postures)."""
+        U, p = self.unpack(Y)
+        xs, ug, _, _ = self._forward(U, p)
+        with np.errstate(all="ignore"):
+            S, _ = (self._terminal(xs[:, -1]) if posture is None
+                    else self._rest_terminal(xs[:, -1], posture))
+            L, _, _ = self._running(xs.reshape(-1, self.n_x), ug.reshape(-1, self.n_u))
+            f = self._assemble(p, S, L.reshape(U.shape[0], self.K), terminal_weight=0.0)
+        self.counters["cost"] += U.shape[0]
+        bad = ~(np.isfinite(f) & np.all(np.isfinite(S), axis=1))
+        return np.where(bad, 1e12, f), np.where(bad[:, None], 1e6, S)
+
+    def _sweeps(self, Y, terminal_jacobian, posture=None):
         U, p = self.unpack(Y)
         P = U.shape[0]
         xs, ug, um, stages = self._forward(U, p, keep_stages=True)
         obj = self.objective
         n_x, n_u, K = self.n_x, self.n_u, self.K
+        weight = 0.0 if terminal_jacobian else self.terminal.weight
         with np.errstate(all="ignore"):
-            S, dS = self._terminal(xs[:, -1])
+            S, dS = (self._terminal(xs[:, -1]) if posture is None
+                     else self._rest_terminal(xs[:, -1], posture))
             Lg, Lx, Lu = self._running(xs.reshape(-1, n_x), ug.reshape(-1, n_u), True)
             Lg = Lg.reshape(P, K)
-            J = self._assemble(p, S, Lg)
+            J = self._assemble(p, S, Lg, terminal_weight=weight)
         self.counters["cost"] += P
         self.counters["gradient"] += P
         J = np.where(np.isfinite(J), J, 1e12)
@@ -320,12 +362,20 @@ class OptimalControlProblem:
         Lu = Lu.reshape(P, K, n_u) * (p[:, None, None] * self.trapezoid[None, :, None])
         dp = obj.final_time_weight * obj.final_time_power * p ** (obj.final_time_power - 1)
         dp = dp + Lg @ self.trapezoid
-        lam = 2 * self.terminal.weight * np.einsum("pk,pkx->px", S, dS)   # eq. 4.19
+        lam = 2 * weight * np.einsum("pk,pkx->px", S, dS)   # eq. 4.19
         jac = self._stage_jacobians(stages, ug, um)
         dU, dp_sweep = self._backward(stages, jac, p, lam, Lx, Lu)
         grad = np.concatenate([dU.reshape(P, -1), (dp + dp_sweep)[:, None]], axis=1)
         grad = np.where(np.isfinite(grad), grad, 0.0)
-        return J, grad
+        if not terminal_jacobian:
+            return J, grad, None, None
+        k = S.shape[1]
+        dUs, dps = self._backward(stages, jac, p, dS.reshape(P * k, n_x))
+        A = np.concatenate([dUs.reshape(P * k, -1), dps[:, None]], axis=1).reshape(P, k, -1)
+        bad = ~(np.all(np.isfinite(S), axis=1) & np.all(np.isfinite(A), axis=(1, 2)))
+        S = np.where(bad[:, None], 1e6, S)
+        A = np.where(bad[:, None, None], 0.0, A)
+        return J, grad, S, A
 
     def _stage_jacobians(self, stages, ug, um):
         """df/dx and df/du at the four RK4 stages of every step, one vectorised call each."""
@@ -408,12 +458,58 @@ class OptimalControlProblem:
         self.counters["gradient"] += 1
         return S[0], np.concatenate([dU.reshape(lam.shape[0], -1), dp[:, None]], axis=1)
 
-    def local_search_batch(self, Y, iterations):
-        """``iterations`` SQP iterations for every row of Y at once (arm_optimizer.batch_sqp):
-        the "life" of the chromosomes in the hybrid GA-SQP (section 3.6.4)."""
-        from .batch_sqp import batch_sqp
+    def final_postures(self, Y, iterations=200):
+        """For an end-effector target: the posture q* nearest to the final posture each design
+        of Y reaches that puts the end effector on the target (P, n) (batched
+        Levenberg-Marquardt from that posture), or None for a 'state' terminal.
 
-        return batch_sqp(self, Y, max_iterations=iterations)
+        The constrained SQP states the terminal conditions on that branch in joint space,
+        q(1) = q*, q'(1) = 0: the same target, but regular where the target is a singular
+        posture (the stretched arm of eq. 4.7, where the position rows of phi lose rank and a
+        zero end-effector velocity leaves one joint-rate combination free)."""
+        t = self.terminal
+        if t.kind != "end_effector":
+            return None
+        U, p = self.unpack(Y)
+        xs, _, _, _ = self._forward(U, p)
+        n, d = self.n_q, t.target.size
+        q = np.where(np.isfinite(xs[:, -1, :n]), xs[:, -1, :n], 0.0)
+        zeros = np.zeros_like(q)
+        for _ in range(int(iterations)):
+            pos, _, dpos, _ = self.model.end_effector_state(np.hstack([q, zeros]), self.params)
+            r = pos[:, :d] - t.target
+            norm = np.sqrt(np.sum(r * r, axis=1))
+            if norm.max() < 1e-14:
+                break
+            J = dpos[:, :d, :n]
+            damping = np.maximum(norm, 1e-12)[:, None, None] * np.eye(n)
+            JtJ = np.einsum("pdi,pdj->pij", J, J) + damping
+            q = q - np.linalg.solve(JtJ, np.einsum("pdi,pd->pi", J, r)[..., None])[..., 0]
+        return q
+
+    def _rest_terminal(self, xK, posture):
+        """S = (q - q*, q') and dS/dx = I: the joint-space terminal conditions at rest."""
+        S = np.concatenate([xK[:, :self.n_q] - posture, xK[:, self.n_q:]], axis=1)
+        return S, np.broadcast_to(np.eye(self.n_x), (xK.shape[0], self.n_x, self.n_x))
+
+    def local_search_batch(self, Y, iterations, life="constrained"):
+        """``iterations`` SQP iterations for every row of Y at once: the "life" of the
+        chromosomes in the hybrid GA-SQP (section 3.6.4). ``life='constrained'``: with the
+        terminal conditions explicit (arm_optimizer.constrained_sqp), the fitness of the
+        mature individual still the penalised J (eq. 4.35); ``'penalised'``: on J itself
+        (arm_optimizer.batch_sqp)."""
+        from .batch_sqp import BatchSQPResult, batch_sqp
+        from .constrained_sqp import constrained_sqp
+
+        if life == "penalised":
+            return batch_sqp(self, Y, max_iterations=iterations)
+        if life != "constrained":
+            raise ProblemError(f"unknown SQP life {life!r} (constrained or penalised)")
+        r = constrained_sqp(self, Y, max_iterations=iterations)
+        cost = self.penalised_cost(r.Y)
+        return BatchSQPResult(Y=r.Y, cost=cost, iterations=r.iterations,
+                              cost_evaluations=r.cost_evaluations + len(cost),
+                              gradient_evaluations=r.gradient_evaluations)
 
     def inequality(self, y):
         """No explicit inequality constraints: the path constraints are penalised in J and the

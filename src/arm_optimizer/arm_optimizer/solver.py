@@ -1,6 +1,9 @@
 """Solve a problem definition: hybrid GA-SQP (section 3.6.4), then the dominant individual's
-SQP to completion with the terminal conditions as explicit equality constraints (S = 0), so
-the reported optimum meets them to the SQP tolerance rather than to the penalty's."""
+SQP to completion with the terminal conditions as explicit equality constraints (S = 0,
+constrained_sqp), so the reported optimum meets them to the SQP tolerance rather than to the
+penalty's. The finish runs on the dominant individual and the next best distinct individuals
+of the last generation together (``sqp.final_candidates``, default 8: one batched simulation
+serves them all) and keeps the best that meets the terminal conditions."""
 from __future__ import annotations
 
 import copy
@@ -111,38 +114,93 @@ class BatchLifeEvaluator:
     simulation and costate sweep per iteration for the whole population); the mature
     individuals replace the infants (Lamarckian, section 3.6.4)."""
 
-    def __init__(self, problem, n_sqp):
-        self.problem, self.n_sqp = problem, int(n_sqp)
+    def __init__(self, problem, n_sqp, life="constrained"):
+        self.problem, self.n_sqp, self.life = problem, int(n_sqp), life
+        self.families = {}    # final posture (rounded) -> (penalised cost, mature design)
+
+    def _remember_families(self, Y, cost):
+        """The best mature individual of each terminal posture family (the branch of the
+        end-effector target it is heading for, e.g. with or without the elbow's
+        counter-revolution): the finish starts from every family, so a family whose
+        individuals the selection has dropped before they matured is still tried."""
+        if not hasattr(self.problem, "final_postures"):
+            return
+        q = self.problem.final_postures(Y)
+        if q is None:
+            return
+        for key, c, y in zip(map(tuple, np.round(q, 2)), cost, Y):
+            if np.isfinite(c) and (key not in self.families or c < self.families[key][0]):
+                self.families[key] = (float(c), np.array(y))
+
+    def family_bests(self):
+        return [y for _, y in sorted(self.families.values(), key=lambda cy: cy[0])]
 
     def __call__(self, Y0):
         from .ga.engine import EvaluationBatch
 
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
-        r = self.problem.local_search_batch(np.asarray(Y0, dtype=float), self.n_sqp)
+        r = self.problem.local_search_batch(np.asarray(Y0, dtype=float), self.n_sqp,
+                                            life=self.life)
+        with np.errstate(all="ignore"):
+            self._remember_families(r.Y, r.cost)
         return EvaluationBatch(y=r.Y, cost=r.cost, cost_evaluations=r.cost_evaluations,
                                gradient_evaluations=r.gradient_evaluations,
                                sqp_steps=int(r.iterations.sum()))
 
 
-def _optimize_batched(problem, options, hybrid, callback):
-    """GA-SQP with batched lives, then the dominant individual's SQP to completion."""
+def _optimize_batched(problem, options, hybrid, callback, life="constrained"):
+    """GA-SQP with batched lives (the dominant individual's SQP to completion is the
+    constrained finish in :func:`solve`)."""
     from .ga.engine import GeneticAlgorithm
 
     t0 = time.perf_counter()
-    ga = GeneticAlgorithm(problem, options, BatchLifeEvaluator(problem, hybrid.n_sqp),
-                          lamarckian=True, callback=callback)
+    lives = BatchLifeEvaluator(problem, hybrid.n_sqp, life)
+    ga = GeneticAlgorithm(problem, options, lives, lamarckian=True, callback=callback)
     res = ga.run()
-    if not res.cancelled and hybrid.final_sqp_iterations > 0:
-        r = problem.local_search_batch(np.asarray(res.x, dtype=float)[None],
-                                       int(hybrid.final_sqp_iterations))
-        res.evaluations += r.cost_evaluations
-        res.gradient_evaluations += r.gradient_evaluations
-        res.sqp_steps += int(r.iterations.sum())
-        if r.cost[0] <= res.cost:
-            res.x, res.cost = r.Y[0], float(r.cost[0])
+    res.families = lives.family_bests()
     res.wall_time = time.perf_counter() - t0
     return res
+
+
+def finish_candidates(res, count):
+    """The dominant individual, the best of each terminal posture family met in any life (up
+    to half of ``count``) and the next best distinct individuals of the last generation."""
+    rows = [np.asarray(res.x, dtype=float)]
+    for y in getattr(res, "families", [])[: max(count // 2, 1)]:
+        if len(rows) < count and not any(np.array_equal(y, r) for r in rows):
+            rows.append(np.asarray(y, dtype=float))
+    if res.population is not None:
+        order = np.argsort(res.population_cost, kind="stable")
+        for i in order:
+            y = np.asarray(res.population[i], dtype=float)
+            if len(rows) >= count:
+                break
+            if np.isfinite(res.population_cost[i]) and not any(np.array_equal(y, r)
+                                                                for r in rows):
+                rows.append(y)
+    return np.array(rows)
+
+
+def constrained_finish(problem, candidates, iterations=300, tolerance=1e-6):
+    """The SQP to completion with the terminal conditions explicit (constrained_sqp), for all
+    candidates at once; the best one that meets them (|S| <= tolerance) by the objective,
+    else the one that comes closest. Returns (y, iterations, result)."""
+    from .constrained_sqp import constrained_sqp
+
+    r = constrained_sqp(problem, candidates, max_iterations=int(iterations))
+    f, S = problem.objective_and_terminal(r.Y)
+    viol = np.sqrt(np.sum(S * S, axis=1))
+    feasible = viol <= tolerance
+    best = (int(np.argmin(np.where(feasible, f, np.inf))) if feasible.any()
+            else int(np.argmin(viol)))
+    return r.Y[best], int(r.iterations.sum()), r
+
+
+def _violation(problem, y):
+    _, S = problem.objective_and_terminal(np.asarray(y, dtype=float)[None])
+    v = float(np.sqrt(np.sum(S * S)))
+    return v if np.isfinite(v) else np.inf
 
 
 def solve(definition, executor=None, callback=None):
@@ -161,7 +219,8 @@ def solve(definition, executor=None, callback=None):
 
     hybrid = hybrid_options(definition)
     if hasattr(problem, "local_search_batch") and hybrid.enabled:
-        res = _optimize_batched(problem, ga_options(definition), hybrid, cb)
+        res = _optimize_batched(problem, ga_options(definition), hybrid, cb,
+                                life=str(definition.sqp.get("life", "constrained")))
     else:
         res = optimize(problem, ga_options(definition), hybrid, executor=executor,
                        callback=cb)
@@ -170,8 +229,13 @@ def solve(definition, executor=None, callback=None):
     evals, grads = int(res.evaluations), int(res.gradient_evaluations)
     if isinstance(problem, OptimalControlProblem) and not cancelled["flag"]:
         before = dict(problem.counters)
-        y, nit, n = polish(problem, y, iterations=int(definition.sqp.get("final_iterations",
-                                                                         300)))
+        candidates = finish_candidates(res, int(definition.sqp.get("final_candidates", 8)))
+        y_fin, nit, _ = constrained_finish(problem, candidates,
+                                           int(definition.sqp.get("final_iterations", 300)))
+        # keep the GA's best when the finish does not meet the terminal conditions better
+        if _violation(problem, y_fin) < _violation(problem, y) or \
+                _violation(problem, y_fin) <= 1e-6:
+            y = y_fin
         sqp_steps += nit
         evals += problem.counters["cost"] - before["cost"]
         grads += problem.counters["gradient"] - before["gradient"]

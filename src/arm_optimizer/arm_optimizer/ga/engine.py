@@ -251,4 +251,5 @@ class GeneticAlgorithm:
             sqp_steps=self.sqp_steps, converged=converged, reason=reason,
             history=self.history, wall_time=time.perf_counter() - t0, seed=o.seed,
             lookups=self.lookups, ga_cost=best_cost, ga_x=best_y.copy(),
-            n_bits=enc.n_bits, cancelled=cancelled)
+            n_bits=enc.n_bits, cancelled=cancelled, population=np.array(y),
+            population_cost=np.array(cost))

@@ -93,6 +93,7 @@ class GAResult:
     converged, reason 'I_same > I_max', 'D > D_max' (converged) or 'max_generations',
                       'max_evaluations', 'cancelled' (not converged)
     history           one info dict per generation (see ``hybrid.optimize``)
+    population, population_cost   the last generation (design variables, penalised costs)
     """
 
     x: np.ndarray
@@ -106,6 +107,8 @@ class GAResult:
     history: list = field(default_factory=list)
     wall_time: float = 0.0
     seed: int = 0
+    population: object = None        # the last generation's design variables (P, n)
+    population_cost: object = None   # and their penalised costs (P,)
     lookups: int = 0
     ga_cost: float = float("nan")          # best penalised cost when the GA stopped
     ga_x: Optional[np.ndarray] = None

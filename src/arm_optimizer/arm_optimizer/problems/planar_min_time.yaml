@@ -6,11 +6,17 @@ description: Minimum-time manoeuvre of the planar 2-link manipulator (thesis 4.1
 model: planar_manipulator
 nodes: 51
 x0: [0.0, 0.0, 0.0, 0.0]
-terminal: {kind: end_effector, target: [0.0, 0.65], weight: 1000.0}   # eq. 4.7: (0, l1 + l2)
+# eq. 4.7: the hand at (0, l1 + l2), "both initial and final velocities are zero": at rest in
+# every joint (rest: joints). With phi's velocity rows (eq. 4.6) instead, the stretched arm is
+# a singular posture and a zero hand velocity lets the arm whip through it (measured: 0.888 s
+# with q' = (4.3, -11.1) rad/s at the end), which is not the manoeuvre of section 4.1.
+terminal: {kind: end_effector, target: [0.0, 0.65], weight: 1000.0, rest: joints}
 controls: {lower: [-25.0, -9.0], upper: [25.0, 9.0], resolution: 0.1}
 final_time: {lower: 0.5, upper: 2.0, resolution: 0.01}
 objective:
   final_time: {weight: 1.0, power: 2}
-steps_per_interval: 4
-ga: {population: 80, mutation_rate: 0.02, mean_crossovers: 2, i_max: 10, max_generations: 60}
-sqp: {n_sqp: 10, final_iterations: 300}
+steps_per_interval: 2      # RK4 steps per control interval (violations agree with 4 and 8 to 1e-5)
+# lives of 10 constrained SQP iterations; the finish from the dominant individual, the best of
+# each terminal posture family and the next best: 12 candidates in one batch
+ga: {population: 40, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 8}
+sqp: {n_sqp: 10, life: constrained, final_iterations: 300, final_candidates: 12}
