@@ -70,9 +70,10 @@ def constrained_sqp(problem, Y, max_iterations=200, constraint_tol=1e-7, kkt_tol
     n_cost = n_grad = P
     B = np.broadcast_to(np.eye(n), (P, n, n)).copy()
     B *= np.maximum(np.abs(G).max(axis=1), 1e-8)[:, None, None]
-    lam = _least_squares_multipliers(G, A)
+    lam = np.zeros((P, k))
     nu = np.full(P, 1.0)
     last_alpha = np.full(P, 1.0)
+    fresh = np.zeros(P, dtype=bool)   # B was just restarted after a failed line search
     iterations = np.zeros(P, dtype=int)
     converged = np.zeros(P, dtype=bool)
     running = np.ones(P, dtype=bool)
@@ -132,7 +133,14 @@ def constrained_sqp(problem, Y, max_iterations=200, constraint_tol=1e-7, kkt_tol
         if trace is not None:   # per iteration: rows, step lengths (0: rejected), |S|, f
             trace.append((rows.copy(), np.where(accepted, alpha, 0.0),
                           np.abs(s).max(axis=1), F[rows].copy(), nu_r.copy()))
-        stop = ok | ~finite | (search & ~accepted) | ~search
+        # a failed line search restarts the quasi-Newton matrix once; twice in a row: stop
+        failed = search & ~accepted
+        retry = failed & ~fresh[rows]
+        if retry.any():
+            b[retry] = np.eye(n) * np.maximum(np.abs(g[retry]).max(axis=1), 1e-8)[:, None, None]
+            last_alpha[rows[retry]] = 1.0
+        fresh[rows] = retry
+        stop = ok | ~finite | (failed & ~retry) | ~search
         moved = np.nonzero(accepted)[0]
         nu[rows] = nu_r
         if moved.size:
@@ -186,6 +194,13 @@ def box_equality_qp(B, g, A, b, lower, iterations=60, tol=1e-10):
     s0 = np.ones((R, n))
     s1 = np.ones((R, n))
     done = np.zeros(R, dtype=bool)
+    failed = ~(np.all(np.isfinite(B), axis=(1, 2)) & np.all(np.isfinite(g), axis=1)
+               & np.all(np.isfinite(A), axis=(1, 2)) & np.all(np.isfinite(b), axis=1))
+    done |= failed
+    if failed.any():
+        B, g, A, b = (np.where(failed[(slice(None),) + (None,) * (a.ndim - 1)], 0.0, a)
+                      for a in (B, g, A, b))
+        B = B + failed[:, None, None] * np.eye(n)
     At = np.swapaxes(A, 1, 2)
     scale = 1.0 + np.abs(c).max(axis=1)
     for _ in range(iterations):
@@ -217,7 +232,7 @@ def box_equality_qp(B, g, A, b, lower, iterations=60, tol=1e-10):
                 t0 = t0 - dw_aff * ds0_aff
                 t1 = t1 + dw_aff * ds1_aff
             rhs = np.concatenate([-rd + t0 / wa - t1 / v, rp], axis=1)
-            sol = np.linalg.solve(K, rhs[..., None])[..., 0]
+            sol = _solve_rows(K, rhs)
             dw, dy = sol[:, :n], sol[:, n:]
             ds0 = (t0 - s0a * dw) / wa
             ds1 = (t1 + s1a * dw) / v
@@ -231,7 +246,7 @@ def box_equality_qp(B, g, A, b, lower, iterations=60, tol=1e-10):
                                          np.where(ds1 < 0, -s1a / ds1, np.inf)], axis=1)
             return np.minimum(1.0, frac * ratios.min(axis=1))
 
-        try:
+        with np.errstate(all="ignore"):
             dw, dy, ds0, ds1 = newton(np.zeros(act.size))
             a_aff = step_to_boundary(dw, ds0, ds1)
             mu_aff = (np.einsum("rn,rn->r", wa + a_aff[:, None] * dw, s0a + a_aff[:, None] * ds0)
@@ -239,18 +254,29 @@ def box_equality_qp(B, g, A, b, lower, iterations=60, tol=1e-10):
                                   s1a + a_aff[:, None] * ds1)) / (2 * n)
             sigma = (mu_aff / np.maximum(mu, 1e-300)) ** 3
             dw, dy, ds0, ds1 = newton(np.clip(sigma, 0.0, 1.0) * mu, dw, ds0, ds1)
-        except np.linalg.LinAlgError:
-            done[act] = True
-            break
+        broken = ~(np.all(np.isfinite(dw), axis=1) & np.all(np.isfinite(dy), axis=1)
+                   & np.all(np.isfinite(ds0), axis=1) & np.all(np.isfinite(ds1), axis=1))
+        if broken.any():          # a singular subproblem: it keeps its last interior iterate
+            failed[act[broken]] = True
+            done[act[broken]] = True
+            dw[broken] = dy[broken] = ds0[broken] = ds1[broken] = 0.0
         alpha = step_to_boundary(dw, ds0, ds1, 0.995)[:, None]
         w[act] = np.clip(wa + alpha * dw, 1e-300, 1 - 1e-16)
         y[act] = ya + alpha * dy
         s0[act] = np.maximum(s0a + alpha * ds0, 1e-300)
         s1[act] = np.maximum(s1a + alpha * ds1, 1e-300)
-    return lower + w, -y, done
+    return lower + w, -y, done & ~failed
 
 
-def _least_squares_multipliers(G, A):
-    """lambda minimising |g + A^T lambda| (the first multiplier estimate)."""
-    AAt = np.einsum("pkn,pjn->pkj", A, A) + 1e-12 * np.eye(A.shape[1])
-    return -np.linalg.solve(AAt, np.einsum("pkn,pn->pk", A, G)[..., None])[..., 0]
+def _solve_rows(K, rhs):
+    """Batched solve; a singular row gets NaN (the caller drops it), the others their answer."""
+    try:
+        return np.linalg.solve(K, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for i in range(K.shape[0]):
+            try:
+                out[i] = np.linalg.solve(K[i], rhs[i])
+            except np.linalg.LinAlgError:
+                pass
+        return out

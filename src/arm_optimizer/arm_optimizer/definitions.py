@@ -26,7 +26,7 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
-SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "hybrid"}
+SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid"}
 
 
 @dataclass
@@ -155,7 +155,8 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     """A :class:`Definition` from a built-in name or YAML text plus overrides.
 
     ``settings`` holds GA settings (population, mutation_rate, mean_crossovers, i_max, d_max,
-    n_g, max_generations) and SQP settings (n_sqp, final_iterations, hybrid)."""
+    n_g, max_generations) and SQP settings (n_sqp, final_iterations, final_candidates, life,
+    finish, hybrid)."""
     settings = dict(settings or {})
     unknown = set(settings) - GA_KEYS - SQP_KEYS - {"dimension", "seed"}
     if unknown:
@@ -185,6 +186,11 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
     sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
+    for key, choices in (("life", ("constrained", "penalised")),
+                         ("finish", ("constrained", "slsqp"))):
+        if str(sqp.get(key, choices[0])) not in choices:
+            raise ProblemError(f"sqp {key} must be one of {', '.join(choices)}, got "
+                               f"{sqp[key]!r}")
     if population:
         ga["population"] = int(population)
     if int(ga.get("population", 2)) < 2:

@@ -363,14 +363,16 @@ class OptimalControlProblem:
         dp = obj.final_time_weight * obj.final_time_power * p ** (obj.final_time_power - 1)
         dp = dp + Lg @ self.trapezoid
         lam = 2 * weight * np.einsum("pk,pkx->px", S, dS)   # eq. 4.19
-        jac = self._stage_jacobians(stages, ug, um)
-        dU, dp_sweep = self._backward(stages, jac, p, lam, Lx, Lu)
+        with np.errstate(all="ignore"):   # a diverged trajectory's gradient is dropped below
+            jac = self._stage_jacobians(stages, ug, um)
+            dU, dp_sweep = self._backward(stages, jac, p, lam, Lx, Lu)
         grad = np.concatenate([dU.reshape(P, -1), (dp + dp_sweep)[:, None]], axis=1)
         grad = np.where(np.isfinite(grad), grad, 0.0)
         if not terminal_jacobian:
             return J, grad, None, None
         k = S.shape[1]
-        dUs, dps = self._backward(stages, jac, p, dS.reshape(P * k, n_x))
+        with np.errstate(all="ignore"):
+            dUs, dps = self._backward(stages, jac, p, dS.reshape(P * k, n_x))
         A = np.concatenate([dUs.reshape(P * k, -1), dps[:, None]], axis=1).reshape(P, k, -1)
         bad = ~(np.all(np.isfinite(S), axis=1) & np.all(np.isfinite(A), axis=(1, 2)))
         S = np.where(bad[:, None], 1e6, S)
@@ -474,6 +476,9 @@ class OptimalControlProblem:
         xs, _, _, _ = self._forward(U, p)
         n, d = self.n_q, t.target.size
         q = np.where(np.isfinite(xs[:, -1, :n]), xs[:, -1, :n], 0.0)
+        for c in self.path_constraints:   # start inside the joint limits (eq. 4.22): the
+            if c.index < n:               # branch found is then the one that respects them
+                q[:, c.index] = np.clip(q[:, c.index], c.lower, c.upper)
         zeros = np.zeros_like(q)
         for _ in range(int(iterations)):
             pos, _, dpos, _ = self.model.end_effector_state(np.hstack([q, zeros]), self.params)

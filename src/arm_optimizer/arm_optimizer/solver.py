@@ -150,8 +150,9 @@ class BatchLifeEvaluator:
 
 
 def _optimize_batched(problem, options, hybrid, callback, life="constrained"):
-    """GA-SQP with batched lives (the dominant individual's SQP to completion is the
-    constrained finish in :func:`solve`)."""
+    """GA-SQP with batched lives. With penalised lives the dominant individual's SQP then runs
+    to completion on the penalised J (section 3.6.4) before the constrained finish of
+    :func:`solve`; with constrained lives the finish is that SQP."""
     from .ga.engine import GeneticAlgorithm
 
     t0 = time.perf_counter()
@@ -159,6 +160,14 @@ def _optimize_batched(problem, options, hybrid, callback, life="constrained"):
     ga = GeneticAlgorithm(problem, options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     res.families = lives.family_bests()
+    if life == "penalised" and not res.cancelled and hybrid.final_sqp_iterations > 0:
+        r = problem.local_search_batch(np.asarray(res.x, dtype=float)[None],
+                                       int(hybrid.final_sqp_iterations), life="penalised")
+        res.evaluations += r.cost_evaluations
+        res.gradient_evaluations += r.gradient_evaluations
+        res.sqp_steps += int(r.iterations.sum())
+        if r.cost[0] <= res.cost:
+            res.x, res.cost = r.Y[0], float(r.cost[0])
     res.wall_time = time.perf_counter() - t0
     return res
 
@@ -229,9 +238,15 @@ def solve(definition, executor=None, callback=None):
     evals, grads = int(res.evaluations), int(res.gradient_evaluations)
     if isinstance(problem, OptimalControlProblem) and not cancelled["flag"]:
         before = dict(problem.counters)
-        candidates = finish_candidates(res, int(definition.sqp.get("final_candidates", 8)))
-        y_fin, nit, _ = constrained_finish(problem, candidates,
-                                           int(definition.sqp.get("final_iterations", 300)))
+        iterations = int(definition.sqp.get("final_iterations", 300))
+        finish = str(definition.sqp.get("finish", "constrained"))
+        if finish == "constrained":
+            candidates = finish_candidates(res, int(definition.sqp.get("final_candidates", 8)))
+            y_fin, nit, _ = constrained_finish(problem, candidates, iterations)
+        elif finish == "slsqp":
+            y_fin, nit, _ = polish(problem, y, iterations=iterations)
+        else:
+            raise ValueError(f"unknown finish {finish!r} (constrained or slsqp)")
         # keep the GA's best when the finish does not meet the terminal conditions better
         if _violation(problem, y_fin) < _violation(problem, y) or \
                 _violation(problem, y_fin) <= 1e-6:
