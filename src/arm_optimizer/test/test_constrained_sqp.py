@@ -127,3 +127,24 @@ def test_constrained_sqp_meets_the_terminal_conditions_and_lowers_the_final_time
     assert r.converged.sum() >= 1
     # a shorter feasible manoeuvre than the slowest start allows
     assert r.Y[met, -1].min() < 1.5
+
+
+@pytest.mark.parametrize("key, value", [("life", "bogus"), ("finish", "newton")])
+def test_unknown_life_or_finish_is_a_problem_error(key, value):
+    from arm_optimizer.problem import ProblemError
+
+    with pytest.raises(ProblemError, match=f"sqp {key} must be one of"):
+        load_definition("planar_min_time", settings={key: value})
+
+
+def test_the_planar_solve_reaches_the_counter_revolution_optimum_on_few_nodes():
+    """The whole solve (GA-SQP with constrained lives, then the finish) on an 11-node planar
+    manoeuvre: the terminal conditions met to 1e-8 and the elbow revolved (q2 ends at -2 pi)."""
+    from arm_optimizer.solver import solve
+
+    d = load_definition("planar_min_time", nodes=11, seed=3,
+                        settings={"population": 16, "max_generations": 4})
+    r = solve(d)
+    assert r.terminal_violation < 1e-8
+    assert r.evaluation.x[-1, 1] == pytest.approx(-2 * np.pi, abs=1e-6)
+    assert r.final_time < 1.0
