@@ -5,8 +5,8 @@
 Reports final time, generations, SQP steps, evaluations and wall time per task beside the
 thesis's figures (section 4.2.4: 0.328 s after 285 generations and ~203,000 SQP steps in about
 30 h; 0.715 s after 437 generations and 315,055 SQP steps in about 62 h). Target: each task
-under 15 minutes here. Default settings are the problem files' (the thesis's: 51 nodes,
-population 120); --quick uses the main job's settings (11 nodes, population 16, 15
+under 15 minutes here. Default settings are the problem files' (51 nodes, population 40, at
+most 15 generations; the thesis had population 120); --quick uses the main job's settings (11 nodes, population 16, 15
 generations at most).
 """
 from __future__ import annotations

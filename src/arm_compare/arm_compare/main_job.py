@@ -29,7 +29,8 @@ from pathlib import Path
 TASKS = {"reach": ("bio_reach", 1), "lift": ("bio_lift", 7)}
 QUICK = {"population": 16, "nodes": 11,
          "settings": {"max_generations": 15, "n_sqp": 5, "final_iterations": 100, "i_max": 6}}
-FULL = {"population": 120, "nodes": 51, "settings": {}}
+FULL = {"population": 120, "nodes": 51,
+        "settings": {"max_generations": 100, "i_max": 10, "final_iterations": 300}}
 
 
 def installed(package, executable):

@@ -100,21 +100,7 @@ def batch_sqp(problem, Y, max_iterations=10, gtol=1e-7, max_halvings=40):
             n_grad += moved.size
             s = z_new[moved] - z[moved]
             yk = g_new - g[moved]
-            bs = np.einsum("pij,pj->pi", b[moved], s)
-            sbs = np.einsum("pi,pi->p", s, bs)
-            sy = np.einsum("pi,pi->p", s, yk)
-            # Powell damping keeps B positive definite
-            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-                theta = np.where(sy >= 0.2 * sbs, 1.0,
-                                 0.8 * sbs / np.maximum(sbs - sy, 1e-300))
-            r = theta[:, None] * yk + (1 - theta)[:, None] * bs
-            sr = np.einsum("pi,pi->p", s, r)
-            upd = (sbs > 1e-300) & (sr > 1e-300)
-            b_new = b[moved].copy()
-            b_new[upd] += (np.einsum("pi,pj->pij", r[upd], r[upd]) / sr[upd, None, None]
-                           - np.einsum("pi,pj->pij", bs[upd], bs[upd])
-                           / sbs[upd, None, None])
-            b[moved] = b_new
+            b[moved] = damped_bfgs(b[moved], s, yk)
             z[moved], g[moved], j[moved] = z_new[moved], g_new, j_g
             tiny = np.abs(s).max(axis=1) < 1e-12
             stop[moved[tiny]] = True
@@ -122,3 +108,20 @@ def batch_sqp(problem, Y, max_iterations=10, gtol=1e-7, max_halvings=40):
         active_rows[rows[stop]] = False
     return BatchSQPResult(Y=lo + Z * span, cost=J, iterations=iterations,
                           cost_evaluations=n_cost, gradient_evaluations=n_grad)
+
+
+def damped_bfgs(B, s, y):
+    """BFGS updates of a batch of matrices B (P, n, n) with steps s and gradient changes y
+    (P, n), Powell-damped so that every B stays positive definite; returns the new B."""
+    bs = np.einsum("pij,pj->pi", B, s)
+    sbs = np.einsum("pi,pi->p", s, bs)
+    sy = np.einsum("pi,pi->p", s, y)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        theta = np.where(sy >= 0.2 * sbs, 1.0, 0.8 * sbs / np.maximum(sbs - sy, 1e-300))
+    r = theta[:, None] * y + (1 - theta)[:, None] * bs
+    sr = np.einsum("pi,pi->p", s, r)
+    upd = (sbs > 1e-300) & (sr > 1e-300)
+    B = B.copy()
+    B[upd] += (np.einsum("pi,pj->pij", r[upd], r[upd]) / sr[upd, None, None]
+               - np.einsum("pi,pj->pij", bs[upd], bs[upd]) / sbs[upd, None, None])
+    return B

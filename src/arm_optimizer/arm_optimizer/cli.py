@@ -24,14 +24,21 @@ from .definitions import BUILTIN_PROBLEMS, load_definition
 from .problem import OptimalControlProblem, ProblemError
 
 
+WORD_SETTINGS = {"life", "finish"}
+
+
 def _pairs(items, what):
     out = {}
     for item in items or []:
         if "=" not in item:
             raise ProblemError(f"{what} must be NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
+        k = k.strip()
+        if k in WORD_SETTINGS:        # life=constrained|penalised, finish=constrained|slsqp
+            out[k] = v.strip()
+            continue
         try:
-            out[k.strip()] = float(v)
+            out[k] = float(v)
         except ValueError:
             raise ProblemError(f"{what} {k}: {v!r} is not a number") from None
     return out
@@ -87,7 +94,8 @@ def main(argv=None):
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--bag", help="record the result as an MCAP bag in this folder")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",
-                        help="GA/SQP setting, e.g. max_generations=50, n_sqp=5, dimension=4")
+                        help="GA/SQP setting, e.g. max_generations=50, n_sqp=5, dimension=4, "
+                             "life=penalised, finish=slsqp")
     parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
                         help="objective weight: final_time, joint_reaction, terminal, path")
     parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")

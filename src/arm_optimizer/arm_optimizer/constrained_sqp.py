@@ -3,17 +3,16 @@
     min f(y)   subject to   S(y) = 0,   l <= y <= u
 
 (the optimal control problem of section 3.2 before the terminal conditions are freed into a
-penalty, eq. 3.26). Each iteration is the Lagrange-Newton (SQP) step of section 3.6.1 on the
-variables that are not held at a bound: the quadratic subproblem
+penalty, eq. 3.26). Each iteration is the Lagrange-Newton (SQP) step of section 3.6.1: the
+quadratic subproblem
 
-    min g^T d + 1/2 d^T B d   subject to   A d = -S,   d_i = 0 for held i
+    min g^T d + 1/2 d^T B d   subject to   A d = -S,   l <= y + d <= u
 
-is solved exactly through its KKT system, which also gives the multipliers lambda of the
-terminal conditions (the discrete counterpart of the costate's terminal value nu, eq. 4.19).
-A variable at a bound is held while the Lagrangian gradient g + A^T lambda pushes it outward.
-The step is taken along the projected path clip(y + alpha d) with a backtracking line search
-on the l1 merit function f + nu |S|_1 (nu above the largest multiplier), and B is a
-Powell-damped BFGS approximation of the Lagrangian's Hessian.
+is solved by a primal-dual interior-point method (box_equality_qp), which also gives the
+multipliers lambda of the terminal conditions (the discrete counterpart of the costate's
+terminal value nu, eq. 4.19). The step is taken with a backtracking line search on the l1 merit
+function f + nu |S|_1 (nu by Powell's rule from the multipliers), and B is a Powell-damped BFGS
+approximation of the Lagrangian's Hessian, restarted once when a line search fails.
 
 Unlike the penalised problem, whose optimum misses the terminal conditions by an amount set by
 the penalty weight (about 1e-3 for the planar manoeuvre at rho = 1000, worth 0.04 s of final
@@ -27,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .batch_sqp import damped_bfgs
 
 TRIALS = 4      # step lengths tried together per line-search round: alpha, alpha/2, ...
 
@@ -151,18 +152,7 @@ def constrained_sqp(problem, Y, max_iterations=200, constraint_tol=1e-7, kkt_tol
             step = z_new[moved] - z[moved]
             yk = (g1 + np.einsum("pk,pkn->pn", lmm, a1)
                   - g[moved] - np.einsum("pk,pkn->pn", lmm, a[moved]))
-            bm = b[moved]
-            bs = np.einsum("pij,pj->pi", bm, step)
-            sbs = np.einsum("pi,pi->p", step, bs)
-            sy = np.einsum("pi,pi->p", step, yk)
-            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-                theta = np.where(sy >= 0.2 * sbs, 1.0, 0.8 * sbs / np.maximum(sbs - sy, 1e-300))
-            rr = theta[:, None] * yk + (1 - theta)[:, None] * bs
-            sr = np.einsum("pi,pi->p", step, rr)
-            upd = (sbs > 1e-300) & (sr > 1e-300)
-            bm[upd] += (np.einsum("pi,pj->pij", rr[upd], rr[upd]) / sr[upd, None, None]
-                        - np.einsum("pi,pj->pij", bs[upd], bs[upd]) / sbs[upd, None, None])
-            b[moved] = bm
+            b[moved] = damped_bfgs(b[moved], step, yk)
             z[moved], g[moved], s[moved], a[moved] = z_new[moved], g1, s1, a1
             F[rows[moved]] = f1
             lm[moved] = lmm

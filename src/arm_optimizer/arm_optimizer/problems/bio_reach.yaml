@@ -23,8 +23,9 @@ objective:
     joints: [joint14, joint15]                 # shoulder, elbow
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
 steps_per_interval: 4
-ga: {population: 120, mutation_rate: 0.02, mean_crossovers: 2, i_max: 10, max_generations: 100}
+# the thesis had population 120 for 285-437 generations (30-62 h); 40 for 15 here (minutes)
+ga: {population: 40, mutation_rate: 0.02, mean_crossovers: 2, i_max: 5, max_generations: 15}
 # penalised lives (the thesis's) and the SLSQP finish: with the stiff elbow-limit penalty and
 # the reaction stress in the objective, constrained_sqp takes steps of 1e-3 of its QP step and
 # stalls (|S| 0.43 -> 0.35 in 120 iterations where SLSQP reaches 1e-2)
-sqp: {n_sqp: 10, life: penalised, finish: slsqp, final_iterations: 300}
+sqp: {n_sqp: 10, life: penalised, finish: slsqp, final_iterations: 100}
