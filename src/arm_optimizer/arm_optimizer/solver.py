@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from .batch_sqp import BatchSQPResult
 from .problem import OptimalControlProblem
 
 
@@ -114,8 +115,9 @@ class BatchLifeEvaluator:
     simulation and costate sweep per iteration for the whole population); the mature
     individuals replace the infants (Lamarckian, section 3.6.4)."""
 
-    def __init__(self, problem, n_sqp, life="constrained"):
+    def __init__(self, problem, n_sqp, life="constrained", executor=None):
         self.problem, self.n_sqp, self.life = problem, int(n_sqp), life
+        self.executor = executor
         self.families = {}    # final posture (rounded) -> (penalised cost, mature design)
 
     def _remember_families(self, Y, cost):
@@ -140,8 +142,22 @@ class BatchLifeEvaluator:
 
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
-        r = self.problem.local_search_batch(np.asarray(Y0, dtype=float), self.n_sqp,
-                                            life=self.life)
+        Y0 = np.asarray(Y0, dtype=float)
+        workers = int(getattr(self.executor, "parallelism", 1) or 1)
+        if workers > 1 and len(Y0) > 1:
+            # one batch per worker; every row's SQP is independent of the others', so the
+            # result is the serial one
+            chunks = np.array_split(Y0, min(workers, len(Y0)))
+            parts = self.executor.map(_batch_life_task,
+                                      [(c, self.n_sqp, self.life) for c in chunks],
+                                      context=self.problem)
+            r = BatchSQPResult(Y=np.concatenate([q.Y for q in parts]),
+                               cost=np.concatenate([q.cost for q in parts]),
+                               iterations=np.concatenate([q.iterations for q in parts]),
+                               cost_evaluations=sum(q.cost_evaluations for q in parts),
+                               gradient_evaluations=sum(q.gradient_evaluations for q in parts))
+        else:
+            r = self.problem.local_search_batch(Y0, self.n_sqp, life=self.life)
         with np.errstate(all="ignore"):
             self._remember_families(r.Y, r.cost)
         return EvaluationBatch(y=r.Y, cost=r.cost, cost_evaluations=r.cost_evaluations,
@@ -149,14 +165,23 @@ class BatchLifeEvaluator:
                                sqp_steps=int(r.iterations.sum()))
 
 
-def _optimize_batched(problem, options, hybrid, callback, life="constrained"):
+def _batch_life_task(problem, payload):
+    """Worker task: the batched lives of one chunk of chromosomes."""
+    from .sqp import single_threaded_blas
+
+    Y0, n_sqp, life = payload
+    with single_threaded_blas():
+        return problem.local_search_batch(Y0, n_sqp, life=life)
+
+
+def _optimize_batched(problem, options, hybrid, callback, life="constrained", executor=None):
     """GA-SQP with batched lives. With penalised lives the dominant individual's SQP then runs
     to completion on the penalised J (section 3.6.4) before the constrained finish of
     :func:`solve`; with constrained lives the finish is that SQP."""
     from .ga.engine import GeneticAlgorithm
 
     t0 = time.perf_counter()
-    lives = BatchLifeEvaluator(problem, hybrid.n_sqp, life)
+    lives = BatchLifeEvaluator(problem, hybrid.n_sqp, life, executor=executor)
     ga = GeneticAlgorithm(problem, options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     res.families = lives.family_bests()
@@ -229,7 +254,8 @@ def solve(definition, executor=None, callback=None):
     hybrid = hybrid_options(definition)
     if hasattr(problem, "local_search_batch") and hybrid.enabled:
         res = _optimize_batched(problem, ga_options(definition), hybrid, cb,
-                                life=str(definition.sqp.get("life", "constrained")))
+                                life=str(definition.sqp.get("life", "constrained")),
+                                executor=executor)
     else:
         res = optimize(problem, ga_options(definition), hybrid, executor=executor,
                        callback=cb)

@@ -126,3 +126,25 @@ def test_dask_local_spec_starts_and_stops_its_cluster():
     finally:
         ex.close()
     assert ex.client is None
+
+
+def _planar_solve(executor):
+    from arm_optimizer.definitions import load_definition
+    from arm_optimizer.solver import solve
+
+    d = load_definition("planar_min_time", nodes=6, seed=2,
+                        settings={"population": 8, "max_generations": 2,
+                                  "final_iterations": 20})
+    return solve(d, executor=executor)
+
+
+@pytest.mark.parametrize("name", ["processes", "dask"])
+def test_optimal_control_lives_on_workers_give_the_serial_result(name, process_executor,
+                                                                 dask_executor):
+    """The batched SQP lives of an optimal control problem, split over two workers."""
+    ex = {"processes": process_executor, "dask": dask_executor}[name]
+    a, b = _planar_solve(SerialExecutor()), _planar_solve(ex)
+    assert np.array_equal(a.y, b.y) and a.cost == b.cost
+    assert (a.objective_evaluations, a.gradient_evaluations, a.sqp_steps) == \
+        (b.objective_evaluations, b.gradient_evaluations, b.sqp_steps)
+    assert [h["best_cost"] for h in a.history] == [h["best_cost"] for h in b.history]
