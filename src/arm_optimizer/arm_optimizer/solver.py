@@ -115,9 +115,10 @@ class BatchLifeEvaluator:
     simulation and costate sweep per iteration for the whole population); the mature
     individuals replace the infants (Lamarckian, section 3.6.4)."""
 
-    def __init__(self, problem, n_sqp, life="constrained", executor=None):
+    def __init__(self, problem, n_sqp, life="constrained", executor=None, families=True):
         self.problem, self.n_sqp, self.life = problem, int(n_sqp), life
         self.executor = executor
+        self.track_families = families   # only the constrained finish starts from them
         self.families = {}    # final posture (rounded) -> (penalised cost, mature design)
 
     def _remember_families(self, Y, cost):
@@ -125,7 +126,7 @@ class BatchLifeEvaluator:
         end-effector target it is heading for, e.g. with or without the elbow's
         counter-revolution): the finish starts from every family, so a family whose
         individuals the selection has dropped before they matured is still tried."""
-        if not hasattr(self.problem, "final_postures"):
+        if not self.track_families or not hasattr(self.problem, "final_postures"):
             return
         q = self.problem.final_postures(Y)
         if q is None:
@@ -174,14 +175,16 @@ def _batch_life_task(problem, payload):
         return problem.local_search_batch(Y0, n_sqp, life=life)
 
 
-def _optimize_batched(problem, options, hybrid, callback, life="constrained", executor=None):
+def _optimize_batched(problem, options, hybrid, callback, life="constrained", executor=None,
+                      families=True):
     """GA-SQP with batched lives. With penalised lives the dominant individual's SQP then runs
     to completion on the penalised J (section 3.6.4) before the constrained finish of
     :func:`solve`; with constrained lives the finish is that SQP."""
     from .ga.engine import GeneticAlgorithm
 
     t0 = time.perf_counter()
-    lives = BatchLifeEvaluator(problem, hybrid.n_sqp, life, executor=executor)
+    lives = BatchLifeEvaluator(problem, hybrid.n_sqp, life, executor=executor,
+                               families=families)
     ga = GeneticAlgorithm(problem, options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     res.families = lives.family_bests()
@@ -255,7 +258,9 @@ def solve(definition, executor=None, callback=None):
     if hasattr(problem, "local_search_batch") and hybrid.enabled:
         res = _optimize_batched(problem, ga_options(definition), hybrid, cb,
                                 life=str(definition.sqp.get("life", "constrained")),
-                                executor=executor)
+                                executor=executor,
+                                families=definition.sqp.get("finish",
+                                                            "constrained") == "constrained")
     else:
         res = optimize(problem, ga_options(definition), hybrid, executor=executor,
                        callback=cb)
@@ -274,8 +279,8 @@ def solve(definition, executor=None, callback=None):
         else:
             raise ValueError(f"unknown finish {finish!r} (constrained or slsqp)")
         # keep the GA's best when the finish does not meet the terminal conditions better
-        if _violation(problem, y_fin) < _violation(problem, y) or \
-                _violation(problem, y_fin) <= 1e-6:
+        v_fin = _violation(problem, y_fin)
+        if v_fin < _violation(problem, y) or v_fin <= 1e-6:
             y = y_fin
         sqp_steps += nit
         evals += problem.counters["cost"] - before["cost"]
