@@ -29,7 +29,7 @@ from .graph.yaml_format import load_yaml_document, parse_yaml_graph
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 
 
 def detect_format(text):
@@ -391,7 +391,19 @@ def generate_artefacts(eom, graph, end_effector=None):
             "end_effector", [("q", q), ("qd", qd), ("p", params)],
             [((3,), list(pos)), ((3,), list(vel)), ((3, n), list(dpos)),
              ((3, n), list(vel.jacobian(q)))])
+    # the expressions themselves, as sympy's srepr text (for other backends, e.g. CasADi:
+    # arm_model.casadi_backend); q'' in the reactions is the symbol list "qdd"
+    expressions = {
+        "q": [sp.srepr(s) for s in q], "qd": [sp.srepr(s) for s in qd],
+        "qdd": [sp.srepr(s) for s in qdd], "u": [sp.srepr(s) for s in u],
+        "p": [sp.srepr(s) for s in params],
+        "mass_matrix": [sp.srepr(e) for e in M], "forcing": [sp.srepr(e) for e in F],
+        "reactions": [sp.srepr(e) for e in reactions],
+        "end_effector": ([sp.srepr(e) for e in eom.node_positions[int(end_effector)]]
+                         if end_effector is not None else None),
+    }
     return {
+        "expressions": expressions,
         "coordinates": [c.name for c in eom.coordinates],
         "controls": [s.name for s in u],
         "muscles": [mu.name for mu in eom.muscles],

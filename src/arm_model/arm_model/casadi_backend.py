@@ -1,0 +1,160 @@
+"""The model's derived equations as CasADi functions (symbolic, exact derivatives of any order).
+
+The numpy code of :mod:`arm_model.codegen` serves batches; optimal-control transcriptions that
+hand a nonlinear program to IPOPT need the same equations as a CasADi graph, so that
+Jacobians and Hessians of the whole program come from automatic differentiation of the very
+expressions the model was derived with (no finite differences, no second implementation).
+
+    cm = casadi_model(model)            # cached on the model
+    xdot = cm.dynamics(x, u, p)         # [q'; M(q)^-1 F(q, q', u)]        (eq. 2.6, 2.10)
+    R = cm.reactions(x, u, p)           # joint reactions, (joints*3,)    (section 4.2.1)
+    pos, vel = cm.end_effector(x, p)    # phi of eq. 4.6
+
+The conversion walks sympy's expression trees after common-subexpression elimination
+(``sympy.cse``), so shared terms become shared CasADi nodes.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from .errors import ModelError
+
+_UNARY = {
+    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+    sp.Abs: ca.fabs, sp.sign: ca.sign, sp.tanh: ca.tanh, sp.asin: ca.asin,
+    sp.acos: ca.acos, sp.atan: ca.atan, sp.sinh: ca.sinh, sp.cosh: ca.cosh,
+}
+
+
+def _convert(expr, env):
+    """One sympy expression -> CasADi, symbols looked up in ``env`` (sympy Symbol -> SX)."""
+    if expr in env:
+        return env[expr]
+    if expr.is_Symbol:
+        raise ModelError(f"symbol {expr} has no value in the CasADi conversion")
+    if expr.is_Number:
+        return float(expr)
+    if expr is sp.true:
+        return 1.0
+    if expr is sp.false:
+        return 0.0
+    if expr.is_NumberSymbol:
+        return float(expr)
+    args = [_convert(a, env) for a in expr.args] if not expr.is_Piecewise else None
+    if expr.is_Add:
+        out = args[0]
+        for a in args[1:]:
+            out = out + a
+        return out
+    if expr.is_Mul:
+        out = args[0]
+        for a in args[1:]:
+            out = out * a
+        return out
+    if expr.is_Pow:
+        base, exponent = args
+        e = expr.args[1]
+        if e == sp.Rational(1, 2):
+            return ca.sqrt(base)
+        if e.is_Integer:
+            return ca.constpow(base, float(e)) if int(e) != -1 else 1.0 / base
+        return ca.power(base, exponent)
+    func = expr.func
+    if func in _UNARY:
+        return _UNARY[func](args[0])
+    if func is sp.atan2:
+        return ca.atan2(args[0], args[1])
+    if func is sp.Heaviside:
+        return ca.if_else(args[0] > 0, 1.0, ca.if_else(args[0] < 0, 0.0, 0.5))
+    if func is sp.Max:
+        out = args[0]
+        for a in args[1:]:
+            out = ca.fmax(out, a)
+        return out
+    if func is sp.Min:
+        out = args[0]
+        for a in args[1:]:
+            out = ca.fmin(out, a)
+        return out
+    if expr.is_Relational:
+        a, b = args
+        return {"<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b,
+                "==": a == b, "!=": a != b}[expr.rel_op]
+    if expr.is_Piecewise:
+        out = None
+        for value, cond in reversed(expr.args):
+            v = _convert(value, env)
+            out = v if out is None or cond is sp.true else ca.if_else(_convert(cond, env),
+                                                                     v, out)
+        return out
+    raise ModelError(f"the CasADi backend cannot convert {func.__name__} (in {expr})")
+
+
+def sympy_to_casadi(exprs, env):
+    """A list of sympy expressions -> list of CasADi expressions over the symbols of ``env``."""
+    replacements, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_cse"),
+                                   order="none")
+    env = dict(env)
+    for sym, e in replacements:
+        env[sym] = _convert(e, env)
+    return [_convert(e, env) for e in reduced]
+
+
+class CasadiModel:
+    """CasADi functions of one :class:`arm_model.model.ArmModel` (inputs x (2n,), u (m,),
+    p (the model's parameter vector, ``model.parameter_names`` order))."""
+
+    def __init__(self, model):
+        ex = model._art.get("expressions")
+        if ex is None:
+            raise ModelError(f"model {model.name} was generated without expressions; "
+                             "clear the model cache (ARM_MODEL_CACHE)")
+
+        def parse(texts):
+            return [sp.sympify(t) for t in texts]
+
+        n, m = model.n_q, model.n_u
+        q, qd, qdd, u, p = (parse(ex[k]) for k in ("q", "qd", "qdd", "u", "p"))
+        self.n_q, self.n_x, self.n_u, self.n_p = n, 2 * n, m, len(p)
+        x_s = ca.SX.sym("x", 2 * n)
+        u_s = ca.SX.sym("u", m)
+        p_s = ca.SX.sym("p", len(p))
+        qdd_s = ca.SX.sym("qdd", n)
+        env = {s: x_s[i] for i, s in enumerate(q)}
+        env.update({s: x_s[n + i] for i, s in enumerate(qd)})
+        env.update({s: u_s[i] for i, s in enumerate(u)})
+        env.update({s: p_s[i] for i, s in enumerate(p)})
+        M_flat = sympy_to_casadi(parse(ex["mass_matrix"]), env)
+        F_list = sympy_to_casadi(parse(ex["forcing"]), env)
+        M = ca.vertcat(*[ca.horzcat(*M_flat[i * n:(i + 1) * n]) for i in range(n)])
+        F = ca.vertcat(*F_list)
+        acc = ca.solve(M, F) if n > 1 else F / M
+        xdot = ca.vertcat(x_s[n:], acc)
+        self.dynamics = ca.Function("dynamics", [x_s, u_s, p_s], [xdot],
+                                    ["x", "u", "p"], ["xdot"])
+        self.n_reactions = len(ex["reactions"]) // 3
+        if ex["reactions"]:
+            env_r = dict(env)
+            env_r.update({s: qdd_s[i] for i, s in enumerate(qdd)})
+            R = ca.vertcat(*sympy_to_casadi(parse(ex["reactions"]), env_r))
+            R = ca.substitute(R, qdd_s, acc)
+        else:
+            R = ca.SX.zeros(0, 1)
+        self.reactions = ca.Function("reactions", [x_s, u_s, p_s], [R],
+                                     ["x", "u", "p"], ["reactions"])
+        self.end_effector = None
+        if ex.get("end_effector"):
+            pos = ca.vertcat(*sympy_to_casadi(parse(ex["end_effector"]), env))
+            vel = ca.jtimes(pos, x_s[:n], x_s[n:])
+            self.end_effector = ca.Function("end_effector", [x_s, p_s], [pos, vel],
+                                            ["x", "p"], ["position", "velocity"])
+
+
+def casadi_model(model):
+    """The :class:`CasadiModel` of ``model``, built once per model object."""
+    cm = getattr(model, "_casadi", None)
+    if cm is None:
+        cm = CasadiModel(model)
+        model._casadi = cm
+    return cm
