@@ -24,7 +24,7 @@ from .definitions import BUILTIN_PROBLEMS, load_definition
 from .problem import OptimalControlProblem, ProblemError
 
 
-WORD_SETTINGS = {"life", "finish"}
+WORD_SETTINGS = {"life", "finish", "method"}
 
 
 def _pairs(items, what):
@@ -34,7 +34,7 @@ def _pairs(items, what):
             raise ProblemError(f"{what} must be NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
         k = k.strip()
-        if k in WORD_SETTINGS:        # life=constrained|penalised, finish=constrained|slsqp
+        if k in WORD_SETTINGS:   # method=hybrid|multistart|ga-sqp, life=..., finish=...
             out[k] = v.strip()
             continue
         try:

@@ -26,7 +26,9 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
-SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid"}
+SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid",
+            "method", "starts"}
+METHODS = ("hybrid", "multistart", "ga-sqp")
 
 
 @dataclass
@@ -186,7 +188,7 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
     sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
-    for key, choices in (("life", ("constrained", "penalised")),
+    for key, choices in (("method", METHODS), ("life", ("constrained", "penalised")),
                          ("finish", ("constrained", "slsqp"))):
         if str(sqp.get(key, choices[0])) not in choices:
             raise ProblemError(f"sqp {key} must be one of {', '.join(choices)}, got "

@@ -8,43 +8,17 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import minimize
 
 from .batch_sqp import BatchSQPResult
 from .problem import OptimalControlProblem
+from .definitions import METHODS
+from .solution import Solution, Trajectory
 
 
-@dataclass
-class SolveResult:
-    name: str
-    y: np.ndarray
-    cost: float
-    final_time: float
-    terminal_violation: float
-    generations: int
-    objective_evaluations: int
-    gradient_evaluations: int
-    sqp_steps: int
-    wall_time: float
-    seed: int
-    converged: bool
-    reason: str
-    cancelled: bool = False
-    history: list = field(default_factory=list)
-    evaluation: object = None      # problem.evaluate(y) for optimal-control problems
-
-    def summary(self):
-        return {"problem": self.name, "final_time": self.final_time, "cost": self.cost,
-                "terminal_violation": self.terminal_violation,
-                "generations": self.generations,
-                "objective_evaluations": self.objective_evaluations,
-                "gradient_evaluations": self.gradient_evaluations,
-                "sqp_steps": self.sqp_steps, "wall_time_s": self.wall_time,
-                "seed": self.seed, "converged": self.converged, "reason": self.reason,
-                "cancelled": self.cancelled}
+SolveResult = Solution   # the name of the result type before there was one for all
 
 
 def ga_options(definition):
@@ -240,8 +214,9 @@ def _violation(problem, y):
     return v if np.isfinite(v) else np.inf
 
 
-def solve(definition, executor=None, callback=None):
-    """Hybrid GA-SQP on ``definition.problem`` then the final constrained SQP."""
+def _solve_ga_sqp(definition, executor=None, callback=None):
+    """Hybrid GA-SQP on the single-shooting problem (the thesis's method: penalised lives,
+    section 3.6.4) then the final constrained SQP."""
     from .hybrid import optimize
 
     problem = definition.problem
@@ -293,9 +268,166 @@ def solve(definition, executor=None, callback=None):
         ev = None
         cost = float(problem.penalised_cost(y[None])[0])
         tf, viol = float("nan"), 0.0
-    return SolveResult(name=definition.name, y=y, cost=cost, final_time=tf,
-                       terminal_violation=viol, generations=int(res.generations),
-                       objective_evaluations=evals, gradient_evaluations=grads,
-                       sqp_steps=sqp_steps, wall_time=wall, seed=definition.seed,
-                       converged=bool(res.converged), reason=str(res.reason),
-                       cancelled=cancelled["flag"], history=list(res.history), evaluation=ev)
+    if ev is None:
+        return Solution(name=definition.name, method="ga-sqp", y=y, cost=cost,
+                        final_time=tf, terminal_violation=viol, wall_time=wall,
+                        seed=definition.seed, success=True, reason=str(res.reason),
+                        generations=int(res.generations), objective_evaluations=evals,
+                        gradient_evaluations=grads, sqp_steps=sqp_steps,
+                        converged=bool(res.converged), cancelled=cancelled["flag"],
+                        history=list(res.history))
+    U, p = problem.unpack(y)
+    traj = Trajectory(tau=ev.tau, x=ev.x, u=ev.u, final_time=float(p[0]), U=U[0])
+    grid = {"defect": 0.0, "terminal": viol, "path": _path_excess(problem, ev.x)}
+    terms = {"final_time": float(problem.objective.final_time_weight
+                                 * p[0] ** problem.objective.final_time_power),
+             "joint_reaction": ev.reaction_cost}
+    return _checked_solution(definition, "ga-sqp", problem, y, ev.cost, traj, grid, terms,
+                             problem.steps_per_interval, wall, res, evals, grads, sqp_steps,
+                             0, cancelled["flag"])
+
+
+def _path_excess(problem, x):
+    excess = 0.0
+    for c in problem.path_constraints:
+        xi = x[:, c.index]
+        excess = max(excess, float(np.max(np.maximum(c.lower - xi, xi - c.upper))))
+    return excess
+
+
+def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, spi, wall,
+                      res, evals, grads, sqp_steps, local_solves, cancelled,
+                      resimulation=None, extra_reason=""):
+    """A :class:`Solution`, re-simulated adaptively (resimulate.py) and judged: success
+    only when the grid violations (defect, terminal) are within ``TOL_GRID``, the
+    re-simulated terminal violation within ``TOL_RESIM`` and the path constraints hold on
+    both."""
+    from .resimulate import resimulate
+
+    t0 = time.perf_counter()
+    rs = resimulation or resimulate(problem, traj.U, traj.final_time, x_grid=traj.x)
+    resim = {"terminal": rs.terminal_violation, "path": rs.path_violation,
+             "max_state_difference": rs.max_state_difference,
+             "seconds": time.perf_counter() - t0}
+    ok_grid = grid["defect"] <= TOL_GRID and grid["terminal"] <= TOL_GRID and \
+        grid["path"] <= TOL_GRID
+    ok_resim = rs.success and rs.terminal_violation <= TOL_RESIM and \
+        rs.path_violation <= TOL_RESIM
+    if cancelled:
+        reason = "cancelled"
+    elif not ok_grid:
+        reason = (f"constraints not met on the grid (defect {grid['defect']:.1e}, terminal "
+                  f"{grid['terminal']:.1e}, path {grid['path']:.1e})")
+    elif not ok_resim:
+        reason = (f"re-simulated motion misses the constraints (terminal "
+                  f"{rs.terminal_violation:.1e}, path {rs.path_violation:.1e}): the "
+                  "discretisation is too coarse")
+    else:
+        reason = "constraints met on the grid and re-simulated"
+    if extra_reason:
+        reason += f"; {extra_reason}"
+    return Solution(name=definition.name, method=method, y=np.asarray(y, dtype=float),
+                    cost=float(cost), final_time=float(traj.final_time),
+                    terminal_violation=float(grid["terminal"]), wall_time=float(wall),
+                    seed=definition.seed, success=bool(ok_grid and ok_resim and not cancelled),
+                    reason=reason, objective_terms=terms, grid_violations=grid,
+                    resimulated_violations=resim, steps_per_interval=int(spi),
+                    generations=int(getattr(res, "generations", 0)),
+                    objective_evaluations=int(evals), gradient_evaluations=int(grads),
+                    sqp_steps=int(sqp_steps), local_solves=int(local_solves),
+                    converged=bool(getattr(res, "converged", False)), cancelled=cancelled,
+                    history=list(getattr(res, "history", [])), evaluation=traj)
+
+
+TOL_GRID = 1e-6      # terminal conditions, defects and path constraints on the grid
+TOL_RESIM = 1e-4     # terminal conditions and path constraints re-simulated adaptively
+MAX_STEPS_PER_INTERVAL = 32
+
+
+def solve(definition, executor=None, callback=None, method=None):
+    """Solve ``definition`` by ``method`` (default: the problem's ``sqp.method``, else
+    'hybrid' for optimal control problems); one :class:`Solution` whatever the method.
+
+    - 'hybrid': the GA (section 3.6.3) with IPOPT lives on the multiple-shooting
+      transcription (direct_hybrid.py), then IPOPT to convergence from the best lives;
+    - 'multistart': IPOPT to convergence from ``sqp.starts`` random chromosomes;
+    - 'ga-sqp': the thesis's single-shooting hybrid GA-SQP with penalised lives (solver.py's
+      original path), finished by the constrained SQP.
+
+    With 'hybrid' and 'multistart' the solution is re-simulated adaptively; while the
+    re-simulated terminal violation exceeds ``TOL_RESIM`` the RK4 steps per interval are
+    doubled (up to ``MAX_STEPS_PER_INTERVAL``) and the NLP is solved again from the last
+    solution (the grid's accuracy is the transcription's business, not the user's)."""
+    problem = definition.problem
+    method = method or str(definition.sqp.get("method", "hybrid"))
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} (known: {', '.join(METHODS)})")
+    if not isinstance(problem, OptimalControlProblem) or method == "ga-sqp":
+        return _solve_ga_sqp(definition, executor, callback)
+    return _solve_direct(definition, method, executor, callback)
+
+
+def _solve_direct(definition, method, executor, callback):
+    from .direct_hybrid import finish, run_hybrid, run_multistart, transcription_for
+    from .resimulate import resimulate
+
+    problem = definition.problem
+    s = definition.sqp
+    t0 = time.perf_counter()
+    cancelled = {"flag": False}
+
+    def cb(info):
+        if callback is not None and callback(info) is False:
+            cancelled["flag"] = True
+            return False
+        return None
+
+    spi = int(problem.steps_per_interval)
+    final_iterations = int(s.get("final_iterations", 500))
+    res, lives = None, None
+    if method == "hybrid":
+        res, best, lives = run_hybrid(problem, ga_options(definition),
+                                      int(s.get("n_sqp", 10)), final_iterations,
+                                      int(s.get("final_candidates", 4)), executor=executor,
+                                      callback=cb)
+        sqp_steps = int(res.sqp_steps) + best.iterations
+        local_solves = lives.local_solves + int(s.get("final_candidates", 4))
+    else:
+        best, runs = run_multistart(problem, definition.seed, starts=int(s.get("starts", 8)),
+                                    iterations=final_iterations)
+        if best is None:
+            best = min(runs, key=lambda r: r.violation)
+        sqp_steps = sum(r.iterations for r in runs)
+        local_solves = len(runs)
+    ms, ls = transcription_for(problem, spi)
+    w, refinements = best.w, []
+    while True:
+        _, U, p = ms.split(w)
+        tau, X, u = ms.trajectory(w)
+        rs = resimulate(problem, U, p, x_grid=X)
+        if cancelled["flag"] or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
+                2 * spi > MAX_STEPS_PER_INTERVAL:
+            break
+        spi *= 2
+        refinements.append(spi)
+        if callback is not None:
+            callback({"phase": "refine", "steps_per_interval": spi,
+                      "resimulated_terminal_violation": rs.terminal_violation,
+                      "generation": getattr(res, "generations", 0),
+                      "best_cost": best.objective, "best_y": ms.to_design(w),
+                      "elapsed": time.perf_counter() - t0})
+        fine, fine_ls = transcription_for(problem, spi)
+        r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=final_iterations)
+        sqp_steps += r.iterations
+        local_solves += 1
+        ms, w, best = fine, r.w, r
+    grid = ms.violations(w)
+    traj = Trajectory(tau=tau, x=X, u=u, final_time=p, U=U)
+    extra = f"steps per interval refined to {spi}" if refinements else ""
+    return _checked_solution(definition, method, problem, ms.to_design(w), best.objective,
+                             traj, grid, ms.objective_terms(w), spi,
+                             time.perf_counter() - t0, res,
+                             int(getattr(res, "evaluations", 0)) + local_solves,
+                             int(getattr(res, "gradient_evaluations", 0)), sqp_steps,
+                             local_solves, cancelled["flag"], resimulation=rs,
+                             extra_reason=extra)

@@ -1,0 +1,167 @@
+"""The hybrid GA + local solver on the multiple-shooting transcription, and multistart.
+
+Global layer (section 3.6.4): the GA of section 3.6.3 breeds chromosomes y = (U, p) (node
+controls and final time, the thesis's encoding). Every new chromosome lives: its controls
+are simulated to initialise the states of the multiple-shooting NLP (transcription.py), and
+IPOPT (local_ipopt.py) runs ``life_iterations`` iterations from there with the terminal and
+path constraints explicit. The mature individual's controls and final time replace the
+chromosome (Lamarckian) and its fitness is the penalised form of eq. 4.35 over the NLP,
+
+    J'(w) = J(w) + rho * ||max(0, violation of g(w))||^2,
+
+with rho the problem's terminal weight: the objective wherever the life ended feasible. The
+mature NLP points are remembered; the finish runs IPOPT to convergence from the best
+``final_candidates`` distinct ones (warm: states and controls as the lives left them) and
+keeps the best that meets every constraint. Nothing here knows the problem beyond its NLP.
+
+Multistart: IPOPT to convergence from random chromosomes, the reference method of the
+benchmarks (the same transcription, the same local solver).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .ga.engine import EvaluationBatch, GeneticAlgorithm
+from .local_ipopt import LocalSolver
+from .transcription import MultipleShooting
+
+_CACHE = {}
+
+
+def transcription_for(problem, steps_per_interval=None):
+    """The (cached, per process) transcription and local solver of ``problem``."""
+    spi = int(steps_per_interval or problem.steps_per_interval)
+    key = (id(problem), spi)
+    if key not in _CACHE:
+        ms = MultipleShooting(problem, spi)
+        _CACHE[key] = (problem, ms, LocalSolver(ms))   # problem kept: its id stays unique
+    _, ms, ls = _CACHE[key]
+    return ms, ls
+
+
+def penalised_fitness(ms, problem, w, objective):
+    """J'(w) of the module docstring (inf for a diverged point)."""
+    if not np.isfinite(objective):
+        return float("inf")
+    g = np.asarray(ms.constraint_function(w), dtype=float).ravel()
+    b = ms.bounds
+    excess = np.maximum(b.lbg - g, 0.0) + np.maximum(g - b.ubg, 0.0)
+    value = objective + problem.terminal.weight * float(excess @ excess)
+    return value if np.isfinite(value) else float("inf")
+
+
+def _lives_task(problem, payload):
+    """Worker task: the lives of one chunk of chromosomes."""
+    Y0, iterations, spi = payload
+    ms, ls = transcription_for(problem, spi)
+    W0 = ms.from_designs(Y0)
+    out = []
+    for w0 in W0:
+        r = ls.solve(w0, max_iter=iterations)
+        out.append((r.w, penalised_fitness(ms, problem, r.w, r.objective), r.iterations))
+    return out
+
+
+class IpoptLives:
+    """The hybrid's evaluator (``evaluator(Y0) -> EvaluationBatch``) for the GA engine."""
+
+    def __init__(self, problem, iterations, executor=None, steps_per_interval=None):
+        self.problem, self.iterations = problem, int(iterations)
+        self.executor = executor
+        self.spi = int(steps_per_interval or problem.steps_per_interval)
+        self.memory = []          # (fitness, y, w) of every mature individual
+        self.local_solves = 0
+
+    def __call__(self, Y0):
+        Y0 = np.asarray(Y0, dtype=float)
+        if len(Y0) == 0:
+            return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
+        workers = int(getattr(self.executor, "parallelism", 1) or 1)
+        payloads = [(c, self.iterations, self.spi)
+                    for c in np.array_split(Y0, min(max(workers, 1), len(Y0)))]
+        if workers > 1 and len(Y0) > 1:
+            parts = self.executor.map(_lives_task, payloads, context=self.problem)
+        else:
+            parts = [_lives_task(self.problem, pl) for pl in payloads]
+        rows = [r for part in parts for r in part]
+        ms, _ = transcription_for(self.problem, self.spi)
+        lo, hi = self.problem.lower, self.problem.upper
+        Y = np.array([np.clip(ms.to_design(w), lo, hi) for w, _, _ in rows])
+        cost = np.array([c for _, c, _ in rows])
+        for (w, c, _), y in zip(rows, Y):
+            self.memory.append((c, y, w))
+        self.local_solves += len(rows)
+        return EvaluationBatch(y=Y, cost=cost, cost_evaluations=len(rows),
+                               gradient_evaluations=len(rows),
+                               sqp_steps=int(sum(it for _, _, it in rows)))
+
+    def best(self, count):
+        """The ``count`` best distinct mature NLP points met in any life."""
+        out, seen = [], set()
+        for c, y, w in sorted(self.memory, key=lambda r: r[0]):
+            key = np.round(y, 6).tobytes()
+            if key in seen or not np.isfinite(c):
+                continue
+            seen.add(key)
+            out.append(w)
+            if len(out) >= count:
+                break
+        return out
+
+
+def _finish_task(problem, payload):
+    W0, iterations, spi = payload
+    _, ls = transcription_for(problem, spi)
+    return [ls.solve(w0, max_iter=iterations) for w0 in W0]
+
+
+def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
+           tolerance=1e-6):
+    """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
+    else the least infeasible. Returns (best LocalResult, all results)."""
+    spi = int(steps_per_interval or problem.steps_per_interval)
+    workers = int(getattr(executor, "parallelism", 1) or 1)
+    chunks = [list(c) for c in np.array_split(np.asarray(starts), min(max(workers, 1),
+                                                                      len(starts)))]
+    payloads = [(c, int(iterations), spi) for c in chunks if len(c)]
+    if workers > 1 and len(payloads) > 1:
+        parts = executor.map(_finish_task, payloads, context=problem)
+    else:
+        parts = [_finish_task(problem, pl) for pl in payloads]
+    results = [r for part in parts for r in part]
+    feasible = [r for r in results if r.violation <= tolerance and np.isfinite(r.objective)]
+    if feasible:
+        return min(feasible, key=lambda r: r.objective), results
+    return min(results, key=lambda r: r.violation), results
+
+
+def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
+               executor=None, callback=None, steps_per_interval=None):
+    """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives)."""
+    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval)
+    ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
+    res = ga.run()
+    best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations, executor,
+                     steps_per_interval)
+    return res, best, lives
+
+
+def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
+                   steps_per_interval=None, tolerance=1e-6):
+    """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
+    or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results)."""
+    ms, ls = transcription_for(problem, steps_per_interval)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    results = []
+    while True:
+        if starts is not None and len(results) >= starts:
+            break
+        if budget_s is not None and time.perf_counter() - t0 >= budget_s:
+            break
+        y = rng.uniform(problem.lower, problem.upper)
+        results.append(ls.solve(ms.from_designs(y[None])[0], max_iter=iterations))
+    feasible = [r for r in results if r.violation <= tolerance and np.isfinite(r.objective)]
+    return (min(feasible, key=lambda r: r.objective) if feasible else None), results

@@ -1,0 +1,116 @@
+"""IPOPT (interior point, exact Hessian from CasADi) as the local solver of a transcription.
+
+A :class:`LocalSolver` wraps one ``casadi.nlpsol`` per iteration limit for one
+:class:`~arm_optimizer.transcription.MultipleShooting` NLP; ``solve(w0)`` returns a
+:class:`LocalResult`. Used for the lives of the hybrid's chromosomes (a few iterations,
+section 3.6.4), for the finish (to convergence) and for multistart.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass
+class LocalResult:
+    w: np.ndarray
+    objective: float
+    success: bool
+    status: str
+    iterations: int
+    wall_time: float
+    violation: float          # largest constraint violation (g outside its bounds)
+
+
+def compiled_nlp(nlp, options=None):
+    """The NLP's functions (objective, constraints, their Jacobians and the Hessian of the
+    Lagrangian) generated as C by CasADi and compiled once into a shared library, cached on
+    disk by the hash of the generated code (``ARM_OPTIMIZER_CACHE``, default
+    ~/.cache/arm_optimizer). Returns its path. Compiled code evaluates the exact Hessian
+    3-5 times faster than CasADi's virtual machine; compiling takes seconds (planar arm) to
+    minutes (five-muscle arm), once per machine and problem."""
+    root = Path(os.environ.get("ARM_OPTIMIZER_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "arm_optimizer"))
+    root.mkdir(parents=True, exist_ok=True)
+    probe = ca.nlpsol("probe", "ipopt", nlp, dict(options or {}))
+    with tempfile.TemporaryDirectory(dir=root) as tmp:
+        c_file = Path(tmp) / "nlp.c"
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)
+            probe.generate_dependencies("nlp.c")
+        finally:
+            os.chdir(cwd)
+        digest = hashlib.sha256(c_file.read_bytes()).hexdigest()[:24]
+        so = root / f"nlp_{digest}.so"
+        if not so.exists():
+            part = Path(tmp) / "nlp.so"
+            try:
+                subprocess.run(["gcc", "-O1", "-fPIC", "-shared", str(c_file), "-o",
+                                str(part), "-lm"], check=True, capture_output=True)
+            except (OSError, subprocess.CalledProcessError) as exc:
+                raise RuntimeError(f"cannot compile the NLP: {exc}") from None
+            os.replace(part, so)
+    return str(so)
+
+
+class LocalSolver:
+    """IPOPT on ``transcription.nlp``; options: tolerance ``tol`` (IPOPT's), the
+    constraint-violation tolerance ``constr_viol_tol``; ``compiled``: evaluate the NLP's
+    functions from compiled C (:func:`compiled_nlp`) instead of CasADi's virtual machine
+    (the same functions, the same iterates up to rounding)."""
+
+    def __init__(self, transcription, tol=1e-8, constr_viol_tol=1e-9, hessian="exact",
+                 compiled=False):
+        self.t = transcription
+        self.tol, self.constr_viol_tol, self.hessian = tol, constr_viol_tol, hessian
+        self.compiled = bool(compiled)
+        self._solvers = {}
+        self._library = None
+
+    def _solver(self, max_iter):
+        if max_iter not in self._solvers:
+            opts = {"print_time": 0, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                    "ipopt.max_iter": int(max_iter), "ipopt.tol": self.tol,
+                    "ipopt.constr_viol_tol": self.constr_viol_tol,
+                    "ipopt.acceptable_iter": 0}
+            if self.hessian != "exact":
+                opts["ipopt.hessian_approximation"] = "limited-memory"
+            if self.compiled:
+                if self._library is None:
+                    self._library = compiled_nlp(self.t.nlp)
+                self._solvers[max_iter] = ca.nlpsol("ipopt", "ipopt", self._library, opts)
+            else:
+                self._solvers[max_iter] = ca.nlpsol("ipopt", "ipopt", self.t.nlp, opts)
+        return self._solvers[max_iter]
+
+    def solve(self, w0, max_iter=500):
+        b = self.t.bounds
+        solver = self._solver(int(max_iter))
+        w0 = np.clip(np.asarray(w0, dtype=float), b.lbw, b.ubw)
+        t0 = time.perf_counter()
+        try:
+            sol = solver(x0=w0, lbx=b.lbw, ubx=b.ubw, lbg=b.lbg, ubg=b.ubg)
+        except RuntimeError as exc:          # a NaN in the model's derivatives, say
+            return LocalResult(w=w0, objective=float("inf"), success=False,
+                               status=f"error: {exc}", iterations=0,
+                               wall_time=time.perf_counter() - t0, violation=float("inf"))
+        stats = solver.stats()
+        w = np.asarray(sol["x"], dtype=float).ravel()
+        g = np.asarray(sol["g"], dtype=float).ravel()
+        viol = float(np.max(np.maximum(b.lbg - g, g - b.ubg), initial=0.0))
+        f = float(sol["f"])
+        if not (np.isfinite(f) and np.all(np.isfinite(w))):
+            f, viol = float("inf"), float("inf")
+        return LocalResult(w=w, objective=f, success=bool(stats["success"]),
+                           status=str(stats["return_status"]),
+                           iterations=int(stats["iter_count"]),
+                           wall_time=time.perf_counter() - t0, violation=viol)
