@@ -1,50 +1,92 @@
-"""bio_reach and bio_lift (relaxed control bounds [-1, 2]) with the hybrid GA-SQP.
+"""bio_reach and bio_lift, relaxed [-1, 2] and strict [0, 1] controls: the suite's solve
+against multistart IPOPT on the same transcription, in the same wall time.
 
-    python bench/bio_tasks.py [--seed 0] [--quick] [--tasks bio_reach,bio_lift]
+    python bench/bio_tasks.py [--seeds 10] [--tasks bio_reach,bio_lift]
+                              [--bounds relaxed,strict] [--method hybrid|multistart|ga-sqp]
+                              [--set NAME=VALUE ...] [--executor processes:2]
 
-Reports final time, generations, SQP steps, evaluations and wall time per task beside the
-thesis's figures (section 4.2.4: 0.328 s after 285 generations and ~203,000 SQP steps in about
-30 h; 0.715 s after 437 generations and 315,055 SQP steps in about 62 h). Target: each task
-under 15 minutes here. Default settings are the problem files' (51 nodes, population 40, at
-most 15 generations; the thesis had population 120); --quick uses the main job's settings (11 nodes, population 16, 15
-generations at most).
+Per task and bounds: every seed's final time, objective, terminal violation on the grid and
+re-simulated adaptively (resimulate.py), path-constraint excess, wall time; then IPOPT from
+random starts (direct_hybrid.run_multistart, the same NLP) for the total wall time the seeds
+took, and the best objective of each side by side. Targets (issue 8): every result meets its
+terminal conditions to 1e-6 on the grid and 1e-4 re-simulated and its path constraints; the
+best objective at least as good as multistart IPOPT's; median wall <= 120 s per solve.
+Thesis (section 4.2.4): reach 0.328 s, lift 0.715 s.
 """
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 
+import numpy as np
+
+from arm_optimizer.cli import _pairs
 from arm_optimizer.definitions import load_definition
-from arm_optimizer.solver import solve
+from arm_optimizer.direct_hybrid import run_multistart
+from arm_optimizer.executors import make_executor
+from arm_optimizer.solver import TOL_GRID, solve
 
-THESIS = {"bio_reach": (0.328, 285, 203000, 30 * 3600), "bio_lift": (0.715, 437, 315055,
-                                                                     62 * 3600)}
-QUICK = dict(nodes=11, population=16, settings={"max_generations": 15, "n_sqp": 5,
-                                                "final_iterations": 100, "i_max": 6})
+THESIS_TF = {"bio_reach": 0.328, "bio_lift": 0.715}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--tasks", default="bio_reach,bio_lift")
+    ap.add_argument("--bounds", default="relaxed,strict")
+    ap.add_argument("--method", default=None)
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ap.add_argument("--executor", default="processes:2")
+    ap.add_argument("--no-reference", action="store_true")
     args = ap.parse_args(argv)
-    print(f"{'problem':10s} {'final time':>10s} {'thesis':>7s} {'violation':>10s} {'gens':>5s} "
-          f"{'thesis':>6s} {'SQP steps':>9s} {'thesis':>7s} {'evals':>8s} {'wall s':>8s} "
-          f"{'target':>8s}", flush=True)
-    ok = True
-    for name in args.tasks.split(","):
-        kw = QUICK if args.quick else {}
-        d = load_definition(name, seed=args.seed, **kw)
-        r = solve(d)
-        t = THESIS[name]
-        passed = r.wall_time <= 15 * 60
-        ok &= passed
-        print(f"{name:10s} {r.final_time:10.3f} {t[0]:7.3f} {r.terminal_violation:10.2e} "
-              f"{r.generations:5d} {t[1]:6d} {r.sqp_steps:9d} {t[2]:7d} "
-              f"{r.objective_evaluations:8d} {r.wall_time:8.1f} "
-              f"{'PASS' if passed else 'FAIL':>8s}", flush=True)
-    return 0 if ok else 1
+    settings = _pairs(args.set, "--set")
+    all_ok = True
+    for task in args.tasks.split(","):
+        for bounds in args.bounds.split(","):
+            strict = bounds == "strict"
+            print(f"\n{task}, {bounds} controls, 51 nodes, method "
+                  f"{args.method or '(problem file)'}", flush=True)
+            print(f"{'seed':>4s} {'tf':>7s} {'objective':>10s} {'grid S':>9s} "
+                  f"{'resim S':>9s} {'path':>9s} {'spi':>4s} {'wall s':>7s}  ok", flush=True)
+            objs, walls, oks = [], [], []
+            for seed in range(args.seeds):
+                d = load_definition(task, seed=seed, strict_bounds=strict, settings=settings)
+                ex = make_executor(args.executor)
+                try:
+                    r = solve(d, executor=ex, method=args.method)
+                finally:
+                    ex.close()
+                rs = r.resimulated_violations
+                path = max(r.grid_violations.get("path", 0.0), rs.get("path", 0.0))
+                oks.append(r.success)
+                walls.append(r.wall_time)
+                objs.append(r.cost if r.success else np.inf)
+                print(f"{seed:4d} {r.final_time:7.4f} {r.cost:10.5f} {r.terminal_violation:9.1e}"
+                      f" {rs.get('terminal', np.nan):9.1e} {path:9.1e} "
+                      f"{r.steps_per_interval:4d} {r.wall_time:7.1f}  "
+                      f"{'yes' if r.success else 'NO: ' + r.reason}", flush=True)
+            med = float(np.median(walls))
+            best = float(np.min(objs))
+            line = (f"met constraints {sum(oks)}/{len(oks)}, best objective {best:.5f}, "
+                    f"median wall {med:.1f} s (target <= 120 s)")
+            ok = all(oks) and med <= 120.0
+            if not args.no_reference:
+                budget = float(np.sum(walls))
+                problem = load_definition(task, strict_bounds=strict,
+                                          settings=settings).problem
+                t0 = time.perf_counter()
+                ref, runs = run_multistart(problem, 777, budget_s=budget,
+                                           compiled=bool(settings.get("compiled", True)))
+                ref_obj = ref.objective if ref is not None else np.inf
+                n_ok = sum(1 for q in runs if q.violation <= TOL_GRID)
+                line += (f"; multistart IPOPT in the same {budget:.0f} s: {len(runs)} starts, "
+                         f"{n_ok} feasible, best objective {ref_obj:.5f} "
+                         f"({time.perf_counter() - t0:.0f} s)")
+                ok = ok and best <= ref_obj + 1e-9
+            print(line + ("  PASS" if ok else "  FAIL"), flush=True)
+            all_ok &= ok
+    return 0 if all_ok else 1
 
 
 if __name__ == "__main__":

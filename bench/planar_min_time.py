@@ -1,11 +1,14 @@
-"""planar_min_time: hybrid GA-SQP against multistart CasADi+IPOPT and multistart SLSQP.
+"""planar_min_time: the suite's solve against multistart IPOPT (and SLSQP) in the same time.
 
-    python bench/planar_min_time.py [--seeds 10] [--budget SECONDS] [--executor serial]
+    python bench/planar_min_time.py [--seeds 20] [--method hybrid|multistart|ga-sqp]
+                                    [--set NAME=VALUE ...] [--executor serial]
+                                    [--references multistart,casadi-ms,slsqp]
 
-1. The hybrid GA-SQP (arm_optimizer) from random initial populations, one run per seed:
-   final time, terminal violation, generations, evaluations, wall time per seed.
-   Target: at least 9 of 10 seeds reach final time <= 0.918 s with violation <= 1e-4, median
-   wall time <= 60 s.
+1. ``solve`` (arm_optimizer.solver) from random initial populations, one run per seed:
+   final time, terminal violation on the grid and re-simulated adaptively, generations,
+   local solves and iterations, wall time per seed. Target (issue 8): at least 19 of 20
+   seeds reach final time <= 0.918 s with the constraints met (grid 1e-6, re-simulated
+   1e-4), median wall time <= 5 s.
 2. In the same run, with the same wall-time budget (default: the GA's median wall time) and
    random starts:
    - CasADi + IPOPT, direct multiple shooting on the same discretisation (51 nodes, linear
@@ -170,51 +173,84 @@ def run_slsqp(problem, budget, rng):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--method", default=None,
+                    help="solve method (default: the problem file's, hybrid)")
     ap.add_argument("--budget", type=float, default=None,
-                    help="wall-time budget per reference method (default: GA median)")
-    ap.add_argument("--executor", default="serial")
-    ap.add_argument("--skip-ga", action="store_true")
+                    help="wall-time budget of the reference methods (default: the median)")
+    ap.add_argument("--executor", default="processes:2",
+                    help="executor of the lives (default: both cores of this machine)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="GA/solver setting, as arm-optimize --set")
+    ap.add_argument("--references", default="multistart",
+                    help="comma list of reference methods: multistart (IPOPT on the same "
+                         "transcription), casadi-ms (the bench's own CasADi transcription), "
+                         "slsqp; 'none' for none")
     args = ap.parse_args(argv)
+    from arm_optimizer.cli import _pairs
+    from arm_optimizer.direct_hybrid import run_multistart
     from arm_optimizer.executors import make_executor
 
+    settings = _pairs(args.set, "--set")
     rows, walls = [], []
-    if not args.skip_ga:
-        print(f"hybrid GA-SQP, planar_min_time, 51 nodes, {args.seeds} seeds", flush=True)
-        print(f"{'seed':>4s} {'final time':>10s} {'violation':>10s} {'gens':>5s} "
-              f"{'evals':>7s} {'grads':>7s} {'wall s':>7s}  reached", flush=True)
-        for seed in range(args.seeds):
-            d = load_definition("planar_min_time", seed=seed)
-            ex = make_executor(args.executor)
-            try:
-                r = solve(d, executor=ex)
-            finally:
-                ex.close()
-            ok = reached(r.final_time, r.terminal_violation)
-            rows.append(ok)
-            walls.append(r.wall_time)
-            print(f"{seed:4d} {r.final_time:10.4f} {r.terminal_violation:10.2e} "
-                  f"{r.generations:5d} {r.objective_evaluations:7d} "
-                  f"{r.gradient_evaluations:7d} {r.wall_time:7.1f}  {'yes' if ok else 'no'}",
-                  flush=True)
-        med = float(np.median(walls))
-        print(f"reached the optimum: {sum(rows)}/{len(rows)} (target >= 9/10); median wall "
-              f"{med:.1f} s (target <= 60 s)", flush=True)
-    else:
-        med = 60.0
+    method = args.method or "(problem file)"
+    print(f"planar_min_time, 51 nodes, method {method}, {args.seeds} seeds, executor "
+          f"{args.executor}", flush=True)
+    print(f"{'seed':>4s} {'final time':>10s} {'grid viol':>10s} {'resim viol':>10s} "
+          f"{'gens':>5s} {'solves':>6s} {'iters':>6s} {'wall s':>7s}  reached", flush=True)
+    for seed in range(args.seeds):
+        d = load_definition("planar_min_time", seed=seed, settings=settings)
+        ex = make_executor(args.executor)
+        try:
+            r = solve(d, executor=ex, method=args.method)
+        finally:
+            ex.close()
+        resim = r.resimulated_violations.get("terminal", float("nan"))
+        ok = reached(r.final_time, r.terminal_violation) and r.success
+        rows.append(ok)
+        walls.append(r.wall_time)
+        print(f"{seed:4d} {r.final_time:10.5f} {r.terminal_violation:10.2e} {resim:10.2e} "
+              f"{r.generations:5d} {r.local_solves:6d} {r.sqp_steps:6d} {r.wall_time:7.2f}  "
+              f"{'yes' if ok else 'no'}", flush=True)
+    med = float(np.median(walls))
+    need = int(np.ceil(0.95 * len(rows)))
+    print(f"reached the optimum (tf <= {OPTIMUM_TF} s, constraints met on the grid and "
+          f"re-simulated): {sum(rows)}/{len(rows)} (target >= {need}); median wall "
+          f"{med:.2f} s (target <= 5 s)", flush=True)
     budget = args.budget or med
-    problem = load_definition("planar_min_time").problem
-    print(f"\nreference methods, random starts, wall-time budget {budget:.1f} s each",
-          flush=True)
-    print(f"{'method':>16s} {'runs':>5s} {'reached':>8s} {'fraction':>9s} {'first at s':>11s} "
-          f"{'best tf':>8s}", flush=True)
-    for name, fn in (("CasADi+IPOPT", run_casadi), ("SLSQP", run_slsqp)):
-        res = fn(problem, budget, np.random.default_rng(12345))
+    problem = load_definition("planar_min_time", settings=settings).problem
+    refs = [] if args.references == "none" else args.references.split(",")
+    if refs:
+        print(f"\nreference methods, random starts, wall-time budget {budget:.2f} s each",
+              flush=True)
+        print(f"{'method':>16s} {'runs':>5s} {'reached':>8s} {'fraction':>9s} "
+              f"{'first at s':>11s} {'best tf':>8s}", flush=True)
+    for name in refs:
+        rng = np.random.default_rng(12345)
+        if name == "multistart":
+            compiled = bool(load_definition("planar_min_time", settings=settings)
+                            .sqp.get("compiled", False))
+            t0 = time.perf_counter()
+            _, results = run_multistart(problem, 12345, budget_s=budget, compiled=compiled)
+            hit = [r.violation <= 1e-6 and r.w[-1] <= OPTIMUM_TF for r in results]
+            first = hit.index(True) if any(hit) else None
+            res = {"runs": len(results), "hits": sum(hit),
+                   "first": (None if first is None else
+                             sum(r.wall_time for r in results[:first + 1])),
+                   "best": (min([r.w[-1] for r in results if r.violation <= 1e-6],
+                                default=float("nan")), 0.0),
+                   "elapsed": time.perf_counter() - t0}
+        elif name == "casadi-ms":
+            res = run_casadi(problem, budget, rng)
+        elif name == "slsqp":
+            res = run_slsqp(problem, budget, rng)
+        else:
+            raise SystemExit(f"unknown reference {name!r}")
         frac = res["hits"] / max(res["runs"], 1)
-        first = f"{res['first']:.1f}" if res["first"] is not None else "never"
+        first = f"{res['first']:.2f}" if res["first"] is not None else "never"
         print(f"{name:>16s} {res['runs']:5d} {res['hits']:8d} {frac:9.1%} {first:>11s} "
               f"{res['best'][0]:8.4f}", flush=True)
-    ok = args.skip_ga or (sum(rows) >= 0.9 * len(rows) and med <= 60.0)
+    ok = sum(rows) >= need and med <= 5.0
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1
 

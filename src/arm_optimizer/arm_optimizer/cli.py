@@ -7,6 +7,8 @@
 PROBLEM is a built-in problem (schaffer_f6, planar_min_time, bio_reach, bio_lift) or a YAML
 problem file. A progress bar goes to stderr (one line per generation); --json prints the
 result as a JSON object on stdout; --bag DIR records the result as an MCAP bag in DIR.
+Exit status 0: a solution that meets its constraints on the grid and re-simulated; 3: the
+solve finished but its best point misses them (printed, not hidden); 2: bad input.
 """
 from __future__ import annotations
 
@@ -101,6 +103,8 @@ def main(argv=None):
     parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")
     parser.add_argument("--strict", action="store_true", help="strict control bounds [0, 1]")
     parser.add_argument("--executor", default="serial")
+    parser.add_argument("--method", choices=["hybrid", "multistart", "ga-sqp"], default=None,
+                        help="solve method (default: the problem file's sqp.method)")
     args = parser.parse_args(argv)
     try:
         settings = _pairs(args.set, "--set")
@@ -123,7 +127,7 @@ def main(argv=None):
         problem = definition.problem
         executor = make_executor(args.executor)
         try:
-            result = solve(definition, executor=executor,
+            result = solve(definition, executor=executor, method=args.method,
                            callback=lambda info: progress(feedback_info(problem, info)))
         finally:
             progress.close()
@@ -144,11 +148,17 @@ def main(argv=None):
             print(json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                               for k, v in summary.items()}))
         else:
-            print(f"{definition.name}: cost {result.cost:.6g}, final time "
+            resim = result.resimulated_violations.get("terminal", float("nan"))
+            print(f"{definition.name} ({result.method}): cost {result.cost:.6g}, final time "
                   f"{result.final_time:.4f} s, terminal violation "
-                  f"{result.terminal_violation:.2e}, {result.generations} generations, "
-                  f"{result.objective_evaluations} evaluations, {result.wall_time:.1f} s"
+                  f"{result.terminal_violation:.2e} (re-simulated {resim:.2e}), "
+                  f"{result.generations} generations, {result.local_solves} local solves, "
+                  f"{result.wall_time:.1f} s: {result.reason}"
                   + (f"; bag {bag}" if bag else ""))
+        if not result.success and not result.cancelled:
+            print(f"arm-optimize: the solution misses its constraints: {result.reason}",
+                  file=sys.stderr)
+            return 3
         return 0
     except (ProblemError, ModelError, GraphError) as exc:
         print(f"arm-optimize: error: {exc}", file=sys.stderr)

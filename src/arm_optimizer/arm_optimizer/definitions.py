@@ -27,7 +27,7 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
 SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid",
-            "method", "starts"}
+            "method", "starts", "compiled"}
 METHODS = ("hybrid", "multistart", "ga-sqp")
 
 

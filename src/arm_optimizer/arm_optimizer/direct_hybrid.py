@@ -30,13 +30,14 @@ from .transcription import MultipleShooting
 _CACHE = {}
 
 
-def transcription_for(problem, steps_per_interval=None):
+def transcription_for(problem, steps_per_interval=None, compiled=False):
     """The (cached, per process) transcription and local solver of ``problem``."""
     spi = int(steps_per_interval or problem.steps_per_interval)
-    key = (id(problem), spi)
+    key = (id(problem), spi, bool(compiled))
     if key not in _CACHE:
         ms = MultipleShooting(problem, spi)
-        _CACHE[key] = (problem, ms, LocalSolver(ms))   # problem kept: its id stays unique
+        _CACHE[key] = (problem, ms, LocalSolver(ms, compiled=compiled))   # problem kept:
+        # its id stays unique while the entry lives
     _, ms, ls = _CACHE[key]
     return ms, ls
 
@@ -54,8 +55,8 @@ def penalised_fitness(ms, problem, w, objective):
 
 def _lives_task(problem, payload):
     """Worker task: the lives of one chunk of chromosomes."""
-    Y0, iterations, spi = payload
-    ms, ls = transcription_for(problem, spi)
+    Y0, iterations, spi, compiled = payload
+    ms, ls = transcription_for(problem, spi, compiled)
     W0 = ms.from_designs(Y0)
     out = []
     for w0 in W0:
@@ -67,8 +68,10 @@ def _lives_task(problem, payload):
 class IpoptLives:
     """The hybrid's evaluator (``evaluator(Y0) -> EvaluationBatch``) for the GA engine."""
 
-    def __init__(self, problem, iterations, executor=None, steps_per_interval=None):
+    def __init__(self, problem, iterations, executor=None, steps_per_interval=None,
+                 compiled=False):
         self.problem, self.iterations = problem, int(iterations)
+        self.compiled = bool(compiled)
         self.executor = executor
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         self.memory = []          # (fitness, y, w) of every mature individual
@@ -79,14 +82,14 @@ class IpoptLives:
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
         workers = int(getattr(self.executor, "parallelism", 1) or 1)
-        payloads = [(c, self.iterations, self.spi)
+        payloads = [(c, self.iterations, self.spi, self.compiled)
                     for c in np.array_split(Y0, min(max(workers, 1), len(Y0)))]
         if workers > 1 and len(Y0) > 1:
             parts = self.executor.map(_lives_task, payloads, context=self.problem)
         else:
             parts = [_lives_task(self.problem, pl) for pl in payloads]
         rows = [r for part in parts for r in part]
-        ms, _ = transcription_for(self.problem, self.spi)
+        ms, _ = transcription_for(self.problem, self.spi, self.compiled)
         lo, hi = self.problem.lower, self.problem.upper
         Y = np.array([np.clip(ms.to_design(w), lo, hi) for w, _, _ in rows])
         cost = np.array([c for _, c, _ in rows])
@@ -112,20 +115,20 @@ class IpoptLives:
 
 
 def _finish_task(problem, payload):
-    W0, iterations, spi = payload
-    _, ls = transcription_for(problem, spi)
+    W0, iterations, spi, compiled = payload
+    _, ls = transcription_for(problem, spi, compiled)
     return [ls.solve(w0, max_iter=iterations) for w0 in W0]
 
 
 def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
-           tolerance=1e-6):
+           tolerance=1e-6, compiled=False):
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
     else the least infeasible. Returns (best LocalResult, all results)."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     workers = int(getattr(executor, "parallelism", 1) or 1)
     chunks = [list(c) for c in np.array_split(np.asarray(starts), min(max(workers, 1),
                                                                       len(starts)))]
-    payloads = [(c, int(iterations), spi) for c in chunks if len(c)]
+    payloads = [(c, int(iterations), spi, compiled) for c in chunks if len(c)]
     if workers > 1 and len(payloads) > 1:
         parts = executor.map(_finish_task, payloads, context=problem)
     else:
@@ -138,21 +141,21 @@ def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
 
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
-               executor=None, callback=None, steps_per_interval=None):
+               executor=None, callback=None, steps_per_interval=None, compiled=False):
     """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives)."""
-    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval)
+    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval, compiled)
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations, executor,
-                     steps_per_interval)
+                     steps_per_interval, compiled=compiled)
     return res, best, lives
 
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
-                   steps_per_interval=None, tolerance=1e-6):
+                   steps_per_interval=None, tolerance=1e-6, compiled=False):
     """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
     or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results)."""
-    ms, ls = transcription_for(problem, steps_per_interval)
+    ms, ls = transcription_for(problem, steps_per_interval, compiled)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     results = []

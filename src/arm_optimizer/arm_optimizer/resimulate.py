@@ -11,6 +11,7 @@ Nothing here shares code with the transcriptions' integrators.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,7 @@ class Resimulation:
     max_state_difference: float     # largest |x_adaptive - x_grid| over the grid, if given
     success: bool
     message: str
+    seconds: float = 0.0
 
 
 def resimulate(problem, U, final_time, x_grid=None, rtol=1e-10, atol=1e-10, samples=8):
@@ -34,6 +36,7 @@ def resimulate(problem, U, final_time, x_grid=None, rtol=1e-10, atol=1e-10, samp
     ``x_grid`` (K, 2n): the transcription's own trajectory on the problem's grid, compared
     point by point. ``samples``: dense-output points per control interval for the path
     constraints."""
+    t_start = time.perf_counter()
     U = np.asarray(U, dtype=float)
     N = U.shape[0]
     p = float(final_time)
@@ -77,4 +80,4 @@ def resimulate(problem, U, final_time, x_grid=None, rtol=1e-10, atol=1e-10, samp
         terminal = path = diff = float("inf")
     return Resimulation(tau=tau_grid, x=xs, terminal_violation=terminal,
                         path_violation=max(path, 0.0), max_state_difference=diff,
-                        success=ok, message=message)
+                        success=ok, message=message, seconds=time.perf_counter() - t_start)

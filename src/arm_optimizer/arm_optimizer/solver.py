@@ -304,11 +304,9 @@ def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, s
     both."""
     from .resimulate import resimulate
 
-    t0 = time.perf_counter()
     rs = resimulation or resimulate(problem, traj.U, traj.final_time, x_grid=traj.x)
     resim = {"terminal": rs.terminal_violation, "path": rs.path_violation,
-             "max_state_difference": rs.max_state_difference,
-             "seconds": time.perf_counter() - t0}
+             "max_state_difference": rs.max_state_difference, "seconds": rs.seconds}
     ok_grid = grid["defect"] <= TOL_GRID and grid["terminal"] <= TOL_GRID and \
         grid["path"] <= TOL_GRID
     ok_resim = rs.success and rs.terminal_violation <= TOL_RESIM and \
@@ -368,7 +366,7 @@ def solve(definition, executor=None, callback=None, method=None):
 
 
 def _solve_direct(definition, method, executor, callback):
-    from .direct_hybrid import finish, run_hybrid, run_multistart, transcription_for
+    from .direct_hybrid import run_hybrid, run_multistart, transcription_for
     from .resimulate import resimulate
 
     problem = definition.problem
@@ -384,22 +382,23 @@ def _solve_direct(definition, method, executor, callback):
 
     spi = int(problem.steps_per_interval)
     final_iterations = int(s.get("final_iterations", 500))
+    compiled = bool(s.get("compiled", False))
     res, lives = None, None
     if method == "hybrid":
         res, best, lives = run_hybrid(problem, ga_options(definition),
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
-                                      callback=cb)
+                                      callback=cb, compiled=compiled)
         sqp_steps = int(res.sqp_steps) + best.iterations
         local_solves = lives.local_solves + int(s.get("final_candidates", 4))
     else:
         best, runs = run_multistart(problem, definition.seed, starts=int(s.get("starts", 8)),
-                                    iterations=final_iterations)
+                                    iterations=final_iterations, compiled=compiled)
         if best is None:
             best = min(runs, key=lambda r: r.violation)
         sqp_steps = sum(r.iterations for r in runs)
         local_solves = len(runs)
-    ms, ls = transcription_for(problem, spi)
+    ms, _ = transcription_for(problem, spi, compiled)
     w, refinements = best.w, []
     while True:
         _, U, p = ms.split(w)
@@ -416,7 +415,7 @@ def _solve_direct(definition, method, executor, callback):
                       "generation": getattr(res, "generations", 0),
                       "best_cost": best.objective, "best_y": ms.to_design(w),
                       "elapsed": time.perf_counter() - t0})
-        fine, fine_ls = transcription_for(problem, spi)
+        fine, fine_ls = transcription_for(problem, spi, compiled)
         r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=final_iterations)
         sqp_steps += r.iterations
         local_solves += 1

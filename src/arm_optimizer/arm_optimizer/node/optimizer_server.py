@@ -132,7 +132,9 @@ class OptimizerServer(Node):
         return result
 
     def _fill(self, result, res, problem):
-        result.success = True
+        # a result that misses its own constraints (on the grid or re-simulated) is a
+        # failure, reported with the numbers (solution.Solution.reason)
+        result.success = bool(res.success)
         result.final_time = float(res.final_time)
         result.cost = float(res.cost)
         result.terminal_violation = float(res.terminal_violation)
@@ -141,9 +143,11 @@ class OptimizerServer(Node):
         result.gradient_evaluations = int(res.gradient_evaluations)
         result.sqp_steps = int(res.sqp_steps)
         result.wall_time = float(res.wall_time)
-        result.message = (f"{res.name}: final time {res.final_time:.4f} s, cost "
-                          f"{res.cost:.6g}, violation {res.terminal_violation:.2e}, "
-                          f"{res.generations} generations ({res.reason})")
+        resim = res.resimulated_violations.get("terminal", float("nan"))
+        result.message = (f"{res.name} ({res.method}): final time {res.final_time:.4f} s, "
+                          f"cost {res.cost:.6g}, violation {res.terminal_violation:.2e} "
+                          f"(re-simulated {resim:.2e}), {res.generations} generations: "
+                          f"{res.reason}")
         if isinstance(problem, OptimalControlProblem) and res.evaluation is not None:
             ev, model = res.evaluation, problem.model
             result.trajectory = joint_trajectory(

@@ -16,7 +16,11 @@ final_time: {lower: 0.5, upper: 2.0, resolution: 0.01}
 objective:
   final_time: {weight: 1.0, power: 2}
 steps_per_interval: 2      # RK4 steps per control interval (violations agree with 4 and 8 to 1e-5)
-# lives of 10 constrained SQP iterations; the finish from the dominant individual, the best of
-# each terminal posture family and the next best: 12 candidates in one batch
-ga: {population: 40, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 8}
-sqp: {n_sqp: 10, life: constrained, final_iterations: 300, final_candidates: 12}
+# hybrid: the GA with IPOPT lives on the multiple-shooting transcription (up to 60 iterations,
+# i.e. mostly to convergence), the finish from the 2 best lives, the NLP compiled (cached).
+# One random chromosome in ~10 lands in the counter-revolving optimum (0.9166 s); the others
+# in the q2 = 0 one (1.2373 s), and their matured selves dominate the population at once
+# (D > D_max): 64 chromosomes make missing it unlikely (measured: bench/planar_min_time.py).
+ga: {population: 64, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 2}
+sqp: {method: hybrid, n_sqp: 60, final_iterations: 300, final_candidates: 2, compiled: true,
+      life: constrained}

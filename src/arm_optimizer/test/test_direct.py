@@ -1,0 +1,132 @@
+"""The multiple-shooting transcription, IPOPT and the adaptive re-simulation (issue 8).
+
+Checks against parts that do not share code with the transcription: the numpy model and
+the single-shooting problem's RK4 (problem.py), scipy's adaptive integrator."""
+import numpy as np
+import pytest
+
+from arm_model.casadi_backend import casadi_model
+from arm_model.model import load_builtin
+from arm_optimizer.definitions import load_definition
+from arm_optimizer.direct_hybrid import transcription_for
+from arm_optimizer.resimulate import resimulate
+from arm_optimizer.solver import TOL_GRID, TOL_RESIM, solve
+from arm_optimizer.transcription import MultipleShooting
+
+
+@pytest.mark.parametrize("name", ["planar_manipulator", "bio_arm"])
+def test_casadi_backend_equals_generated_numpy_code(name):
+    model = load_builtin(name)
+    cm = casadi_model(model)
+    rng = np.random.default_rng(3)
+    B = 200
+    x = rng.uniform(-2.5, 2.5, (B, model.n_x))
+    u = rng.uniform(-1, 2, (B, model.n_u))
+    p = model._pvec({})
+    f = np.asarray(cm.dynamics.map(B)(x.T, u.T, p)).T
+    np.testing.assert_allclose(f, model.state_derivative(x, u), rtol=1e-9, atol=1e-9)
+    R = np.asarray(cm.reactions.map(B)(x.T, u.T, p)).T.reshape(B, -1, 3)
+    np.testing.assert_allclose(R, model.joint_reactions(x, u), rtol=1e-9, atol=1e-8)
+    pos, vel = cm.end_effector.map(B)(x.T, p)
+    ref_pos, ref_vel, _, _ = model.end_effector_state(x)
+    np.testing.assert_allclose(np.asarray(pos).T, ref_pos, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(vel).T, ref_vel, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["planar_min_time", "bio_reach"])
+def test_transcription_agrees_with_single_shooting(name):
+    """States simulated by problem.py's RK4 satisfy the NLP's continuity constraints, and
+    the NLP's objective and terminal conditions equal the single-shooting problem's."""
+    problem = load_definition(name, nodes=11).problem
+    problem.path_constraints = []     # problem.py penalises them; the NLP bounds them
+    ms = MultipleShooting(problem)
+    rng = np.random.default_rng(0)
+    lo, hi = problem.lower.copy(), problem.upper.copy()
+    lo[:-1], hi[:-1] = np.maximum(lo[:-1], 0.0), np.minimum(hi[:-1], 0.3)  # tame motions
+    Y = rng.uniform(lo, hi, (3, problem.n_vars))
+    W = ms.from_designs(Y)
+    f_ss, S_ss = problem.objective_and_terminal(Y)
+    for w, f, S in zip(W, f_ss, S_ss):
+        v = ms.violations(w)
+        assert v["defect"] < 1e-9 * max(1.0, np.abs(w).max())
+        assert float(ms.objective_function(w)) == pytest.approx(f, rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(np.asarray(ms.terminal_function(w)).ravel(), S,
+                                   atol=1e-10)
+
+
+def test_resimulation_converges_to_the_grid_as_the_grid_is_refined():
+    """The RK4 grid's trajectory approaches the adaptive one at RK4's order: halving the
+    step divides the difference by about 16 (at least 8 here)."""
+    problem = load_definition("planar_min_time").problem
+    rng = np.random.default_rng(1)
+    y = rng.uniform(problem.lower, problem.upper)
+    y[-1] = 1.0
+    diffs = []
+    for spi in (1, 2, 4):
+        ms = MultipleShooting(problem, spi)
+        w = ms.from_designs(y[None])[0]
+        # from_designs interpolates problem.py's grid; integrate on this grid instead
+        X, U, p = ms.split(w)
+        x = problem.x0.copy()
+        Xs = [x]
+        for k in range(ms.K - 1):
+            x = np.asarray(ms.step(x, *_interp(ms, U, k), p)).ravel()
+            Xs.append(x)
+        rs = resimulate(problem, U, p, x_grid=np.array(Xs))
+        assert rs.success
+        diffs.append(rs.max_state_difference)
+    assert diffs[1] < diffs[0] / 8 and diffs[2] < diffs[1] / 8
+
+
+def _interp(ms, U, k):
+    """Controls at the start, middle and end of grid step k (eq. 3.25)."""
+    N, K = ms.N, ms.K
+    out = []
+    for t in (k / (K - 1), (k + 0.5) / (K - 1), (k + 1) / (K - 1)):
+        s = min(t, 1.0) * (N - 1)
+        i = min(int(np.floor(s)), N - 2)
+        out.append((1 - (s - i)) * U[i] + (s - i) * U[i + 1])
+    return out
+
+
+def test_planar_solve_meets_its_constraints_and_is_a_known_optimum():
+    d = load_definition("planar_min_time", seed=0, nodes=21,
+                        settings={"population": 6, "max_generations": 1, "compiled": False})
+    r = solve(d)
+    assert r.method == "hybrid"
+    assert r.success, r.reason
+    assert r.grid_violations["terminal"] <= TOL_GRID
+    assert r.grid_violations["defect"] <= TOL_GRID
+    assert r.resimulated_violations["terminal"] <= TOL_RESIM
+    # the two local optima of the manoeuvre (with and without the elbow's revolution);
+    # any final time inside the bounds would not do
+    ms, _ = transcription_for(d.problem)
+    assert min(abs(r.final_time - 0.917), abs(r.final_time - 1.238)) < 0.01
+    # controls inside their bounds, the terminal state at rest
+    U = r.evaluation.U
+    assert np.all(U >= d.problem.control_lower - 1e-9)
+    assert np.all(U <= d.problem.control_upper + 1e-9)
+    np.testing.assert_allclose(r.evaluation.x[-1, 2:], 0.0, atol=1e-6)
+
+
+def test_path_constraints_are_constraints_at_every_integration_point():
+    """An elbow range that excludes the counter-revolution: the solution keeps q2 inside it
+    at every grid point and between them (re-simulated), not just on average."""
+    d = load_definition("planar_min_time", seed=2, nodes=21,
+                        settings={"population": 4, "max_generations": 0, "compiled": False,
+                                  "method": "multistart", "starts": 3})
+    from arm_optimizer.problem import PathConstraint
+
+    d.problem.path_constraints = [PathConstraint(1, -1.0, 1.0, "elbow range")]
+    r = solve(d)
+    assert r.success, r.reason
+    q2 = r.evaluation.x[:, 1]
+    assert q2.min() >= -1.0 - 1e-8 and q2.max() <= 1.0 + 1e-8
+    assert r.resimulated_violations["path"] <= TOL_RESIM
+    assert r.final_time > 1.0        # slower than the unconstrained 0.9166 s
+
+
+def test_unknown_method_is_refused():
+    d = load_definition("planar_min_time")
+    with pytest.raises(ValueError, match="unknown method"):
+        solve(d, method="simplex")
