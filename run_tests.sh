@@ -20,6 +20,12 @@ if [ -z "${ARM_MODEL_CACHE:-}" ]; then
   export ARM_MODEL_CACHE
   trap 'rm -rf "$ARM_MODEL_CACHE"' EXIT
 fi
+# Compiled NLPs (arm_optimizer.local_ipopt.compiled_nlp) likewise, one cache for the run.
+if [ -z "${ARM_OPTIMIZER_CACHE:-}" ]; then
+  ARM_OPTIMIZER_CACHE="$(mktemp -d -t arm_optimizer_cache.XXXXXX)"
+  export ARM_OPTIMIZER_CACHE
+  trap 'rm -rf "$ARM_MODEL_CACHE" "$ARM_OPTIMIZER_CACHE"' EXIT
+fi
 
 paths=()
 for a in "$@"; do

@@ -47,10 +47,14 @@ def _send(ros_node, goal, feedback=None, timeout=240):
 
 def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     feedback = []
-    client, handle = _send(ros_node, _goal(), feedback)
+    # lives and a finish long enough to converge: success means the motion meets its
+    # terminal conditions on the grid and re-simulated
+    client, handle = _send(ros_node, _goal(settings={"max_generations": 2, "n_sqp": 30,
+                                                     "final_iterations": 200}), feedback)
     assert handle.accepted
     res = ros_node.wait_for_future(handle.get_result_async(), timeout=300).result
     assert res.success, res.message
+    assert res.terminal_violation <= 1e-6 and "re-simulated" in res.message
     assert len(feedback) >= 1
     gens = [f.generation for f in feedback]
     assert gens == sorted(gens)
@@ -100,7 +104,9 @@ def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):
     out = ros_node.wait_for_future(handle.get_result_async(), timeout=240)
     res = out.result
     assert out.status == 5   # GoalStatus.STATUS_CANCELED
-    assert res.success and "cancelled" in res.message
+    # the best so far is returned; success says whether it meets its constraints (a
+    # cancelled run's best point need not)
+    assert "cancelled" in res.message
     assert res.generations < 200
     assert len(feedback) <= n_before + 2
     assert math.isfinite(res.final_time) and len(res.trajectory.points) > 0
@@ -128,5 +134,5 @@ def test_goals_it_cannot_run_are_aborted_with_the_reason(server, ros_node):
     _, handle = _send(ros_node, _goal(settings={"max_generations": 1, "n_sqp": 1,
                                                 "final_iterations": 2}))
     ok = ros_node.wait_for_future(handle.get_result_async(), timeout=300)
-    assert ok.result.success, ok.result.message
+    assert ok.status == 4, ok.result.message    # GoalStatus.STATUS_SUCCEEDED
     assert server.is_running()

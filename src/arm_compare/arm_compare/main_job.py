@@ -156,9 +156,13 @@ def optimize(client, problem, settings, out_dir, seed):
     handle = client.spin_until(ac.send_goal_async(goal, feedback_callback=on_feedback), 60)
     if not handle.accepted:
         raise RuntimeError("optimizer rejected the goal")
-    res = client.spin_until(handle.get_result_async(), 24 * 3600).result
-    if not res.success:
+    out = client.spin_until(handle.get_result_async(), 24 * 3600)
+    res = out.result
+    if out.status != 4:          # GoalStatus.STATUS_SUCCEEDED: the solve ran to its end
         raise RuntimeError(f"optimizer: {res.message}")
+    if not res.success:          # it ran, but its motion misses its own constraints
+        print(f"== WARNING: the prediction misses its constraints: {res.message}",
+              flush=True)
     return res
 
 
@@ -279,6 +283,8 @@ def main(argv=None):
         headline = {
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
+            "prediction_meets_constraints": bool(res.success),
+            "prediction_message": res.message,
             "observed_time_mean_s": cmp.observed_time_mean,
             "time_ratio": cmp.time_ratio,
             "rms_error_deg": {j: float(v) * 57.29577951308232

@@ -11,7 +11,10 @@ expressions the model was derived with (no finite differences, no second impleme
     pos, vel = cm.end_effector(x, p)    # phi of eq. 4.6
 
 The conversion walks sympy's expression trees after common-subexpression elimination
-(``sympy.cse``), so shared terms become shared CasADi nodes.
+(``sympy.cse``), so shared terms become shared CasADi nodes. One deliberate difference from
+the numpy code: fractional powers of an absolute value, |z|^a, are taken of
+max(|z|, 1e-24) (value changed by at most 1e-12 for a = 1/2), so that their derivatives
+stay finite where eq. 2.1's slope is infinite (a gradient-based solver stops on NaN there).
 """
 from __future__ import annotations
 
@@ -19,6 +22,8 @@ import casadi as ca
 import sympy as sp
 
 from .errors import ModelError
+
+ABS_POWER_FLOOR = 1e-24
 
 _UNARY = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
@@ -93,6 +98,15 @@ def _convert(expr, env):
 
 def sympy_to_casadi(exprs, env):
     """A list of sympy expressions -> list of CasADi expressions over the symbols of ``env``."""
+    # |z|^a with a fractional (eq. 2.1's force-length and force-velocity factors) has an
+    # infinite slope at z = 0, where its chain rule gives inf * 0 = NaN: taken of
+    # max(|z|, FLOOR) it has the same value to FLOOR^a and a finite derivative everywhere
+    def floored(z):
+        return z.is_Pow and not z.args[1].is_Integer and z.args[0].has(sp.Abs)
+
+    exprs = [sp.sympify(e).replace(floored, lambda z: sp.Pow(
+        sp.Max(z.args[0], sp.Float(ABS_POWER_FLOOR), evaluate=False), z.args[1]))
+        for e in exprs]
     replacements, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_cse"),
                                    order="none")
     env = dict(env)

@@ -27,7 +27,7 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
 SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid",
-            "method", "starts", "compiled"}
+            "method", "starts", "compiled", "initial_states", "max_steps_per_interval"}
 METHODS = ("hybrid", "multistart", "ga-sqp")
 
 
@@ -88,7 +88,9 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
     else:
         target = np.asarray(term.get("target", []), dtype=float)
     terminal = Terminal(kind, target, float(term.get("weight", 1000.0)),
-                        rest=str(term.get("rest", "end_effector")))
+                        rest=str(term.get("rest", "end_effector")),
+                        posture=posture if kind == "end_effector" and "target_posture" in term
+                        else None)
     ctl = spec.get("controls") or {}
     lo, hi = ctl.get("lower", -1.0), ctl.get("upper", 1.0)
     if strict_bounds:
@@ -188,7 +190,8 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
     sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
-    for key, choices in (("method", METHODS), ("life", ("constrained", "penalised")),
+    for key, choices in (("method", METHODS), ("initial_states", ("simulate", "interpolate")),
+                         ("life", ("constrained", "penalised")),
                          ("finish", ("constrained", "slsqp"))):
         if str(sqp.get(key, choices[0])) not in choices:
             raise ProblemError(f"sqp {key} must be one of {', '.join(choices)}, got "

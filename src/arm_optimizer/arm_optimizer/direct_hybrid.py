@@ -55,9 +55,9 @@ def penalised_fitness(ms, problem, w, objective):
 
 def _lives_task(problem, payload):
     """Worker task: the lives of one chunk of chromosomes."""
-    Y0, iterations, spi, compiled = payload
+    Y0, iterations, spi, compiled, states = payload
     ms, ls = transcription_for(problem, spi, compiled)
-    W0 = ms.from_designs(Y0)
+    W0 = ms.from_designs(Y0, states)
     out = []
     for w0 in W0:
         r = ls.solve(w0, max_iter=iterations)
@@ -69,9 +69,10 @@ class IpoptLives:
     """The hybrid's evaluator (``evaluator(Y0) -> EvaluationBatch``) for the GA engine."""
 
     def __init__(self, problem, iterations, executor=None, steps_per_interval=None,
-                 compiled=False):
+                 compiled=False, initial_states="simulate"):
         self.problem, self.iterations = problem, int(iterations)
         self.compiled = bool(compiled)
+        self.initial_states = str(initial_states)
         self.executor = executor
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         self.memory = []          # (fitness, y, w) of every mature individual
@@ -82,7 +83,7 @@ class IpoptLives:
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
         workers = int(getattr(self.executor, "parallelism", 1) or 1)
-        payloads = [(c, self.iterations, self.spi, self.compiled)
+        payloads = [(c, self.iterations, self.spi, self.compiled, self.initial_states)
                     for c in np.array_split(Y0, min(max(workers, 1), len(Y0)))]
         if workers > 1 and len(Y0) > 1:
             parts = self.executor.map(_lives_task, payloads, context=self.problem)
@@ -141,9 +142,11 @@ def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
 
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
-               executor=None, callback=None, steps_per_interval=None, compiled=False):
+               executor=None, callback=None, steps_per_interval=None, compiled=False,
+               initial_states="simulate"):
     """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives)."""
-    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval, compiled)
+    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval, compiled,
+                       initial_states)
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations, executor,
@@ -152,9 +155,11 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
 
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
-                   steps_per_interval=None, tolerance=1e-6, compiled=False):
+                   steps_per_interval=None, tolerance=1e-6, compiled=False,
+                   initial_states="simulate", callback=None):
     """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
-    or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results)."""
+    or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results).
+    ``callback(info)`` after every start (returning False stops)."""
     ms, ls = transcription_for(problem, steps_per_interval, compiled)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
@@ -165,6 +170,16 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
         if budget_s is not None and time.perf_counter() - t0 >= budget_s:
             break
         y = rng.uniform(problem.lower, problem.upper)
-        results.append(ls.solve(ms.from_designs(y[None])[0], max_iter=iterations))
+        results.append(ls.solve(ms.from_designs(y[None], initial_states)[0],
+                                max_iter=iterations))
+        if callback is not None:
+            ok = [r.objective for r in results if r.violation <= tolerance]
+            best_y = ms.to_design(min(results, key=lambda r: (r.violation > tolerance,
+                                                              r.objective)).w)
+            if callback({"phase": "multistart", "generation": len(results),
+                         "best_cost": min(ok, default=float("inf")), "best_y": best_y,
+                         "evaluations": len(results),
+                         "elapsed": time.perf_counter() - t0}) is False:
+                break
     feasible = [r for r in results if r.violation <= tolerance and np.isfinite(r.objective)]
     return (min(feasible, key=lambda r: r.objective) if feasible else None), results

@@ -43,6 +43,7 @@ class Terminal:
     target: np.ndarray
     weight: float = 1000.0   # rho of eq. 4.9
     rest: str = "end_effector"   # 'end_effector': phi's velocity rows (eq. 4.6); 'joints': q' = 0
+    posture: np.ndarray | None = None   # a posture that meets the target (end_effector), if known
 
 
 @dataclass

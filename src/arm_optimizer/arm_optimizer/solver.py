@@ -214,6 +214,22 @@ def _violation(problem, y):
     return v if np.isfinite(v) else np.inf
 
 
+class _Cancellable:
+    """The progress callback handed to the GA: forwards every info dict to the user's
+    ``callback`` and remembers when it returned False (cancel: stop with the best so far)."""
+
+    def __init__(self, callback):
+        self.callback, self.cancelled = callback, False
+        self.last = {}          # the last info dict passed on (later phases extend it)
+
+    def __call__(self, info):
+        self.last = dict(info)
+        if self.callback is not None and self.callback(info) is False:
+            self.cancelled = True
+            return False
+        return None
+
+
 def _solve_ga_sqp(definition, executor=None, callback=None):
     """Hybrid GA-SQP on the single-shooting problem (the thesis's method: penalised lives,
     section 3.6.4) then the final constrained SQP."""
@@ -221,13 +237,7 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
 
     problem = definition.problem
     t0 = time.perf_counter()
-    cancelled = {"flag": False}
-
-    def cb(info):
-        if callback is not None and callback(info) is False:
-            cancelled["flag"] = True
-            return False
-        return None
+    cb = _Cancellable(callback)
 
     hybrid = hybrid_options(definition)
     if hasattr(problem, "local_search_batch") and hybrid.enabled:
@@ -242,7 +252,7 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
     y = np.asarray(res.x, dtype=float)
     sqp_steps = int(res.sqp_steps)
     evals, grads = int(res.evaluations), int(res.gradient_evaluations)
-    if isinstance(problem, OptimalControlProblem) and not cancelled["flag"]:
+    if isinstance(problem, OptimalControlProblem) and not cb.cancelled:
         before = dict(problem.counters)
         iterations = int(definition.sqp.get("final_iterations", 300))
         finish = str(definition.sqp.get("finish", "constrained"))
@@ -274,7 +284,7 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
                         seed=definition.seed, success=True, reason=str(res.reason),
                         generations=int(res.generations), objective_evaluations=evals,
                         gradient_evaluations=grads, sqp_steps=sqp_steps,
-                        converged=bool(res.converged), cancelled=cancelled["flag"],
+                        converged=bool(res.converged), cancelled=cb.cancelled,
                         history=list(res.history))
     U, p = problem.unpack(y)
     traj = Trajectory(tau=ev.tau, x=ev.x, u=ev.u, final_time=float(p[0]), U=U[0])
@@ -284,7 +294,7 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
              "joint_reaction": ev.reaction_cost}
     return _checked_solution(definition, "ga-sqp", problem, y, ev.cost, traj, grid, terms,
                              problem.steps_per_interval, wall, res, evals, grads, sqp_steps,
-                             0, cancelled["flag"])
+                             0, cb.cancelled)
 
 
 def _path_excess(problem, x):
@@ -339,7 +349,8 @@ def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, s
 
 TOL_GRID = 1e-6      # terminal conditions, defects and path constraints on the grid
 TOL_RESIM = 1e-4     # terminal conditions and path constraints re-simulated adaptively
-MAX_STEPS_PER_INTERVAL = 32
+MAX_STEPS_PER_INTERVAL = 16
+REFINE_ITERATIONS = 100   # IPOPT iterations of a warm start on a refined grid
 
 
 def solve(definition, executor=None, callback=None, method=None):
@@ -372,28 +383,24 @@ def _solve_direct(definition, method, executor, callback):
     problem = definition.problem
     s = definition.sqp
     t0 = time.perf_counter()
-    cancelled = {"flag": False}
-
-    def cb(info):
-        if callback is not None and callback(info) is False:
-            cancelled["flag"] = True
-            return False
-        return None
+    cb = _Cancellable(callback)
 
     spi = int(problem.steps_per_interval)
     final_iterations = int(s.get("final_iterations", 500))
     compiled = bool(s.get("compiled", False))
+    states = str(s.get("initial_states", "simulate"))
     res, lives = None, None
     if method == "hybrid":
         res, best, lives = run_hybrid(problem, ga_options(definition),
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
-                                      callback=cb, compiled=compiled)
+                                      callback=cb, compiled=compiled, initial_states=states)
         sqp_steps = int(res.sqp_steps) + best.iterations
         local_solves = lives.local_solves + int(s.get("final_candidates", 4))
     else:
         best, runs = run_multistart(problem, definition.seed, starts=int(s.get("starts", 8)),
-                                    iterations=final_iterations, compiled=compiled)
+                                    iterations=final_iterations, compiled=compiled,
+                                    initial_states=states, callback=cb)
         if best is None:
             best = min(runs, key=lambda r: r.violation)
         sqp_steps = sum(r.iterations for r in runs)
@@ -404,19 +411,21 @@ def _solve_direct(definition, method, executor, callback):
         _, U, p = ms.split(w)
         tau, X, u = ms.trajectory(w)
         rs = resimulate(problem, U, p, x_grid=X)
-        if cancelled["flag"] or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
-                2 * spi > MAX_STEPS_PER_INTERVAL:
+        if cb.cancelled or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
+                2 * spi > int(s.get("max_steps_per_interval", MAX_STEPS_PER_INTERVAL)):
             break
         spi *= 2
         refinements.append(spi)
-        if callback is not None:
-            callback({"phase": "refine", "steps_per_interval": spi,
-                      "resimulated_terminal_violation": rs.terminal_violation,
-                      "generation": getattr(res, "generations", 0),
-                      "best_cost": best.objective, "best_y": ms.to_design(w),
-                      "elapsed": time.perf_counter() - t0})
-        fine, fine_ls = transcription_for(problem, spi, compiled)
-        r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=final_iterations)
+        cb({**cb.last, "phase": "refine", "steps_per_interval": spi,
+            "resimulated_terminal_violation": rs.terminal_violation,
+            "generation": getattr(res, "generations", 0), "best_cost": best.objective,
+            "best_y": ms.to_design(w), "elapsed": time.perf_counter() - t0,
+            "evaluations": cb.last.get("evaluations", 0) + local_solves})
+        # refined grids are solved on CasADi's virtual machine: a warm start needs few
+        # iterations, compiling a finer NLP would take longer than solving it
+        fine, fine_ls = transcription_for(problem, spi, False)
+        r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=min(final_iterations,
+                                                                 REFINE_ITERATIONS))
         sqp_steps += r.iterations
         local_solves += 1
         ms, w, best = fine, r.w, r
@@ -428,5 +437,5 @@ def _solve_direct(definition, method, executor, callback):
                              time.perf_counter() - t0, res,
                              int(getattr(res, "evaluations", 0)) + local_solves,
                              int(getattr(res, "gradient_evaluations", 0)), sqp_steps,
-                             local_solves, cancelled["flag"], resimulation=rs,
+                             local_solves, cb.cancelled, resimulation=rs,
                              extra_reason=extra)

@@ -160,13 +160,40 @@ class MultipleShooting:
             lbg=zeros, ubg=zeros.copy())
 
     # ---- designs ---------------------------------------------------------------------------
-    def from_designs(self, Y):
-        """Initial guesses w (P, n_w) from single-shooting designs y = (U, p) (P, n_vars):
-        the states on the grid from simulating the controls (the problem's batched RK4,
-        interpolated onto this grid if it is finer), non-finite or runaway states replaced
-        by the last good ones."""
+    def final_state_guess(self):
+        """The state the terminal conditions ask for, where the problem states one: a target
+        state (free entries from x0) or a target posture at rest; else None."""
+        t = self.problem.terminal
+        if t.kind == "state":
+            return np.where(np.isnan(t.target), self.problem.x0, t.target)
+        if t.posture is not None:
+            return np.concatenate([t.posture, np.zeros(self.n_q)])
+        return None
+
+    def from_designs(self, Y, states="simulate"):
+        """Initial guesses w (P, n_w) from single-shooting designs y = (U, p) (P, n_vars).
+
+        ``states='simulate'``: the states on the grid from simulating the controls (the
+        problem's batched RK4, interpolated onto this grid if it is finer), non-finite or
+        runaway states replaced by the last good ones. ``'interpolate'``: the positions
+        linear in time from x0 to the terminal state the problem states (final_state_guess;
+        the usual start of a multiple-shooting or collocation NLP), the rates their
+        constant slope; the design's controls and final time either way."""
         prob = self.problem
         U, p = prob.unpack(Y)
+        if states == "interpolate":
+            xT = self.final_state_guess()
+            if xT is None:
+                raise ProblemError("initial_states 'interpolate' needs a terminal state or "
+                                   "a target posture")
+            tau = np.linspace(0.0, 1.0, self.K)[:, None]
+            n = self.n_q
+            out = []
+            for Ui, pi in zip(U, p):
+                X = (1 - tau) * prob.x0 + tau * xT
+                X[1:-1, n:] = (xT[:n] - prob.x0[:n]) / pi
+                out.append(self.join(X, Ui, pi))
+            return np.array(out)
         xs, _, _, _ = prob._forward(U, p)
         if xs.shape[1] != self.K:
             tau = np.linspace(0.0, 1.0, self.K)

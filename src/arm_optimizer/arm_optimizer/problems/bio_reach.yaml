@@ -23,9 +23,14 @@ objective:
     joints: [joint14, joint15]                 # shoulder, elbow
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
 steps_per_interval: 4
-# the thesis had population 120 for 285-437 generations (30-62 h); 40 for 15 here (minutes)
-ga: {population: 40, mutation_rate: 0.02, mean_crossovers: 2, i_max: 5, max_generations: 15}
-# penalised lives (the thesis's) and the SLSQP finish: with the stiff elbow-limit penalty and
-# the reaction stress in the objective, constrained_sqp takes steps of 1e-3 of its QP step and
-# stalls (|S| 0.43 -> 0.35 in 120 iterations where SLSQP reaches 1e-2)
-sqp: {n_sqp: 10, life: penalised, finish: slsqp, final_iterations: 100}
+# the thesis had population 120 for 285-437 generations (30-62 h); lives of IPOPT need far fewer
+ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
+# hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
+# conditions and the elbow limit as constraints; lives start from the states interpolated
+# from x0 to the target posture at rest (initial_states: interpolate). The thesis's
+# penalised single-shooting method stays available: --method ga-sqp (sqp.life/finish below).
+# Every solution is re-simulated adaptively and the grid refined while it drifts (to 16 RK4
+# steps per interval at most); with eq. 2.1's infinite force-length slope at the rest
+# length, RK4 converges slowly, and a solution that still drifts is reported as a failure.
+sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
+      final_candidates: 4, compiled: true, life: penalised, finish: slsqp}
