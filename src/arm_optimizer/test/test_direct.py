@@ -130,3 +130,24 @@ def test_unknown_method_is_refused():
     d = load_definition("planar_min_time")
     with pytest.raises(ValueError, match="unknown method"):
         solve(d, method="simplex")
+
+
+def test_cli_reports_the_checks_and_exits_3_when_constraints_are_missed(capsys):
+    """The installed command's entry point: JSON with the grid and re-simulated violations;
+    a solve stopped before it meets its constraints is a failure (exit 3), not a result."""
+    import json
+
+    from arm_optimizer.cli import main
+
+    base = ["planar_min_time", "--nodes", "11", "--json", "--seed", "1",
+            "--set", "compiled=0", "--set", "population=4", "--set", "max_generations=0"]
+    assert main(base) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["success"] and out["method"] == "hybrid"
+    assert out["grid_violations"]["terminal"] <= 1e-6
+    assert out["resimulated_violations"]["terminal"] <= 1e-4
+    rc = main(base + ["--set", "n_sqp=1", "--set", "final_iterations=1"])
+    captured = capsys.readouterr()
+    assert rc == 3
+    assert json.loads(captured.out)["success"] is False
+    assert "misses its constraints" in captured.err
