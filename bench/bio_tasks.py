@@ -73,11 +73,13 @@ def main(argv=None):
             ok = all(oks) and med <= 120.0
             if not args.no_reference:
                 budget = float(np.sum(walls))
-                problem = load_definition(task, strict_bounds=strict,
-                                          settings=settings).problem
+                ref_d = load_definition(task, strict_bounds=strict, settings=settings)
                 t0 = time.perf_counter()
-                ref, runs = run_multistart(problem, 777, budget_s=budget,
-                                           compiled=bool(settings.get("compiled", True)))
+                # the same NLP, the same start rule for the states as the solve's
+                ref, runs = run_multistart(
+                    ref_d.problem, 777, budget_s=budget,
+                    compiled=bool(ref_d.sqp.get("compiled", False)),
+                    initial_states=str(ref_d.sqp.get("initial_states", "simulate")))
                 ref_obj = ref.objective if ref is not None else np.inf
                 n_ok = sum(1 for q in runs if q.violation <= TOL_GRID)
                 line += (f"; multistart IPOPT in the same {budget:.0f} s: {len(runs)} starts, "

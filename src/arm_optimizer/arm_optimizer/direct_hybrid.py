@@ -27,19 +27,17 @@ from .ga.engine import EvaluationBatch, GeneticAlgorithm
 from .local_ipopt import LocalSolver
 from .transcription import MultipleShooting
 
-_CACHE = {}
-
-
 def transcription_for(problem, steps_per_interval=None, compiled=False):
-    """The (cached, per process) transcription and local solver of ``problem``."""
+    """The transcription and local solver of ``problem``, cached on the problem itself (in
+    each process; never pickled, see OptimalControlProblem.__getstate__): they live as long
+    as the problem, so a long-running server does not accumulate NLPs."""
     spi = int(steps_per_interval or problem.steps_per_interval)
-    key = (id(problem), spi, bool(compiled))
-    if key not in _CACHE:
+    per_problem = problem.__dict__.setdefault("_transcriptions", {})
+    key = (spi, bool(compiled))
+    if key not in per_problem:
         ms = MultipleShooting(problem, spi)
-        _CACHE[key] = (problem, ms, LocalSolver(ms, compiled=compiled))   # problem kept:
-        # its id stays unique while the entry lives
-    _, ms, ls = _CACHE[key]
-    return ms, ls
+        per_problem[key] = (ms, LocalSolver(ms, compiled=compiled))
+    return per_problem[key]
 
 
 def penalised_fitness(ms, problem, w, objective):

@@ -159,6 +159,13 @@ class OptimalControlProblem:
             self._reaction_index = [names.index(j) for j in self.objective.reaction.joints]
         self.counters = {"cost": 0, "gradient": 0}
 
+    def __getstate__(self):
+        """Pickled without the per-process caches (transcriptions and their compiled NLPs,
+        direct_hybrid.transcription_for): a worker builds its own."""
+        state = dict(self.__dict__)
+        state.pop("_transcriptions", None)
+        return state
+
     # ---- helpers --------------------------------------------------------------------------
     def _check_terminal(self):
         t = self.terminal
