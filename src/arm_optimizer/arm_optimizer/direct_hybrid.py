@@ -110,6 +110,8 @@ class IpoptLives:
             out.append(w)
             if len(out) >= count:
                 break
+        if not out and self.memory:      # every life diverged: still something to report
+            out.append(self.memory[0][2])
         return out
 
 
@@ -147,8 +149,12 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
                        initial_states)
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
-    best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations, executor,
-                     steps_per_interval, compiled=compiled)
+    if res.cancelled:     # stop within a generation: the best life as it is, no finish
+        best, _ = finish(problem, lives.best(1), 0, None, steps_per_interval,
+                         compiled=compiled)
+    else:
+        best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations,
+                         executor, steps_per_interval, compiled=compiled)
     return res, best, lives
 
 

@@ -297,6 +297,11 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
                              0, cb.cancelled)
 
 
+def _grid_ok(grid):
+    return grid["defect"] <= TOL_GRID and grid["terminal"] <= TOL_GRID and \
+        grid["path"] <= TOL_GRID
+
+
 def _path_excess(problem, x):
     excess = 0.0
     for c in problem.path_constraints:
@@ -317,8 +322,7 @@ def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, s
     rs = resimulation or resimulate(problem, traj.U, traj.final_time, x_grid=traj.x)
     resim = {"terminal": rs.terminal_violation, "path": rs.path_violation,
              "max_state_difference": rs.max_state_difference, "seconds": rs.seconds}
-    ok_grid = grid["defect"] <= TOL_GRID and grid["terminal"] <= TOL_GRID and \
-        grid["path"] <= TOL_GRID
+    ok_grid = _grid_ok(grid)
     ok_resim = rs.success and rs.terminal_violation <= TOL_RESIM and \
         rs.path_violation <= TOL_RESIM
     if cancelled:
@@ -406,11 +410,12 @@ def _solve_direct(definition, method, executor, callback):
         sqp_steps = sum(r.iterations for r in runs)
         local_solves = len(runs)
     ms, _ = transcription_for(problem, spi, compiled)
-    w, refinements = best.w, []
+    w, refinements, tried = best.w, [], []
     while True:
         _, U, p = ms.split(w)
         tau, X, u = ms.trajectory(w)
         rs = resimulate(problem, U, p, x_grid=X)
+        tried.append((ms, w, best, rs, spi))
         if cb.cancelled or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
                 2 * spi > int(s.get("max_steps_per_interval", MAX_STEPS_PER_INTERVAL)):
             break
@@ -429,9 +434,19 @@ def _solve_direct(definition, method, executor, callback):
         sqp_steps += r.iterations
         local_solves += 1
         ms, w, best = fine, r.w, r
+    # report the finest grid whose NLP solution meets its own constraints (a warm start on a
+    # refined grid that did not converge says less than the coarser solution it came from)
+    on_grid = [t for t in tried if _grid_ok(t[0].violations(t[1]))]
+    ms, w, best, rs, spi = on_grid[-1] if on_grid else tried[-1]
+    _, U, p = ms.split(w)
+    tau, X, u = ms.trajectory(w)
     grid = ms.violations(w)
     traj = Trajectory(tau=tau, x=X, u=u, final_time=p, U=U)
-    extra = f"steps per interval refined to {spi}" if refinements else ""
+    extra = ""
+    if refinements:
+        extra = f"steps per interval refined to {', '.join(map(str, refinements))}"
+        if spi != refinements[-1]:
+            extra += f"; reported: {spi} (the finest grid solved to its constraints)"
     return _checked_solution(definition, method, problem, ms.to_design(w), best.objective,
                              traj, grid, ms.objective_terms(w), spi,
                              time.perf_counter() - t0, res,
