@@ -1,9 +1,12 @@
-"""Solve a problem definition: hybrid GA-SQP (section 3.6.4), then the dominant individual's
-SQP to completion with the terminal conditions as explicit equality constraints (S = 0,
-constrained_sqp), so the reported optimum meets them to the SQP tolerance rather than to the
-penalty's. The finish runs on the dominant individual and the next best distinct individuals
-of the last generation together (``sqp.final_candidates``, default 8: one batched simulation
-serves them all) and keeps the best that meets the terminal conditions."""
+"""Solve a problem definition: one entry (:func:`solve`), one result (solution.Solution).
+
+Methods: 'hybrid' (the GA with IPOPT lives on the multiple-shooting transcription,
+direct_hybrid.py), 'multistart' (IPOPT from random chromosomes) and 'ga-sqp' (the thesis's
+single-shooting hybrid GA-SQP, section 3.6.4, then the dominant individual's SQP to
+completion with the terminal conditions as explicit equality constraints, constrained_sqp or
+SLSQP). Every optimal-control solution is re-simulated adaptively (resimulate.py) and judged
+on both its grid and the re-simulation; the direct methods refine their grid while the two
+disagree."""
 from __future__ import annotations
 
 import copy

@@ -3,12 +3,13 @@
 The same discretisation as the single-shooting problem of section 3.3 (problem.py): controls
 at N nodes evenly spaced in normalised time, linearly interpolated (eq. 3.25), the final time
 p as a variable (eq. 4.12), ``steps_per_interval`` classical RK4 steps per control interval
-in tau = t / p. Multiple shooting adds the states at the nodes as variables, so the NLP is
+in tau = t / p. Multiple shooting adds the states at every grid point x_j (j = 0..K-1, K =
+(N - 1) * steps + 1) as variables, one RK4 step per shooting interval, so the NLP is
 
     min_w   w_t p^k + p int_0^1 w_r zeta(x, u) dtau                 (eq. 4.20, 4.26)
-    s.t.    X_0 = x0,  X_{k+1} = RK4-steps(X_k, U_k, U_{k+1}, p)    (continuity)
-            S(X_N) = 0                                               (eq. 4.6-4.7, 4.27)
-            lower_i <= q_i <= upper_i at every integration point     (eq. 4.22)
+    s.t.    x_0 = x0,  x_{j+1} = RK4(x_j, u(tau_j), u(tau_j + h/2), u(tau_{j+1}), p)
+            S(x_{K-1}) = 0                                           (eq. 4.6-4.7, 4.27)
+            lower_i <= q_i(tau_j) <= upper_i at every grid point     (eq. 4.22)
             u_lower <= U <= u_upper,  p_lower <= p <= p_upper        (eq. 4.5, 4.25)
 
 with w = (X, U, p). The terminal conditions and the path constraints are constraints, not
