@@ -1,10 +1,11 @@
 """The hybrid GA + local solver on the multiple-shooting transcription, and multistart.
 
 Global layer (section 3.6.4): the GA of section 3.6.3 breeds chromosomes y = (U, p) (node
-controls and final time, the thesis's encoding). Every new chromosome lives: its controls
-are simulated to initialise the states of the multiple-shooting NLP (transcription.py), and
-IPOPT (local_ipopt.py) runs ``life_iterations`` iterations from there with the terminal and
-path constraints explicit. The mature individual's controls and final time replace the
+controls and final time, the thesis's encoding). Every new chromosome lives: the states of
+the multiple-shooting NLP (transcription.py) are initialised from it (its controls
+simulated, or, with ``initial_states='interpolate'``, the states interpolated to the target
+the problem states, with its controls and final time), and IPOPT (local_ipopt.py) runs
+``life_iterations`` iterations from there with the terminal and path constraints explicit. The mature individual's controls and final time replace the
 chromosome (Lamarckian) and its fitness is the penalised form of eq. 4.35 over the NLP,
 
     J'(w) = J(w) + rho * ||max(0, violation of g(w))||^2,
@@ -26,6 +27,7 @@ import numpy as np
 from .ga.engine import EvaluationBatch, GeneticAlgorithm
 from .local_ipopt import LocalSolver
 from .transcription import MultipleShooting
+
 
 def transcription_for(problem, steps_per_interval=None, compiled=False):
     """The transcription and local solver of ``problem``, cached on the problem itself (in
@@ -150,11 +152,13 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     if res.cancelled:     # stop within a generation: the best life as it is, no finish
-        best, _ = finish(problem, lives.best(1), 0, None, steps_per_interval,
-                         compiled=compiled)
+        starts = lives.best(1)
+        best, _ = finish(problem, starts, 0, None, steps_per_interval, compiled=compiled)
     else:
-        best, _ = finish(problem, lives.best(int(final_candidates)), final_iterations,
-                         executor, steps_per_interval, compiled=compiled)
+        starts = lives.best(int(final_candidates))
+        best, _ = finish(problem, starts, final_iterations, executor, steps_per_interval,
+                         compiled=compiled)
+    lives.local_solves += len(starts)
     return res, best, lives
 
 

@@ -396,14 +396,14 @@ def _solve_direct(definition, method, executor, callback):
     final_iterations = int(s.get("final_iterations", 500))
     compiled = bool(s.get("compiled", False))
     states = str(s.get("initial_states", "simulate"))
-    res, lives = None, None
+    res = None
     if method == "hybrid":
         res, best, lives = run_hybrid(problem, ga_options(definition),
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
                                       callback=cb, compiled=compiled, initial_states=states)
         sqp_steps = int(res.sqp_steps) + best.iterations
-        local_solves = lives.local_solves + int(s.get("final_candidates", 4))
+        local_solves = lives.local_solves
     else:
         best, runs = run_multistart(problem, definition.seed, starts=int(s.get("starts", 8)),
                                     iterations=final_iterations, compiled=compiled,
