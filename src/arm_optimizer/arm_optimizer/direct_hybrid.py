@@ -82,14 +82,8 @@ class IpoptLives:
         Y0 = np.asarray(Y0, dtype=float)
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
-        workers = int(getattr(self.executor, "parallelism", 1) or 1)
-        payloads = [(c, self.iterations, self.spi, self.compiled, self.initial_states)
-                    for c in np.array_split(Y0, min(max(workers, 1), len(Y0)))]
-        if workers > 1 and len(Y0) > 1:
-            parts = self.executor.map(_lives_task, payloads, context=self.problem)
-        else:
-            parts = [_lives_task(self.problem, pl) for pl in payloads]
-        rows = [r for part in parts for r in part]
+        rows = _map_chunks(self.executor, _lives_task, self.problem, Y0,
+                           (self.iterations, self.spi, self.compiled, self.initial_states))
         ms, _ = transcription_for(self.problem, self.spi, self.compiled)
         lo, hi = self.problem.lower, self.problem.upper
         Y = np.array([np.clip(ms.to_design(w), lo, hi) for w, _, _ in rows])
@@ -117,6 +111,21 @@ class IpoptLives:
         return out
 
 
+def _map_chunks(executor, task, problem, rows, settings):
+    """``task(problem, (chunk, *settings))`` over one contiguous chunk of ``rows`` per worker
+    of ``executor`` (in process when it runs one task at a time); the results in row order.
+    Every row's local solve is independent of the others', so the result is the serial
+    one."""
+    workers = max(int(getattr(executor, "parallelism", 1) or 1), 1)
+    chunks = [c for c in np.array_split(rows, min(workers, len(rows))) if len(c)]
+    payloads = [(c, *settings) for c in chunks]
+    if workers > 1 and len(payloads) > 1:
+        parts = executor.map(task, payloads, context=problem)
+    else:
+        parts = [task(problem, pl) for pl in payloads]
+    return [r for part in parts for r in part]
+
+
 def _finish_task(problem, payload):
     W0, iterations, spi, compiled = payload
     _, ls = transcription_for(problem, spi, compiled)
@@ -128,19 +137,17 @@ def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
     else the least infeasible. Returns (best LocalResult, all results)."""
     spi = int(steps_per_interval or problem.steps_per_interval)
-    workers = int(getattr(executor, "parallelism", 1) or 1)
-    chunks = [list(c) for c in np.array_split(np.asarray(starts), min(max(workers, 1),
-                                                                      len(starts)))]
-    payloads = [(c, int(iterations), spi, compiled) for c in chunks if len(c)]
-    if workers > 1 and len(payloads) > 1:
-        parts = executor.map(_finish_task, payloads, context=problem)
-    else:
-        parts = [_finish_task(problem, pl) for pl in payloads]
-    results = [r for part in parts for r in part]
+    results = _map_chunks(executor, _finish_task, problem, np.asarray(starts),
+                          (int(iterations), spi, compiled))
+    best = best_feasible(results, tolerance)
+    return (best or min(results, key=lambda r: r.violation)), results
+
+
+def best_feasible(results, tolerance=1e-6):
+    """The LocalResult of lowest objective among those within ``tolerance`` of every
+    constraint, or None."""
     feasible = [r for r in results if r.violation <= tolerance and np.isfinite(r.objective)]
-    if feasible:
-        return min(feasible, key=lambda r: r.objective), results
-    return min(results, key=lambda r: r.violation), results
+    return min(feasible, key=lambda r: r.objective) if feasible else None
 
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
@@ -189,5 +196,4 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
                          "evaluations": len(results),
                          "elapsed": time.perf_counter() - t0}) is False:
                 break
-    feasible = [r for r in results if r.violation <= tolerance and np.isfinite(r.objective)]
-    return (min(feasible, key=lambda r: r.objective) if feasible else None), results
+    return best_feasible(results, tolerance), results

@@ -524,6 +524,16 @@ class OptimalControlProblem:
                               cost_evaluations=r.cost_evaluations + len(cost),
                               gradient_evaluations=r.gradient_evaluations)
 
+    def path_excess(self, x):
+        """Largest excess of the states ``x`` (..., 2n) over the path constraints' bounds
+        lower <= x_i <= upper (0 when all hold; eq. 4.22 as a bound, not its penalty)."""
+        x = np.asarray(x, dtype=float)
+        excess = 0.0
+        for c in self.path_constraints:
+            xi = x[..., c.index]
+            excess = max(excess, float(np.max(np.maximum(c.lower - xi, xi - c.upper))))
+        return excess
+
     def inequality(self, y):
         """No explicit inequality constraints: the path constraints are penalised in J and the
         final time is bounded (eq. 4.12) by the variable bounds."""

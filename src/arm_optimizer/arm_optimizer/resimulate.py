@@ -70,11 +70,7 @@ def resimulate(problem, U, final_time, x_grid=None, rtol=1e-10, atol=1e-10, samp
     if ok:
         S, _ = problem._terminal(x[None])
         terminal = float(np.linalg.norm(S[0]))
-        samples_x = np.concatenate(dense)
-        path = 0.0
-        for c in problem.path_constraints:
-            xi = samples_x[:, c.index]
-            path = max(path, float(np.max(np.maximum(c.lower - xi, xi - c.upper))))
+        path = problem.path_excess(np.concatenate(dense))
         diff = (float(np.max(np.abs(xs - x_grid))) if x_grid is not None else float("nan"))
     else:
         terminal = path = diff = float("inf")

@@ -291,7 +291,7 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
                         history=list(res.history))
     U, p = problem.unpack(y)
     traj = Trajectory(tau=ev.tau, x=ev.x, u=ev.u, final_time=float(p[0]), U=U[0])
-    grid = {"defect": 0.0, "terminal": viol, "path": _path_excess(problem, ev.x)}
+    grid = {"defect": 0.0, "terminal": viol, "path": problem.path_excess(ev.x)}
     terms = {"final_time": float(problem.objective.final_time_weight
                                  * p[0] ** problem.objective.final_time_power),
              "joint_reaction": ev.reaction_cost}
@@ -303,14 +303,6 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
 def _grid_ok(grid):
     return grid["defect"] <= TOL_GRID and grid["terminal"] <= TOL_GRID and \
         grid["path"] <= TOL_GRID
-
-
-def _path_excess(problem, x):
-    excess = 0.0
-    for c in problem.path_constraints:
-        xi = x[:, c.index]
-        excess = max(excess, float(np.max(np.maximum(c.lower - xi, xi - c.upper))))
-    return excess
 
 
 def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, spi, wall,
@@ -418,7 +410,7 @@ def _solve_direct(definition, method, executor, callback):
         _, U, p = ms.split(w)
         tau, X, u = ms.trajectory(w)
         rs = resimulate(problem, U, p, x_grid=X)
-        tried.append((ms, w, best, rs, spi))
+        tried.append((ms, w, best, rs, spi, ms.violations(w)))
         if cb.cancelled or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
                 2 * spi > int(s.get("max_steps_per_interval", MAX_STEPS_PER_INTERVAL)):
             break
@@ -439,11 +431,10 @@ def _solve_direct(definition, method, executor, callback):
         ms, w, best = fine, r.w, r
     # report the finest grid whose NLP solution meets its own constraints (a warm start on a
     # refined grid that did not converge says less than the coarser solution it came from)
-    on_grid = [t for t in tried if _grid_ok(t[0].violations(t[1]))]
-    ms, w, best, rs, spi = on_grid[-1] if on_grid else tried[-1]
+    on_grid = [t for t in tried if _grid_ok(t[5])]
+    ms, w, best, rs, spi, grid = on_grid[-1] if on_grid else tried[-1]
     _, U, p = ms.split(w)
     tau, X, u = ms.trajectory(w)
-    grid = ms.violations(w)
     traj = Trajectory(tau=tau, x=X, u=u, final_time=p, U=U)
     extra = ""
     if refinements:

@@ -242,12 +242,8 @@ class MultipleShooting:
         d = g[:self.n_defects]
         S = g[self.n_defects:self.n_defects + self.n_terminal]
         X, _, _ = self.split(w)
-        excess = 0.0
-        for c in self.problem.path_constraints:
-            xi = X[:, c.index]
-            excess = max(excess, float(np.max(np.maximum(c.lower - xi, xi - c.upper))))
         return {"defect": float(np.max(np.abs(d))) if d.size else 0.0,
-                "terminal": float(np.linalg.norm(S)), "path": excess}
+                "terminal": float(np.linalg.norm(S)), "path": self.problem.path_excess(X)}
 
 
 def _interpolation_matrix(nodes, tau):
