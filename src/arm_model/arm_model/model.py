@@ -22,7 +22,7 @@ import sympy as sp
 
 from . import codegen
 from .errors import GraphError, ModelError
-from .graph.components import HillLaw
+from .graph.muscle_laws import muscle_law, with_law
 from .graph.dynaflex import parse_dynaflex
 from .graph.expressions import to_sympy
 from .graph.yaml_format import load_yaml_document, parse_yaml_graph
@@ -64,7 +64,7 @@ class ModelSpec:
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
-        known = {"name", "description", "graph", "coordinates", "controls", "parameters",
+        known = {"name", "description", "graph", "extends", "coordinates", "controls", "parameters",
                  "actuators", "muscles", "control_bounds", "end_effector"}
         unknown = set(d) - known - {"__line__"}
         if unknown:
@@ -78,20 +78,15 @@ class ModelSpec:
                    end_effector=d.get("end_effector"))
 
 
-def _hill(law, source):
-    keys = ("activation", "max_force", "rest_length", "max_velocity", "alpha", "beta")
-    if law.get("law") != "hill":
-        raise GraphError(f"unknown actuator law {law.get('law')!r} (known: hill)", source=source)
-    missing = [k for k in keys if k not in law]
-    if missing:
-        raise GraphError(f"hill law is missing {missing}", source=source)
-    return HillLaw(**{k: to_sympy(law[k]) for k in keys})
+def build_equations(graph, graph_controls, spec, simplify=True, muscle_law_name=None):
+    """Apply the spec's muscle laws to the graph and derive the equations of motion.
 
-
-def build_equations(graph, graph_controls, spec, simplify=True):
-    """Apply the spec's muscle laws to the graph and derive the equations of motion."""
+    ``muscle_law_name`` ('hill' or 'hill_smooth') turns every eq. 2.1 muscle into that law.
+    """
     source = graph.source
-    laws = {k: _hill(v, source) for k, v in spec.actuators.items()}
+    laws = {k: muscle_law(v, source, where=f"actuators.{k}") for k, v in spec.actuators.items()}
+    if muscle_law_name:
+        laws = {k: with_law(v, muscle_law_name) for k, v in laws.items()}
     apply_actuator_laws(graph, laws)
     controls = list(spec.controls) if spec.controls else (
         [c for c in graph_controls if c not in laws]
@@ -422,11 +417,17 @@ def _cache_dir():
     return Path(root)
 
 
-def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, cache=True):
+def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, cache=True,
+                muscle_law_name=None):
     """Parse, derive and generate a model. Generated artefacts are cached on disk by the hash
-    of the inputs (set ARM_MODEL_CACHE=off to disable)."""
+    of the inputs (set ARM_MODEL_CACHE=off to disable). ``muscle_law_name``: see
+    :func:`build_equations`."""
+    if muscle_law_name is not None and muscle_law_name not in ("hill", "hill_smooth"):
+        raise ModelError(f"muscle_law must be 'hill' (eq. 2.1) or 'hill_smooth', not "
+                         f"{muscle_law_name!r}")
     key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted((spec_dict or {}).items(),
-                                                                  key=str), fmt)).encode()
+                                                                  key=str), fmt,
+                               muscle_law_name)).encode()
                          ).hexdigest()[:24]
     use_cache = cache and os.environ.get("ARM_MODEL_CACHE", "") != "off"
     path = _cache_dir() / f"{key}.pickle"
@@ -435,6 +436,8 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     spec_d.update(spec_dict or {})
     spec_d.setdefault("name", name)
     spec = ModelSpec.from_dict(spec_d, name=name, source=source)
+    if muscle_law_name:
+        spec.name = f"{spec.name}[{muscle_law_name}]" if muscle_law_name != "hill" else spec.name
     if use_cache and path.exists():
         try:
             with open(path, "rb") as fh:
@@ -444,7 +447,7 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
             pass
     t0 = time.perf_counter()
     graph.spanning_tree()  # validates the tree before any symbolic work
-    eom = build_equations(graph, controls, spec)
+    eom = build_equations(graph, controls, spec, muscle_law_name=muscle_law_name)
     art = generate_artefacts(eom, graph, spec.end_effector)
     art["derivation_time"] = time.perf_counter() - t0
     if use_cache:
@@ -459,29 +462,51 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     return ArmModel(spec, art)
 
 
-BUILTIN = ("planar_manipulator", "bio_arm")
+BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial")
 
 
 def builtin_names():
     return list(BUILTIN)
 
 
-def load_builtin(name, cache=True):
-    """One of the built-in models: 'planar_manipulator' or 'bio_arm'."""
+def _read_spec(name):
+    """The model file of a built-in model as a plain dict; ``extends: OTHER`` takes OTHER's
+    file first (its parameters merged key by key, everything else replaced)."""
+    spec_path = MODELS_DIR / f"{name}.yaml"
+    spec = _strip(load_yaml_document(spec_path.read_text(), source=str(spec_path)))
+    base_name = spec.pop("extends", None)
+    if base_name is None:
+        return spec
+    base = _read_spec(str(base_name))
+    params = dict(base.get("parameters") or {})
+    params.update(spec.get("parameters") or {})
+    base.update(spec)
+    base["parameters"] = params
+    return base
+
+
+def _strip(obj):
+    if isinstance(obj, dict):
+        return {k: _strip(v) for k, v in obj.items() if k != "__line__"}
+    if isinstance(obj, list):
+        return [_strip(v) for v in obj]
+    return obj
+
+
+def load_builtin(name, cache=True, muscle_law=None):
+    """One of the built-in models: 'planar_manipulator' or 'bio_arm'.
+
+    ``muscle_law``: 'hill' (eq. 2.1, as the model file says for bio_arm) or 'hill_smooth'
+    (its C-infinity form, :mod:`arm_model.graph.muscle_laws`) for every eq. 2.1 muscle.
+    """
     if name not in BUILTIN:
         raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(BUILTIN)}")
-    spec_path = MODELS_DIR / f"{name}.yaml"
-    spec = load_yaml_document(spec_path.read_text(), source=str(spec_path))
-    spec = {k: v for k, v in spec.items() if k != "__line__"}
-    spec["parameters"] = {k: v for k, v in spec["parameters"].items() if k != "__line__"}
-    for key in ("actuators", "muscles", "control_bounds"):
-        if key in spec:
-            spec[key] = {k: ({kk: vv for kk, vv in v.items() if kk != "__line__"}
-                             if isinstance(v, dict) else v)
-                         for k, v in spec[key].items() if k != "__line__"}
+    spec = _read_spec(name)
+    spec["name"] = name
     graph_path = MODELS_DIR / spec["graph"]
-    return build_model(graph_path.read_text(), spec, fmt="dynaflex", name=name,
-                       source=str(graph_path.name), cache=cache)
+    fmt = "dynaflex" if graph_path.suffix == ".graph" else "yaml"
+    return build_model(graph_path.read_text(), spec, fmt=fmt, name=name,
+                       source=str(graph_path.name), cache=cache, muscle_law_name=muscle_law)
 
 
 def load_graph_text(text, name="graph", fmt="", source=None, cache=True):

@@ -65,21 +65,105 @@ class Joint(Component):
         raise NotImplementedError
 
 
+def unit_axis(axis):
+    """``axis`` (3 expressions) as a unit vector: numeric axes are normalised, symbolic ones
+    are taken as given (the graph's author states they are unit vectors)."""
+    axis = sp.Matrix(axis)
+    if all(c.is_number for c in axis):
+        norm = sp.sqrt(sum(c ** 2 for c in axis))
+        if norm == 0:
+            raise ValueError("a joint axis must not be the zero vector")
+        axis = axis / norm
+    return axis
+
+
+def rot_axis(axis, angle):
+    """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues' formula); the three
+    frame axes give the plain elementary rotations."""
+    axis = sp.Matrix(axis)
+    if list(axis) == [0, 0, 1]:
+        return rot_z(angle)
+    c, s = sp.cos(angle), sp.sin(angle)
+    if list(axis) == [1, 0, 0]:
+        return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if list(axis) == [0, 1, 0]:
+        return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    k = sp.Matrix([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return sp.eye(3) + s * k + (1 - c) * k * k
+
+
 @dataclass
 class RevoluteJoint(Joint):
-    """Revolute joint RV: one coordinate, rotation about the local z-axis."""
+    """Revolute joint RV: one coordinate, rotation about ``axis`` (start-frame components,
+    default the local z-axis as in the thesis's planar graphs)."""
 
+    axis: sp.Matrix = field(default_factory=lambda: sp.Matrix([0, 0, 1]))
     dof = 1
     code = "RV"
 
+    def __post_init__(self):
+        self.axis = unit_axis(self.axis)
+
     def rotation(self, q):
-        return rot_z(q[0])
+        return rot_axis(self.axis, q[0])
 
     def axes(self, q):
-        return sp.Matrix([0, 0, 1])
+        return sp.Matrix(self.axis)
 
     def describe(self):
-        return "JE RV (revolute about local z)"
+        return f"JE RV (revolute about {list(self.axis)})"
+
+
+@dataclass
+class UniversalJoint(Joint):
+    """Universal joint UJ: two coordinates, body-fixed rotations about ``axes[0]`` then about
+    ``axes[1]`` (as seen in the frame turned by the first). Singular (the two axes aligned)
+    only if the axes are parallel; with perpendicular axes it has no singularity."""
+
+    axes_: tuple = ((1, 0, 0), (0, 0, 1))
+    dof = 2
+    code = "UJ"
+
+    def __post_init__(self):
+        self.axes_ = tuple(unit_axis(a) for a in self.axes_)
+
+    def rotation(self, q):
+        return rot_axis(self.axes_[0], q[0]) * rot_axis(self.axes_[1], q[1])
+
+    def axes(self, q):
+        # omega = a1 q1' + R1(q1) a2 q2' (start-frame components)
+        return sp.Matrix.hstack(self.axes_[0], rot_axis(self.axes_[0], q[0]) * self.axes_[1])
+
+    def describe(self):
+        return f"JE UJ (universal about {[list(a) for a in self.axes_]})"
+
+
+@dataclass
+class SphericalJoint(Joint):
+    """Spherical (ball) joint SPH: three coordinates, body-fixed X-Y-Z (Cardan) angles,
+    R = Rx(q1) Ry(q2) Rz(q3).
+
+    Documented limit: the representation is singular at q2 = +-pi/2 (gimbal lock: the first
+    and third axes align and the mass matrix loses rank); keep |q2| < pi/2, e.g. by a path
+    constraint. Zero angles give the identity, so the joint's neutral posture is the
+    graph's reference configuration.
+    """
+
+    dof = 3
+    code = "SPH"
+
+    def rotation(self, q):
+        return (rot_axis([1, 0, 0], q[0]) * rot_axis([0, 1, 0], q[1])
+                * rot_axis([0, 0, 1], q[2]))
+
+    def axes(self, q):
+        rx = rot_axis([1, 0, 0], q[0])
+        ry = rot_axis([0, 1, 0], q[1])
+        return sp.Matrix.hstack(sp.Matrix([1, 0, 0]), rx * sp.Matrix([0, 1, 0]),
+                                rx * ry * sp.Matrix([0, 0, 1]))
+
+    def describe(self):
+        return "JE SPH (spherical, X-Y-Z Cardan angles, singular at q2 = +-pi/2)"
 
 
 @dataclass
@@ -128,55 +212,38 @@ class JointDriver(Component):
 
 
 @dataclass
-class HillLaw:
-    """Hill-type contractile force of eq. 2.1,
-
-        f_m = F_max * A * [1 - (|l - l0| / l0)^alpha] * ((v_max - v) / v_max)^beta,
-
-    with v the contraction (shortening) velocity, v = -dl/dt. As in the Appendix A.2.2 listing
-    the velocity factor is taken in absolute value so that it stays real for v > v_max.
-    """
-
-    activation: sp.Symbol
-    max_force: sp.Expr
-    rest_length: sp.Expr
-    max_velocity: sp.Expr
-    alpha: sp.Expr
-    beta: sp.Expr
-
-    def force(self, length, lengthening_velocity):
-        """Contractile tension for muscle length ``length`` and lengthening rate (eq. 2.1)."""
-        shortening = -lengthening_velocity
-        return (self.max_force * self.activation
-                * (1 - (sp.Abs(length - self.rest_length) / self.rest_length) ** self.alpha)
-                * (sp.Abs(self.max_velocity - shortening) / self.max_velocity) ** self.beta)
-
-
-@dataclass
 class SpringDamperActuator(Component):
     """Linear spring-damper-actuator FDE LSD between two points (the muscle, Figure 2.2/2.3).
 
     Its tension (positive pulls the two ends together) is
         k (l - s0) + d dl/dt + f_a,
-    with f_a a control (a time function of the graph, e.g. ``f20(t)``) or a :class:`HillLaw`
-    of the length and contraction velocity taken from the kinematics. Virtual work: -T dl.
+    with f_a a control (a time function of the graph, e.g. ``f20(t)``) or a muscle law of the
+    length and lengthening rate taken from the kinematics (any record with ``force(l, l')``,
+    see :mod:`.muscle_laws`). Virtual work: -T dl.
+
+    The path runs from the start node through the ``via`` nodes (in order) to the end node;
+    its length is the sum of the straight segments between them (the thesis's Figure 6.1
+    "3 pt" geometry with one via node). A via node is any node of the graph, so a via point
+    fixed on a body is a node placed on it by an arm element.
     """
 
     stiffness: sp.Expr = sp.Integer(0)
     damping: sp.Expr = sp.Integer(0)
-    actuator: object = sp.Integer(0)  # sympy expression (control) or HillLaw
+    actuator: object = sp.Integer(0)  # sympy expression (control) or a muscle law
     slack_length: sp.Expr = sp.Integer(0)
+    via: tuple = ()
     kind = "force"
     code = "LSD"
 
     def tension(self, length, lengthening_velocity):
         act = self.actuator
-        f_a = act.force(length, lengthening_velocity) if isinstance(act, HillLaw) else act
+        f_a = act.force(length, lengthening_velocity) if hasattr(act, "force") else act
         return (self.stiffness * (length - self.slack_length)
                 + self.damping * lengthening_velocity + f_a)
 
     def describe(self):
-        return f"FDE LSD k={self.stiffness} d={self.damping} actuator={self.actuator}"
+        via = f" via={list(self.via)}" if self.via else ""
+        return f"FDE LSD k={self.stiffness} d={self.damping} actuator={self.actuator}{via}"
 
 
 @dataclass

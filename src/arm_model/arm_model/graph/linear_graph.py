@@ -125,6 +125,9 @@ class LinearGraph:
                     raise self._error(f"node {node} out of range 1..{self.n_nodes}", e)
             if e.start == e.end:
                 raise self._error(f"edge starts and ends at the same node {e.start}", e)
+            for node in getattr(e.component, "via", ()):
+                if not 1 <= node <= self.n_nodes:
+                    raise self._error(f"via node {node} out of range 1..{self.n_nodes}", e)
             if e.kind == "body" and self.datum not in (e.start, e.end):
                 raise self._error("a body (mass) edge must connect the datum to the body's "
                                   "node", e)

@@ -13,9 +13,10 @@ Example (the planar manipulator of section 2.3.3, abridged)::
          inertia: [[0, 0, 0], [0, 0, 0], [0, 0, J1]]}
       - {number: 10, from: 7, to: 1, type: joint_driver, torque: [0, 0, "T1(t)"]}
       - {number: 20, from: 16, to: 12, type: spring_damper_actuator,
-         stiffness: k20, damping: d20, actuator: "f20(t)"}
+         stiffness: k20, damping: d20, actuator: "f20(t)", via: [9]}
       - {number: 25, from: 1, to: 3, type: point_force, force: [0, W1, 0], frame: global}
 
+``via`` (optional) lists the nodes the muscle path runs through between its two end nodes.
 ``tree`` may be omitted (chosen automatically, joints first). Time functions ``name(t)`` are
 the controls, as in DynaFlex; a ``controls:`` list may name them instead. A ``model:`` section
 (parameters, actuator laws, names) may follow, in the form of the model files in
@@ -28,11 +29,12 @@ import yaml
 
 from ..errors import GraphError
 from .components import (ArmElement, JointDriver, PointForce, RevoluteJoint, RigidBody,
-                         SpringDamperActuator, WeldJoint)
+                         SphericalJoint, SpringDamperActuator, UniversalJoint, WeldJoint)
 from .expressions import to_sympy
 from .linear_graph import Edge, LinearGraph
 
-TYPES = {"arm": "AE_R", "revolute": "RV", "weld": "WELD", "body": "BE_R",
+TYPES = {"arm": "AE_R", "revolute": "RV", "universal": "UJ", "spherical": "SPH",
+         "weld": "WELD", "body": "BE_R",
          "joint_driver": "JD", "spring_damper_actuator": "LSD", "point_force": "PD"}
 
 
@@ -132,6 +134,14 @@ def _vector(value, number, line, controls, source, what):
     return sp.Matrix([_expr(v, number, line, controls, source, what) for v in value])
 
 
+def _axis(value, number, line, controls, source, what):
+    v = _vector(value, number, line, controls, source, what)
+    if all(c.is_number for c in v) and all(c == 0 for c in v):
+        raise GraphError(f"{what} must not be the zero vector", edge=number, line=line,
+                         source=source)
+    return v
+
+
 def _component(raw, number, line, controls, source):
     kind = raw.get("type")
     if kind not in TYPES:
@@ -141,7 +151,18 @@ def _component(raw, number, line, controls, source):
         return ArmElement(coords=_vector(raw.get("coords"), number, line, controls, source,
                                          "coords"))
     if kind == "revolute":
-        return RevoluteJoint()
+        if "axis" not in raw:
+            return RevoluteJoint()
+        return RevoluteJoint(axis=_axis(raw["axis"], number, line, controls, source, "axis"))
+    if kind == "universal":
+        axes = raw.get("axes", [[1, 0, 0], [0, 0, 1]])
+        if not isinstance(axes, list) or len(axes) != 2:
+            raise GraphError("a universal joint's axes must be a list of 2 vectors",
+                             edge=number, line=line, source=source)
+        return UniversalJoint(axes_=tuple(_axis(a, number, line, controls, source, "axes")
+                                          for a in axes))
+    if kind == "spherical":
+        return SphericalJoint()
     if kind == "weld":
         return WeldJoint()
     if kind == "body":
@@ -159,7 +180,13 @@ def _component(raw, number, line, controls, source):
         return JointDriver(torque=_vector(raw.get("torque"), number, line, controls, source,
                                           "torque"))
     if kind == "spring_damper_actuator":
+        via = raw.get("via", [])
+        if not isinstance(via, list) or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                for v in via):
+            raise GraphError(f"via must be a list of node numbers, not {via!r}", edge=number,
+                             line=line, source=source)
         return SpringDamperActuator(
+            via=tuple(via),
             stiffness=_expr(raw.get("stiffness", 0), number, line, controls, source,
                             "stiffness"),
             damping=_expr(raw.get("damping", 0), number, line, controls, source, "damping"),
@@ -191,6 +218,12 @@ def graph_to_yaml(graph, controls=()):
             d.update(type="arm", coords=[_text(x, controls) for x in c.coords])
         elif isinstance(c, RevoluteJoint):
             d["type"] = "revolute"
+            if list(c.axis) != [0, 0, 1]:
+                d["axis"] = [str(x) for x in c.axis]
+        elif isinstance(c, UniversalJoint):
+            d.update(type="universal", axes=[[str(x) for x in a] for a in c.axes_])
+        elif isinstance(c, SphericalJoint):
+            d["type"] = "spherical"
         elif isinstance(c, WeldJoint):
             d["type"] = "weld"
         elif isinstance(c, RigidBody):
@@ -201,6 +234,8 @@ def graph_to_yaml(graph, controls=()):
         elif isinstance(c, SpringDamperActuator):
             d.update(type="spring_damper_actuator", stiffness=str(c.stiffness),
                      damping=str(c.damping), actuator=_text(c.actuator, controls))
+            if c.via:
+                d["via"] = list(c.via)
         elif isinstance(c, PointForce):
             d.update(type="point_force", force=[str(x) for x in c.force], frame=c.frame)
         edges.append(d)

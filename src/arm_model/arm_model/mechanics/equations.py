@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from ..graph.components import (HillLaw, Joint, JointDriver, PointForce, RigidBody,
+from ..graph.components import (Joint, JointDriver, PointForce, RigidBody,
                                 SpringDamperActuator)
 from .kinematics import branch_transformations, joint_coordinates
 
@@ -152,17 +152,30 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
             F += (jv[e.end] - jv[e.start]).T * force
             applied += [(e.end, force), (e.start, -force)]
         elif isinstance(comp, SpringDamperActuator):
-            d = frames[e.end].position - frames[e.start].position
-            length = sp.sqrt(tidy((d.T * d)[0, 0]))
-            dl_dq = (d.T * (jv[e.end] - jv[e.start])).applyfunc(tidy) / length
+            # the path start -> via nodes -> end: straight segments (Figure 6.1, "3 pt")
+            points = [e.start, *comp.via, e.end]
+            length, dl_dq, units = sp.Integer(0), sp.zeros(1, n), []
+            for a, b in zip(points[:-1], points[1:]):
+                d = frames[b].position - frames[a].position
+                seg = sp.sqrt(tidy((d.T * d)[0, 0]))
+                length += seg
+                dl_dq += (d.T * (jv[b] - jv[a])).applyfunc(tidy) / seg
+                units.append(d / seg)
             velocity_l = (dl_dq * qd_vec)[0, 0]
             tension = comp.tension(length, velocity_l)
             F_muscle -= tension * dl_dq.T
             arms = [-x for x in dl_dq]
             name = (muscle_names or {}).get(e.number, f"lsd{e.number}")
             muscles.append(Muscle(name, e.number, length, velocity_l, tension, arms))
-            unit = d / length
-            applied += [(e.end, -tension * unit), (e.start, tension * unit)]
+            # each path point is pulled along its segments: +T u_k toward the next point,
+            # -T u_(k-1) toward the previous one
+            for k, node in enumerate(points):
+                f = sp.zeros(3, 1)
+                if k < len(units):
+                    f += tension * units[k]
+                if k > 0:
+                    f -= tension * units[k - 1]
+                applied.append((node, f))
     M = M.applyfunc(tidy)
     F = F.applyfunc(tidy) + F_muscle
 
@@ -191,12 +204,13 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
 def apply_actuator_laws(graph, laws):
     """Replace the actuator time function of LSD edges by muscle laws.
 
-    ``laws`` maps the actuator symbol name (e.g. ``f20``) to a :class:`HillLaw`.
+    ``laws`` maps the actuator symbol name (e.g. ``f20``) to a law record of
+    :mod:`arm_model.graph.muscle_laws`.
     """
     for e in graph.edges:
         comp = e.component
         if isinstance(comp, SpringDamperActuator) and isinstance(comp.actuator, sp.Symbol):
             law = laws.get(comp.actuator.name)
-            if isinstance(law, HillLaw):
+            if law is not None:
                 comp.actuator = law
     return graph
