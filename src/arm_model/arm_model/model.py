@@ -61,11 +61,14 @@ class ModelSpec:
     muscles: dict = field(default_factory=dict)      # LSD edge number -> name
     control_bounds: dict = field(default_factory=dict)
     end_effector: int | None = None
+    coordinate_ranges: dict = field(default_factory=dict)   # coordinate -> [lower, upper]
+    simplify: bool = True   # trigonometric simplification of the derived terms
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
         known = {"name", "description", "graph", "extends", "coordinates", "controls", "parameters",
-                 "actuators", "muscles", "control_bounds", "end_effector"}
+                 "actuators", "muscles", "control_bounds", "end_effector",
+                 "coordinate_ranges", "osim", "osim_options", "simplify"}
         unknown = set(d) - known - {"__line__"}
         if unknown:
             raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
@@ -75,10 +78,13 @@ class ModelSpec:
                    parameters=dict(d.get("parameters") or {}),
                    actuators=dict(d.get("actuators") or {}), muscles=muscles,
                    control_bounds=dict(d.get("control_bounds") or {}),
-                   end_effector=d.get("end_effector"))
+                   end_effector=d.get("end_effector"),
+                   coordinate_ranges={str(k): [float(x) for x in v] for k, v in
+                                      (d.get("coordinate_ranges") or {}).items()},
+                   simplify=bool(d.get("simplify", True)))
 
 
-def build_equations(graph, graph_controls, spec, simplify=True, muscle_law_name=None):
+def build_equations(graph, graph_controls, spec, simplify=None, muscle_law_name=None):
     """Apply the spec's muscle laws to the graph and derive the equations of motion.
 
     ``muscle_law_name`` ('hill' or 'hill_smooth') turns every eq. 2.1 muscle into that law.
@@ -92,7 +98,8 @@ def build_equations(graph, graph_controls, spec, simplify=True, muscle_law_name=
         [c for c in graph_controls if c not in laws]
         + [str(law.activation) for law in laws.values()])
     return derive(graph, coordinate_names=spec.coordinates, controls=controls,
-                  muscle_names=spec.muscles, simplify=simplify)
+                  muscle_names=spec.muscles,
+                  simplify=spec.simplify if simplify is None else simplify)
 
 
 class ArmModel:
@@ -116,6 +123,7 @@ class ArmModel:
         self.n_x = 2 * self.n_q
         self.n_u = len(self.controls)
         self.derivation_time = artefacts.get("derivation_time", 0.0)
+        self.coordinate_ranges = dict(spec.coordinate_ranges)
         self._functions = {}
         self._definitions = {k: v for k, v in spec.parameters.items()}
         self._default = None
@@ -462,7 +470,7 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     return ArmModel(spec, art)
 
 
-BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial")
+BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "arm26")
 
 
 def builtin_names():
@@ -503,10 +511,35 @@ def load_builtin(name, cache=True, muscle_law=None):
         raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(BUILTIN)}")
     spec = _read_spec(name)
     spec["name"] = name
+    if "osim" in spec:
+        return load_osim_file(MODELS_DIR / spec.pop("osim"), spec, cache=cache,
+                              options=spec.pop("osim_options", None))
     graph_path = MODELS_DIR / spec["graph"]
     fmt = "dynaflex" if graph_path.suffix == ".graph" else "yaml"
     return build_model(graph_path.read_text(), spec, fmt=fmt, name=name,
                        source=str(graph_path.name), cache=cache, muscle_law_name=muscle_law)
+
+
+def load_osim_file(path, spec=None, cache=True, options=None):
+    """A model from an OpenSim .osim file (arm_model.graph.opensim_import); ``spec`` adds to
+    or overrides the imported model section, ``options`` go to the importer (``wrap``,
+    ``other_forces``, ``end_effector: [body, [x, y, z]]``)."""
+    from .graph.opensim_import import document_to_yaml, osim_to_document
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GraphError(f"cannot read OpenSim model: {exc}", source=str(path)) from None
+    options = dict(options or {})
+    if "end_effector" in options:
+        body, location = options["end_effector"]
+        options["end_effector"] = (str(body), [float(v) for v in location])
+    doc = osim_to_document(text, source=path.name, **options)
+    spec = {k: v for k, v in (spec or {}).items() if k not in ("osim", "osim_options")}
+    name = spec.get("name", doc["name"])
+    return build_model(document_to_yaml(doc), spec or None, fmt="yaml", name=name,
+                       source=path.name, cache=cache)
 
 
 def load_graph_text(text, name="graph", fmt="", source=None, cache=True):
@@ -516,6 +549,8 @@ def load_graph_text(text, name="graph", fmt="", source=None, cache=True):
 
 def load_graph_file(path, cache=True):
     path = Path(path)
+    if path.suffix.lower() == ".osim":
+        return load_osim_file(path, cache=cache)
     try:
         text = path.read_text()
     except OSError as exc:

@@ -2,6 +2,7 @@
 
     arm-optimize PROBLEM [--seed N] [--population P] [--nodes N] [--json] [--bag DIR]
                  [--set NAME=VALUE ...] [--weight NAME=VALUE ...] [--load KG] [--strict]
+                 [--muscle-law hill|hill_smooth]
                  [--executor serial|processes[:N]|dask://HOST:PORT|dask-local[:N]]
 
 PROBLEM is a built-in problem (schaffer_f6, planar_min_time, bio_reach, bio_lift) or a YAML
@@ -102,6 +103,10 @@ def main(argv=None):
                         help="objective weight: final_time, joint_reaction, terminal, path")
     parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")
     parser.add_argument("--strict", action="store_true", help="strict control bounds [0, 1]")
+    parser.add_argument("--muscle-law", choices=("hill", "hill_smooth"), default=None,
+                        help="muscle law of the model's eq. 2.1 muscles: hill (eq. 2.1, as "
+                             "the thesis) or hill_smooth (C-infinity; default: the problem "
+                             "file's muscle_law)")
     parser.add_argument("--executor", default="serial")
     parser.add_argument("--method", choices=["hybrid", "multistart", "ga-sqp"], default=None,
                         help="solve method (default: the problem file's sqp.method)")
@@ -119,7 +124,8 @@ def main(argv=None):
             name = ""
         definition = load_definition(name, text, seed=args.seed, population=args.population,
                                      nodes=args.nodes, settings=settings, weights=weights,
-                                     load=args.load, strict_bounds=args.strict)
+                                     load=args.load, strict_bounds=args.strict,
+                                     muscle_law=args.muscle_law)
         from .executors import make_executor
         from .solver import solve
 

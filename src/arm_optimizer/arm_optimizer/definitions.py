@@ -53,8 +53,12 @@ def _get(d, key, kind, where):
         raise ProblemError(f"{where}: '{key}' must be {kind.__name__}, got {d[key]!r}") from None
 
 
-def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None):
-    """An :class:`OptimalControlProblem` from a definition mapping (see problems/*.yaml)."""
+def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None,
+                  muscle_law=None):
+    """An :class:`OptimalControlProblem` from a definition mapping (see problems/*.yaml).
+
+    ``muscle_law`` overrides the file's ``muscle_law`` ('hill': eq. 2.1 as in the thesis,
+    'hill_smooth': its C-infinity form, arm_model.graph.muscle_laws)."""
     if not isinstance(spec, dict):
         raise ProblemError("a problem definition must be a mapping")
     name = str(spec.get("name", "problem"))
@@ -62,8 +66,12 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
     model_name = spec.get("model")
     if not model_name:
         raise ProblemError(f"{where}: missing 'model'")
+    law = muscle_law or spec.get("muscle_law")
+    if law is not None and law not in ("hill", "hill_smooth"):
+        raise ProblemError(f"{where}: muscle_law must be hill (eq. 2.1) or hill_smooth, not "
+                           f"{law!r}")
     try:
-        model = load_builtin(str(model_name))
+        model = load_builtin(str(model_name), muscle_law=law)
     except (ModelError, GraphError) as exc:
         raise ProblemError(f"{where}: {exc}") from None
     params = dict(spec.get("params") or {})
@@ -155,7 +163,7 @@ def parse_yaml(text):
 
 def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
                     settings=None, weights=None, load=None, strict_bounds=False,
-                    dimension=None):
+                    dimension=None, muscle_law=None):
     """A :class:`Definition` from a built-in name or YAML text plus overrides.
 
     ``settings`` holds GA settings (population, mutation_rate, mean_crossovers, i_max, d_max,
@@ -185,7 +193,7 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
         else:
             raise ProblemError("no problem given (a built-in name or YAML text)")
         prob = build_problem(spec, load=load, strict_bounds=strict_bounds,
-                             nodes=nodes or None, weights=weights)
+                             nodes=nodes or None, weights=weights, muscle_law=muscle_law)
     ga = dict(spec.get("ga") or {})
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})

@@ -152,11 +152,13 @@ class DeGroote2016:
     def fiber_state(self, length, lengthening_velocity):
         """Fibre length l_m, cos of the pennation angle and fibre lengthening rate."""
         l_opt = self.optimal_fiber_length
-        along = softplus(length - self.tendon_slack_length, LENGTH_SOFTPLUS_WIDTH * l_opt)
+        stretch = length - self.tendon_slack_length
+        width_sp = LENGTH_SOFTPLUS_WIDTH * l_opt
+        along = softplus(stretch, width_sp)
         width = l_opt * sp.sin(self.pennation)
         fiber = sp.sqrt(along ** 2 + width ** 2) if width != 0 else along
         cos_pennation = along / fiber
-        d_along = sp.diff(along, length) if along.has(length) else sp.Integer(1)
+        d_along = 1 / (1 + sp.exp(-stretch / width_sp))   # softplus' = logistic
         # d(l_m)/dt = cos(a) d(along)/dt (constant fibre width)
         return fiber, cos_pennation, cos_pennation * d_along * lengthening_velocity
 

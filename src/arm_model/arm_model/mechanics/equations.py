@@ -110,7 +110,7 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
     qd = [c.qd for c in coords]
     qdd = [c.qdd for c in coords]
     n = len(coords)
-    frames = branch_transformations(graph, tree, coords)
+    frames = branch_transformations(graph, tree, coords, simplify=simplify)
     tidy = _tidy if simplify else (lambda e: e)
     qd_vec, qdd_vec = sp.Matrix(qd), sp.Matrix(qdd)
 

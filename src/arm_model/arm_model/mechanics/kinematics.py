@@ -59,9 +59,9 @@ def joint_coordinates(tree, names=None):
     return out
 
 
-def branch_transformations(graph, tree, coordinates):
+def branch_transformations(graph, tree, coordinates, simplify=True):
     """Frames of all nodes (dict node -> :class:`NodeFrame`) by composing the branch
-    transformations outward from the datum."""
+    transformations outward from the datum (``simplify``: trigsimp each rotation)."""
     n = len(coordinates)
     by_edge = {}
     for i, c in enumerate(coordinates):
@@ -82,7 +82,8 @@ def branch_transformations(graph, tree, coordinates):
             rel = comp.rotation(qj)
             rotation = parent.rotation * rel if forward else parent.rotation * rel.T
             # c1 c2 - s1 s2 -> cos(q1 + q2): keeps every later expression compact
-            rotation = rotation.applyfunc(sp.trigsimp)
+            if simplify:
+                rotation = rotation.applyfunc(sp.trigsimp)
             axes = comp.axes(qj)
             jw = sp.Matrix(parent.omega_jacobian)
             # omega_end - omega_start = R_start * axes * q'_joint

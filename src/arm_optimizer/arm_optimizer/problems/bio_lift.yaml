@@ -7,6 +7,11 @@
 name: bio_lift
 description: Vertical lift of a 5 kg load by the 5-muscle arm, minimum time + joint-reaction stress (thesis 4.2)
 model: bio_arm
+# eq. 2.1's force-length term has an infinite slope at the rest length: RK4 converges slowly
+# across it and the solutions drift when re-simulated adaptively. hill_smooth is eq. 2.1 with
+# |z|^alpha -> (z^2 + 0.01^2)^(alpha/2) - 0.1 (C-infinity, equal at the rest length, within
+# 0.1 F_max A of eq. 2.1); `--muscle-law hill` (or muscle_law: hill) gives the thesis's law.
+muscle_law: hill_smooth
 params: {eff_load: 5.0}          # 5 kg end-effector load (section 4.2.4)
 nodes: 51
 x0: [-1.7453292519943295, 0.3141592653589793, 0.0, 0.0]     # -pi/1.8, pi/10 (listing)
@@ -22,7 +27,9 @@ objective:
     form: listing
     joints: [joint14, joint15]                 # shoulder, elbow
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
-steps_per_interval: 4
+# 16 RK4 steps per interval: with hill_smooth, 4 and 8 drift above 1e-4 when re-simulated
+# adaptively (measured on bio_reach, strict bounds: 16 gives 2.4e-5)
+steps_per_interval: 16
 # the thesis had population 120 for 285-437 generations (30-62 h); lives of IPOPT need far fewer
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
 # hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
@@ -30,7 +37,6 @@ ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_gene
 # from x0 to the target posture at rest (initial_states: interpolate). The thesis's
 # penalised single-shooting method stays available: --method ga-sqp (sqp.life/finish below).
 # Every solution is re-simulated adaptively and the grid refined while it drifts (to 16 RK4
-# steps per interval at most); with eq. 2.1's infinite force-length slope at the rest
-# length, RK4 converges slowly, and a solution that still drifts is reported as a failure.
+# steps per interval at most); a solution that still drifts is reported as a failure.
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
       final_candidates: 4, compiled: true, life: penalised, finish: slsqp}

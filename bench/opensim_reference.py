@@ -1,0 +1,111 @@
+"""Independent reference for models imported from OpenSim: OpenSim itself (the `opensim` 4.6
+wheel), evaluated at batches of states.
+
+OpenSim computes its own multibody dynamics (Simbody), muscle path geometry (GeometryPath,
+with or without its wrapping surfaces) and muscle forces. For a like-for-like check of
+arm_model's import (arm_model.graph.opensim_import), the muscles are replaced by OpenSim's
+DeGrooteFregly2016Muscle (``DeGrooteFregly2016Muscle.replaceMuscles``, which keeps each
+muscle's max isometric force, optimal fibre length, tendon slack length, pennation and max
+contraction velocity) with a rigid tendon and no fibre damping, and the activation is set
+directly (no activation dynamics).
+
+    ref = OpenSimReference(path, wraps=False)
+    out = ref.evaluate(q, qd, a)     # dict of arrays over the batch
+
+Returned per state: mass matrix ``M`` (n, n); ``tau_id`` = inverse dynamics at q'' = 0,
+i.e. the generalised force needed to hold the state, M*0 - F(q, q', a) in arm_model's terms
+(gravity, velocity and muscle terms all in); muscle ``lengths``, ``moment_arms`` (k, n;
+OpenSim's computeMomentArm, r = -dl/dq), ``tensions`` (tendon force), ``velocities``.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+
+import numpy as np
+
+try:
+    import opensim as osim
+except ImportError as exc:  # pragma: no cover - opensim is in requirements.txt
+    raise ImportError("bench/opensim_reference.py needs the 'opensim' package "
+                      "(pip install opensim)") from exc
+
+
+@contextlib.contextmanager
+def _quiet():
+    """OpenSim prints a warning per missing mesh file on stdout/stderr; hide them."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    saved = os.dup(1), os.dup(2)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(devnull)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
+class OpenSimReference:
+    """An OpenSim model prepared for the comparison (module docstring)."""
+
+    def __init__(self, path, wraps=False, eff_load=None):
+        with _quiet():
+            osim.Logger.setLevelString("error")
+            model = osim.Model(str(path))
+            if not wraps:
+                for body in model.getBodySet():
+                    ws = body.getWrapObjectSet()
+                    for i in range(ws.getSize()):
+                        ws.get(i).set_active(False)
+                ground_ws = model.getGround().getWrapObjectSet()
+                for i in range(ground_ws.getSize()):
+                    ground_ws.get(i).set_active(False)
+            osim.DeGrooteFregly2016Muscle.replaceMuscles(model)
+            muscles = model.getMuscles()
+            for i in range(muscles.getSize()):
+                m = osim.DeGrooteFregly2016Muscle.safeDownCast(muscles.get(i))
+                m.set_ignore_tendon_compliance(True)
+                m.set_ignore_activation_dynamics(True)
+                m.set_fiber_damping(0.0)
+            self.state = model.initSystem()
+        self.model = model
+        cs = model.getCoordinateSet()
+        self.coordinates = [cs.get(i) for i in range(cs.getSize())]
+        self.coordinate_names = [c.getName() for c in self.coordinates]
+        self.muscles = [osim.DeGrooteFregly2016Muscle.safeDownCast(muscles.get(i))
+                        for i in range(muscles.getSize())]
+        self.muscle_names = [m.getName() for m in self.muscles]
+        self.solver = osim.InverseDynamicsSolver(model)
+
+    def evaluate(self, q, qd, a):
+        q, qd, a = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, a))
+        B, n, k = q.shape[0], len(self.coordinates), len(self.muscles)
+        out = {"M": np.empty((B, n, n)), "tau_id": np.empty((B, n)),
+               "lengths": np.empty((B, k)), "velocities": np.empty((B, k)),
+               "moment_arms": np.empty((B, k, n)), "tensions": np.empty((B, k))}
+        s, model = self.state, self.model
+        M = osim.Matrix()
+        zero = osim.Vector(n, 0.0)
+        for b in range(B):
+            for i, c in enumerate(self.coordinates):
+                c.setValue(s, float(q[b, i]), False)
+                c.setSpeedValue(s, float(qd[b, i]))
+            for j, m in enumerate(self.muscles):
+                m.setActivation(s, float(a[b, j]))
+            model.realizeVelocity(s)
+            model.getMatterSubsystem().calcM(s, M)
+            out["M"][b] = [[M.get(i, j) for j in range(n)] for i in range(n)]
+            for j, m in enumerate(self.muscles):
+                out["lengths"][b, j] = m.getLength(s)
+                out["velocities"][b, j] = m.getLengtheningSpeed(s)
+                for i, c in enumerate(self.coordinates):
+                    out["moment_arms"][b, j, i] = m.computeMomentArm(s, c)
+            model.realizeDynamics(s)
+            for j, m in enumerate(self.muscles):
+                out["tensions"][b, j] = m.getTendonForce(s)
+            tau = self.solver.solve(s, zero)
+            out["tau_id"][b] = [tau.get(i) for i in range(n)]
+        return out

@@ -1,0 +1,17 @@
+# OpenSim's arm26 (Models/Arm26/arm26.osim of opensim-org/opensim-models @ 20a888b, a copy of
+# ../shared/data/opensim/arm26.osim shipped beside this file): 2 DOF (r_shoulder_elev,
+# r_elbow_flex: CustomJoints about tilted axes), 6 muscles along 32 path points.
+# Licence: CC BY 3.0. Credits (from the file): The OpenSim Development Team (Reinbolt, J;
+# Seth, A; Habib, A; Hamner, S), adapted from Holzbaur, K.R.S., Murray, W.M., Delp, S.L.
+# (2005) A Model of the Upper Extremity for Simulating Musculoskeletal Surgery and Analyzing
+# Neuromuscular Control. Annals of Biomedical Engineering 33:829-840.
+# Imported by arm_model.graph.opensim_import: the muscles get the pull-only rigid-tendon
+# De Groote (2016) law with their Thelen2003Muscle parameters.
+name: arm26
+description: OpenSim arm26 (2 DOF, 6 Hill muscles, pull-only rigid-tendon De Groote 2016 law), CC BY 3.0
+osim: arm26.osim
+osim_options:
+  wrap: ignore
+  # arm26 has no hand marker: the hand point is 0.33 m down the forearm's long axis from the
+  # elbow (ulna ~0.25 m plus half a hand); it carries the load eff_load (kg)
+  end_effector: [r_ulna_radius_hand, [0.0, -0.33, 0.0]]
