@@ -62,7 +62,7 @@ class ModelSpec:
     control_bounds: dict = field(default_factory=dict)
     end_effector: int | None = None
     coordinate_ranges: dict = field(default_factory=dict)   # coordinate -> [lower, upper]
-    simplify: bool = True   # trigonometric simplification of the derived terms
+    simplify: object = True   # True/'trig': trigsimp the derived terms; 'expand'; False
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
@@ -81,7 +81,7 @@ class ModelSpec:
                    end_effector=d.get("end_effector"),
                    coordinate_ranges={str(k): [float(x) for x in v] for k, v in
                                       (d.get("coordinate_ranges") or {}).items()},
-                   simplify=bool(d.get("simplify", True)))
+                   simplify=d.get("simplify", True))
 
 
 def build_equations(graph, graph_controls, spec, simplify=None, muscle_law_name=None):
@@ -353,9 +353,10 @@ def generate_artefacts(eom, graph, end_effector=None):
     M, F = eom.mass_matrix, eom.forcing
     w = [sp.Symbol(f"w{i}", real=True) for i in range(n)]
     Mw = M * sp.Matrix(w)
-    dFdq = F.jacobian(q) if n else sp.zeros(0, 0)
-    dFdqd = F.jacobian(qd)
-    dFdu = F.jacobian(u) if m else sp.zeros(n, 0)
+    Ft = eom.forcing_by_tension
+    dFdq = eom.jacobian(Ft, "q") if n else sp.zeros(0, 0)
+    dFdqd = eom.jacobian(Ft, "qd")
+    dFdu = eom.jacobian(Ft, "u") if m else sp.zeros(n, 0)
     dMw = Mw.jacobian(q)
     sig4 = [("q", q), ("qd", qd), ("u", u), ("p", params)]
     sources = {
@@ -380,12 +381,13 @@ def generate_artefacts(eom, graph, end_effector=None):
                                    for c in eom.node_positions[k]])]),
     }
     reactions = sp.Matrix([c for r in eom.reactions for c in r.force])
+    reactions_t = sp.Matrix([c for r in eom.reactions for c in r.force_by_tension])
     nj = len(eom.reactions)
     sources["reaction_jacobians"] = codegen.generate(
         "reaction_jacobians", [("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", params)],
         [((nj, 3), list(reactions))]
-        + [((nj, 3, len(v)), list(reactions.jacobian(v)) if v else [])
-           for v in (q, qd, qdd, u)])
+        + [((nj, 3, len(v)), list(eom.jacobian(reactions_t, kind)) if v else [])
+           for kind, v in (("q", q), ("qd", qd), ("qdd", qdd), ("u", u))])
     if end_effector is not None:
         pos = eom.node_positions[int(end_effector)]
         dpos = pos.jacobian(q)

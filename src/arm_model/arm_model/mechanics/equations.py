@@ -18,15 +18,22 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from ..graph.components import (Joint, JointDriver, PointForce, RigidBody,
-                                SpringDamperActuator)
+from ..graph.components import (Joint, JointDriver, PointForce, RevoluteJoint, RigidBody,
+                                SpringDamperActuator, WeldJoint)
 from .kinematics import branch_transformations, joint_coordinates
 
 
 @dataclass
 class Muscle:
     """A spring-damper-actuator edge with its length, lengthening rate, tension and moment
-    arms (r = -dl/dq, so that tension T contributes T r to the generalised forces)."""
+    arms (r = -dl/dq, so that tension T contributes T r to the generalised forces).
+
+    ``symbol`` stands for the tension in the ``*_by_tension`` forms of the equations, and
+    ``gradient`` holds dT/dq, dT/dq', dT/du (rows) by the chain rule through the muscle
+    law's partial derivatives in its scalar arguments l and l' (see
+    :meth:`EquationsOfMotion.jacobian`): the law's expression is never differentiated as a
+    function of q, which keeps the derivation of models with long muscle paths and
+    published curves fast."""
 
     name: str
     edge: int
@@ -34,16 +41,20 @@ class Muscle:
     velocity: sp.Expr
     tension: sp.Expr
     moment_arms: list
+    symbol: sp.Symbol = None
+    gradient: dict = field(default_factory=dict)
 
 
 @dataclass
 class JointReaction:
     """Reaction force that the proximal side of a joint exerts on its distal side, in the
-    distal (joint end) frame, as a function of q, q', q'' and u."""
+    distal (joint end) frame, as a function of q, q', q'' and u (``force_by_tension``: the
+    same with the muscle tensions as symbols)."""
 
     name: str
     edge: int
     force: sp.Matrix
+    force_by_tension: sp.Matrix = None
 
 
 @dataclass
@@ -56,6 +67,26 @@ class EquationsOfMotion:
     reactions: list = field(default_factory=list)
     node_positions: dict = field(default_factory=dict)   # node -> 3x1 in q
     node_rotations: dict = field(default_factory=dict)
+    forcing_by_tension: sp.Matrix = None   # F with the muscle tensions as symbols
+
+    def tensions(self):
+        """Muscle tension symbol -> its expression in q, q', u."""
+        return {m.symbol: m.tension for m in self.muscles}
+
+    def jacobian(self, expr_by_tension, kind):
+        """d(expr)/d(q | qd | qdd | u) of a matrix given with the tensions as symbols, by the
+        chain rule: the partial derivative at fixed tensions plus sum_i d(expr)/dT_i dT_i/d."""
+        var = {"q": self.q, "qd": self.qd, "qdd": self.qdd, "u": self.controls}[kind]
+        E = sp.Matrix(expr_by_tension)
+        if not var:
+            return sp.zeros(E.rows, 0)
+        J = E.jacobian(var)
+        for m in self.muscles:
+            dE = E.diff(m.symbol)
+            if dE.is_zero_matrix or kind not in m.gradient:
+                continue
+            J += dE * m.gradient[kind]
+        return J.xreplace(self.tensions())
 
     @property
     def q(self):
@@ -105,13 +136,25 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
     ``muscle_names`` maps LSD edge numbers to names (default ``lsd<edge>``).
     """
     tree = tree or graph.spanning_tree()
+    if simplify is True:
+        # auto: trigsimp pays off for the thesis's planar graphs (revolutes about z: sums of
+        # angles collapse) but is very slow on spatial rotations and float axes, where the
+        # generated code's common-subexpression elimination does better
+        planar = all(isinstance(e.component, (RevoluteJoint, WeldJoint))
+                     and (not isinstance(e.component, RevoluteJoint)
+                          or list(e.component.axis) == [0, 0, 1])
+                     for e in tree.branches if isinstance(e.component, Joint))
+        simplify = "trig" if planar else False
     coords = joint_coordinates(tree, coordinate_names)
     q = [c.q for c in coords]
     qd = [c.qd for c in coords]
     qdd = [c.qdd for c in coords]
     n = len(coords)
     frames = branch_transformations(graph, tree, coords, simplify=simplify)
-    tidy = _tidy if simplify else (lambda e: e)
+    # simplify: True/'trig' -> trigsimp(expand(.)), 'expand' -> expand only (numeric tilted
+    # axes: products of sines and cosines with float coefficients stay compact polynomials,
+    # where trigsimp is slow and unexpanded trees swell under differentiation)
+    tidy = {True: _tidy, "trig": _tidy, "expand": sp.expand}.get(simplify, lambda e: e)
     qd_vec, qdd_vec = sp.Matrix(qd), sp.Matrix(qdd)
 
     jv = {node: f.position.jacobian(q) if n else sp.zeros(3, 0) for node, f in frames.items()}
@@ -163,10 +206,21 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
                 units.append(d / seg)
             velocity_l = (dl_dq * qd_vec)[0, 0]
             tension = comp.tension(length, velocity_l)
-            F_muscle -= tension * dl_dq.T
+            symbol = sp.Symbol(f"_tension{e.number}", real=True)
+            # the law's partial derivatives in its scalar arguments, then the chain rule
+            L, V = sp.Symbol("_L", real=True), sp.Symbol("_V", real=True)
+            law = comp.tension(L, V)
+            at = {L: length, V: velocity_l}
+            law_l, law_v = sp.diff(law, L).xreplace(at), sp.diff(law, V).xreplace(at)
+            dv_dq = sp.Matrix([velocity_l]).jacobian(q) if n else sp.zeros(1, 0)
+            gradient = {"q": law_l * dl_dq + law_v * dv_dq, "qd": law_v * dl_dq,
+                        "qdd": sp.zeros(1, n), "u": law}
+            F_muscle -= symbol * dl_dq.T
             arms = [-x for x in dl_dq]
             name = (muscle_names or {}).get(e.number, f"lsd{e.number}")
-            muscles.append(Muscle(name, e.number, length, velocity_l, tension, arms))
+            muscles.append(Muscle(name, e.number, length, velocity_l, tension, arms, symbol,
+                                  gradient))
+            tension = symbol
             # each path point is pulled along its segments: +T u_k toward the next point,
             # -T u_(k-1) toward the previous one
             for k, node in enumerate(points):
@@ -191,14 +245,24 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
             if node in distal_nodes:
                 force -= f
         local = frames[distal].rotation.T * force
-        reactions.append(JointReaction(f"joint{e.number}", e.number, local))
+        reactions.append(JointReaction(f"joint{e.number}", e.number, None, local))
 
     control_symbols = [sp.Symbol(c, real=True) for c in controls]
+    # dT/du: the law (stored under 'u' above) differentiated in each control
+    for m in muscles:
+        law = m.gradient["u"]
+        at = {sp.Symbol("_L", real=True): m.length, sp.Symbol("_V", real=True): m.velocity}
+        m.gradient["u"] = (sp.Matrix([law]).jacobian(control_symbols).xreplace(at)
+                           if control_symbols else sp.zeros(1, 0))
+    tensions = {m.symbol: m.tension for m in muscles}
+    for r in reactions:
+        r.force = r.force_by_tension.xreplace(tensions)
     return EquationsOfMotion(
-        coordinates=coords, controls=control_symbols, mass_matrix=M, forcing=F,
-        muscles=muscles, reactions=reactions,
+        coordinates=coords, controls=control_symbols, mass_matrix=M,
+        forcing=F.xreplace(tensions), muscles=muscles, reactions=reactions,
         node_positions={k: f.position for k, f in frames.items()},
-        node_rotations={k: f.rotation for k, f in frames.items()})
+        node_rotations={k: f.rotation for k, f in frames.items()},
+        forcing_by_tension=F)
 
 
 def apply_actuator_laws(graph, laws):

@@ -1,0 +1,142 @@
+"""arm26 (imported from OpenSim's .osim) against OpenSim 4.6 itself, at random states, with
+plots of muscle length and moment arm over each coordinate's range for every muscle.
+
+    python bench/arm26_crosscheck.py [--states 1000] [--seed 0] [-o output/arm26_crosscheck]
+
+Compared (bench/opensim_reference.py; OpenSim muscles replaced by DeGrooteFregly2016Muscle,
+rigid tendon): mass matrix, inverse-dynamics force at q'' = 0 (= -F), muscle lengths,
+lengthening speeds, moment arms about each coordinate, tensions. Twice: OpenSim with its
+wrapping surfaces switched off (like for like: arm_model's arm26 ignores them, as its
+description says) and with them on (how far ignoring the wraps takes the model from the
+published one). Prints the largest differences; writes
+``moment_arms.png`` and ``lengths.png`` (arm_model, OpenSim without and with wrapping).
+Exit status 1 when the like-for-like differences exceed the tolerances of
+src/arm_model/test/test_opensim_crosscheck.py.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import opensim_reference as orf  # noqa: E402
+
+from arm_model.model import MODELS_DIR, load_builtin  # noqa: E402
+
+
+def _states(model, count, rng):
+    lo = np.array([model.coordinate_ranges[c][0] for c in model.coordinates])
+    hi = np.array([model.coordinate_ranges[c][1] for c in model.coordinates])
+    q = rng.uniform(lo, hi, (count, model.n_q))
+    qd = rng.uniform(-3.0, 3.0, (count, model.n_q))
+    a = rng.uniform(0.0, 1.0, (count, model.n_u))
+    return q, qd, a
+
+
+def compare(model, ref, q, qd, a):
+    out = ref.evaluate(q, qd, a)
+    ms = model.muscle_state(np.hstack([q, qd]), a)
+    fmax = np.array([m.get_max_isometric_force() for m in ref.muscles])
+    diffs = {
+        "mass matrix (kg m^2)": np.abs(model.mass_matrix(q) - out["M"]).max(),
+        "-F vs inverse dynamics (N m)": np.abs(-model.forcing(q, qd, a) - out["tau_id"]).max(),
+        "lengths (m)": np.abs(ms["lengths"] - out["lengths"]).max(),
+        "lengthening speeds (m/s)": np.abs(ms["velocities"] - out["velocities"]).max(),
+        "moment arms (m)": np.abs(ms["moment_arms"] - out["moment_arms"]).max(),
+        "tensions / F_max": (np.abs(ms["forces"] - out["tensions"]) / fmax).max(),
+    }
+    return diffs, out
+
+
+def plots(model, refs, outdir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k, n = model.n_u, model.n_q
+    mid = np.array([np.mean(model.coordinate_ranges[c]) for c in model.coordinates])
+    for quantity, key, unit, scale in (("moment arm", "moment_arms", "mm", 1e3),
+                                       ("length", "lengths", "mm", 1e3)):
+        fig, axes = plt.subplots(k, n, figsize=(4.2 * n, 2.1 * k), squeeze=False,
+                                 sharex="col")
+        for i, c in enumerate(model.coordinates):
+            lo, hi = model.coordinate_ranges[c]
+            sweep = np.linspace(lo, hi, 61)
+            q = np.tile(mid, (sweep.size, 1))
+            q[:, i] = sweep
+            zeros = np.zeros_like(q)
+            a = np.zeros((sweep.size, k))
+            ms = model.muscle_state(np.hstack([q, zeros]), a)
+            ours = ms[key][:, :, i] if key == "moment_arms" else ms[key]
+            theirs = {}
+            for label, ref in refs.items():
+                o = ref.evaluate(q, zeros, a)[key]
+                theirs[label] = o[:, :, i] if key == "moment_arms" else o
+            for j, mname in enumerate(model.muscles):
+                ax = axes[j, i]
+                ax.plot(np.degrees(sweep), scale * ours[:, j], "k-", lw=2.2, label="arm_model")
+                for (label, vals), style in zip(theirs.items(), ("C1--", "C0:")):
+                    ax.plot(np.degrees(sweep), scale * vals[:, j], style, lw=1.6,
+                            label=f"OpenSim {label}")
+                ax.set_ylabel(f"{mname}\n{quantity} ({unit})", fontsize=8)
+                ax.tick_params(labelsize=7)
+                if j == 0:
+                    other = [x for x in model.coordinates if x != c]
+                    ax.set_title(f"about {c}" if key == "moment_arms" else f"vs {c}",
+                                 fontsize=9)
+                    ax.text(0.02, 0.95, ", ".join(f"{o} = {np.degrees(mid[model.coordinates.index(o)]):.0f} deg"
+                                                  for o in other), transform=ax.transAxes,
+                            fontsize=6, va="top")
+                if j == k - 1:
+                    ax.set_xlabel(f"{c} (deg)", fontsize=8)
+        axes[0, 0].legend(fontsize=6, loc="lower right")
+        fig.suptitle(f"arm26 muscle {quantity}s: arm_model (wrapping ignored) vs OpenSim 4.6",
+                     fontsize=10)
+        fig.tight_layout()
+        path = outdir / f"{key}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        print(f"wrote {path}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--states", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("-o", "--output", default="output/arm26_crosscheck")
+    args = ap.parse_args(argv)
+    outdir = Path(args.output)
+    outdir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    model = load_builtin("arm26")
+    print(f"arm26 loaded in {time.perf_counter() - t0:.1f} s (derivation "
+          f"{model.derivation_time:.1f} s when not cached)")
+    rng = np.random.default_rng(args.seed)
+    q, qd, a = _states(model, args.states, rng)
+    refs = {"no wrapping": orf.OpenSimReference(MODELS_DIR / "arm26.osim", wraps=False),
+            "with wrapping": orf.OpenSimReference(MODELS_DIR / "arm26.osim", wraps=True)}
+    tol = {"mass matrix (kg m^2)": 1e-9, "lengths (m)": 1e-9, "moment arms (m)": 1e-9,
+           "lengthening speeds (m/s)": 1e-9, "tensions / F_max": 2e-4}
+    ok = True
+    for label, ref in refs.items():
+        t1 = time.perf_counter()
+        diffs, _ = compare(model, ref, q, qd, a)
+        print(f"\nOpenSim {label}: {args.states} states, {time.perf_counter() - t1:.1f} s")
+        for name, value in diffs.items():
+            flag = ""
+            if label == "no wrapping" and name in tol:
+                good = value <= tol[name]
+                ok &= good
+                flag = f"  (tolerance {tol[name]:.0e}: {'ok' if good else 'EXCEEDED'})"
+            print(f"  max |difference| {name:32s} {value:10.3e}{flag}")
+    plots(model, refs, outdir)
+    print("\nPASS" if ok else "\nFAIL")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
