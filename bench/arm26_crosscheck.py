@@ -40,7 +40,7 @@ def _states(model, count, rng):
 def compare(model, ref, q, qd, a):
     out = ref.evaluate(q, qd, a)
     ms = model.muscle_state(np.hstack([q, qd]), a)
-    fmax = np.array([m.get_max_isometric_force() for m in ref.muscles])
+    fmax = ref.max_forces
     diffs = {
         "mass matrix (kg m^2)": np.abs(model.mass_matrix(q) - out["M"]).max(),
         "-F vs inverse dynamics (N m)": np.abs(-model.forcing(q, qd, a) - out["tau_id"]).max(),

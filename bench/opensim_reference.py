@@ -21,14 +21,61 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
-try:
-    import opensim as osim
-except ImportError as exc:  # pragma: no cover - opensim is in requirements.txt
-    raise ImportError("bench/opensim_reference.py needs the 'opensim' package "
-                      "(pip install opensim)") from exc
+
+def available():
+    """Whether the opensim package is installed (without importing it here)."""
+    import importlib.util
+
+    return importlib.util.find_spec("opensim") is not None
+
+
+class OpenSimReference:
+    """An OpenSim model prepared for the comparison (module docstring), evaluated in a child
+    process: the opensim wheel bundles its own CasADi libraries, which cannot share a process
+    with the casadi package the optimizer uses (each one's symbols break the other's import).
+    """
+
+    def __init__(self, path, wraps=False):
+        self.path, self.wraps = str(path), bool(wraps)
+        info = _run({"kind": "info", "path": self.path, "wraps": self.wraps})
+        self.coordinate_names = info["coordinates"]
+        self.muscle_names = info["muscles"]
+        self.max_forces = np.asarray(info["max_forces"])
+
+    def evaluate(self, q, qd, a):
+        q, qd, a = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, a))
+        return _run({"kind": "evaluate", "path": self.path, "wraps": self.wraps,
+                     "q": q, "qd": qd, "a": a})
+
+
+def degroote_curves(lengths, velocities):
+    """OpenSim's DeGrooteFregly2016Muscle curves: f_L, f_PE at ``lengths``, f_V at
+    ``velocities`` (normalised), from a child process (see :class:`OpenSimReference`)."""
+    return _run({"kind": "curves", "lengths": np.asarray(lengths, dtype=float),
+                 "velocities": np.asarray(velocities, dtype=float)})
+
+
+def _run(request):
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.pickle"
+        request = dict(request, output=str(out))
+        proc = subprocess.run([sys.executable, __file__, "--worker"],
+                              input=pickle.dumps(request), capture_output=True, timeout=600)
+        if proc.returncode != 0 or not out.exists():
+            raise RuntimeError(f"OpenSim worker failed ({proc.returncode}): "
+                               f"{proc.stderr.decode(errors='replace')[-2000:]}")
+        return pickle.loads(out.read_bytes())
+
+
+# ---- the child process ---------------------------------------------------------------------
 
 
 @contextlib.contextmanager
@@ -48,10 +95,12 @@ def _quiet():
         os.close(saved[1])
 
 
-class OpenSimReference:
-    """An OpenSim model prepared for the comparison (module docstring)."""
+class _Model:
+    """In the child: the OpenSim model prepared for the comparison."""
 
-    def __init__(self, path, wraps=False, eff_load=None):
+    def __init__(self, path, wraps=False):
+        import opensim as osim
+
         with _quiet():
             osim.Logger.setLevelString("error")
             model = osim.Model(str(path))
@@ -81,7 +130,8 @@ class OpenSimReference:
         self.solver = osim.InverseDynamicsSolver(model)
 
     def evaluate(self, q, qd, a):
-        q, qd, a = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, a))
+        import opensim as osim
+
         B, n, k = q.shape[0], len(self.coordinates), len(self.muscles)
         out = {"M": np.empty((B, n, n)), "tau_id": np.empty((B, n)),
                "lengths": np.empty((B, k)), "velocities": np.empty((B, k)),
@@ -93,9 +143,11 @@ class OpenSimReference:
             for i, c in enumerate(self.coordinates):
                 c.setValue(s, float(q[b, i]), False)
                 c.setSpeedValue(s, float(qd[b, i]))
-            for j, m in enumerate(self.muscles):
-                m.setActivation(s, float(a[b, j]))
             model.realizeVelocity(s)
+            for j, m in enumerate(self.muscles):
+                # without activation dynamics the activation is a cache entry that needs
+                # the velocity stage (Simbody)
+                m.setActivation(s, float(a[b, j]))
             model.getMatterSubsystem().calcM(s, M)
             out["M"][b] = [[M.get(i, j) for j in range(n)] for i in range(n)]
             for j, m in enumerate(self.muscles):
@@ -109,3 +161,29 @@ class OpenSimReference:
             tau = self.solver.solve(s, zero)
             out["tau_id"][b] = [tau.get(i) for i in range(n)]
         return out
+
+
+def _worker():
+    request = pickle.loads(sys.stdin.buffer.read())
+    kind = request["kind"]
+    if kind == "curves":
+        import opensim as osim
+
+        with _quiet():
+            m = osim.DeGrooteFregly2016Muscle()
+        out = {"f_L": [m.calcActiveForceLengthMultiplier(x) for x in request["lengths"]],
+               "f_PE": [m.calcPassiveForceMultiplier(x) for x in request["lengths"]],
+               "f_V": [m.calcForceVelocityMultiplier(x) for x in request["velocities"]]}
+        out = {k: np.asarray(v) for k, v in out.items()}
+    else:
+        model = _Model(request["path"], request["wraps"])
+        if kind == "info":
+            out = {"coordinates": model.coordinate_names, "muscles": model.muscle_names,
+                   "max_forces": [m.get_max_isometric_force() for m in model.muscles]}
+        else:
+            out = model.evaluate(request["q"], request["qd"], request["a"])
+    Path(request["output"]).write_bytes(pickle.dumps(out))
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:
+    _worker()

@@ -94,6 +94,15 @@ def test_model_server_rejects_bad_requests_and_keeps_serving(server, ros_node):
         name="cut", graph_text=text[:text.index("edge[8]") + 40]), timeout=30)
     assert not r.success and "truncated" in r.message
 
+    osim = (MODELS_DIR / "arm26.osim").read_text()
+    r = ros_node.call(LoadGraph, _srv("load_graph"), LoadGraph.Request(
+        name="my_arm26", graph_text=osim.replace("<inertia>0.019281", "<inertia>nan"),
+        format="osim"), timeout=30)
+    assert not r.success and "Body r_ulna_radius_hand inertia" in r.message
+    r = ros_node.call(LoadGraph, _srv("load_graph"), LoadGraph.Request(
+        name="my_arm26", graph_text=osim, format=""), timeout=30)
+    assert not r.success and "TRIlong: wraps over TRI" in r.message
+
     r = ros_node.call(DescribeModel, _srv("describe_model"),
                       DescribeModel.Request(name="tripod"), timeout=30)
     assert not r.success and "unknown model 'tripod'" in r.message

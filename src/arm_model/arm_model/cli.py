@@ -4,10 +4,12 @@
     arm-model derive GRAPH_FILE [--json]          equations of motion M q'' = F
     arm-model eval MODEL < {"x": [[..]], "u": [[..]], "params": {..}}   -> {"xdot": [[..]]}
     arm-model simulate MODEL --final-time T --controls FILE.json [--x0 ...] [--samples S]
-    arm-model convert GRAPH_FILE                   the graph in the YAML form
+    arm-model convert GRAPH_FILE|MODEL.osim [--wrap ignore] [--end-effector BODY X Y Z]
+                                                   the graph in the YAML form
     arm-model demo [-o DIR]                        derive and simulate the built-in models
 
-MODEL is a built-in model name (planar_manipulator, bio_arm) or a graph file.
+MODEL is a built-in model name (planar_manipulator, bio_arm, bio_arm_spatial, arm26) or a
+graph file (DynaFlex, YAML, or OpenSim .osim).
 Errors (bad graph, unknown model, wrong array sizes) print one line naming the problem on
 stderr and exit with status 2.
 """
@@ -25,18 +27,23 @@ from .errors import GraphError, ModelError
 
 
 def _derive_command(args):
-    from .model import BUILTIN, MODELS_DIR, ModelSpec, build_equations, parse_graph
-    import yaml
+    from .model import (BUILTIN, MODELS_DIR, ModelSpec, _read_spec, build_equations,
+                        detect_format, osim_yaml_text, parse_graph)
 
+    options = None
     if args.graph in BUILTIN:
-        spec_d = yaml.safe_load((MODELS_DIR / f"{args.graph}.yaml").read_text())
-        path = MODELS_DIR / spec_d["graph"]
+        spec_d = _read_spec(args.graph)
+        spec_d["name"] = args.graph
+        options = spec_d.pop("osim_options", None)
+        path = MODELS_DIR / (spec_d.pop("osim", None) or spec_d["graph"])
     else:
         spec_d, path = {}, Path(args.graph)
     try:
         text = path.read_text()
-    except OSError as exc:
-        raise GraphError(f"cannot read graph file: {exc.strerror}", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GraphError(f"cannot read graph file: {exc}", source=str(path)) from None
+    if path.suffix.lower() == ".osim" or detect_format(text) == "osim":
+        _, text = osim_yaml_text(text, path.name, options)
     t0 = time.perf_counter()
     graph, controls, section = parse_graph(text, name=path.stem, source=path.name)
     spec_d = {**section, **spec_d}
@@ -124,10 +131,28 @@ def _simulate_command(args):
 
 def _convert_command(args):
     from .graph.yaml_format import graph_to_yaml
-    from .model import parse_graph
+    from .model import detect_format, parse_graph
 
     path = Path(args.graph)
-    graph, controls, _ = parse_graph(path.read_text(), name=path.stem, source=path.name)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GraphError(f"cannot read {path}: {exc}", source=path.name) from None
+    if path.suffix.lower() == ".osim" or detect_format(text) == "osim":
+        from .graph.opensim_import import document_to_yaml, osim_to_document
+
+        end = None
+        if args.end_effector:
+            body, *xyz = args.end_effector
+            try:
+                end = (body, [float(v) for v in xyz])
+            except ValueError:
+                raise GraphError("--end-effector takes BODY X Y Z") from None
+        doc = osim_to_document(text, source=path.name, wrap=args.wrap, end_effector=end)
+        sys.stdout.write(f"# {path.name} converted by arm-model convert (arm_model.graph."
+                         "opensim_import)\n" + document_to_yaml(doc))
+        return 0
+    graph, controls, _ = parse_graph(text, name=path.stem, source=path.name)
     sys.stdout.write(graph_to_yaml(graph, controls))
     return 0
 
@@ -164,8 +189,15 @@ def main(argv=None):
     p.add_argument("--x0", type=float, nargs="*")
     p.add_argument("--samples", type=int, default=0)
     p.set_defaults(func=_simulate_command)
-    p = sub.add_parser("convert", help="print a graph file in the YAML form")
+    p = sub.add_parser("convert", help="print a graph file (DynaFlex or OpenSim .osim) in "
+                                       "the YAML form")
     p.add_argument("graph")
+    p.add_argument("--wrap", choices=("refuse", "ignore"), default="refuse",
+                   help=".osim: a muscle path with wrapping surfaces is refused (default) or "
+                        "imported without them (recorded in the description)")
+    p.add_argument("--end-effector", nargs=4, metavar=("BODY", "X", "Y", "Z"),
+                   help=".osim: a point on BODY that becomes the end-effector node (carries "
+                        "the load eff_load)")
     p.set_defaults(func=_convert_command)
     p = sub.add_parser("list", help="list the built-in models")
     p.set_defaults(func=_list_command)

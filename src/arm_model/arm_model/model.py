@@ -33,7 +33,10 @@ CACHE_VERSION = 3
 
 
 def detect_format(text):
-    """'yaml' or 'dynaflex' from the text of a graph."""
+    """'osim', 'yaml' or 'dynaflex' from the text of a graph or model."""
+    head = text.lstrip()[:2000]
+    if head.startswith("<") and ("<OpenSimDocument" in head or "<Model" in head):
+        return "osim"
     return "dynaflex" if (":=" in text and "edge" in text.lower()) else "yaml"
 
 
@@ -45,7 +48,8 @@ def parse_graph(text, fmt="", name="graph", source=None):
         return graph, controls, {}
     if fmt == "yaml":
         return parse_yaml_graph(text, name=name, source=source)
-    raise GraphError(f"unknown graph format {fmt!r} (use 'dynaflex' or 'yaml')", source=source)
+    raise GraphError(f"unknown graph format {fmt!r} (use 'dynaflex', 'yaml' or 'osim')",
+                     source=source)
 
 
 @dataclass
@@ -526,26 +530,44 @@ def load_osim_file(path, spec=None, cache=True, options=None):
     """A model from an OpenSim .osim file (arm_model.graph.opensim_import); ``spec`` adds to
     or overrides the imported model section, ``options`` go to the importer (``wrap``,
     ``other_forces``, ``end_effector: [body, [x, y, z]]``)."""
-    from .graph.opensim_import import document_to_yaml, osim_to_document
-
     path = Path(path)
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise GraphError(f"cannot read OpenSim model: {exc}", source=str(path)) from None
-    options = dict(options or {})
-    if "end_effector" in options:
-        body, location = options["end_effector"]
-        options["end_effector"] = (str(body), [float(v) for v in location])
-    doc = osim_to_document(text, source=path.name, **options)
+    doc_name, yaml_text = osim_yaml_text(text, path.name, options)
     spec = {k: v for k, v in (spec or {}).items() if k not in ("osim", "osim_options")}
-    name = spec.get("name", doc["name"])
-    return build_model(document_to_yaml(doc), spec or None, fmt="yaml", name=name,
-                       source=path.name, cache=cache)
+    name = spec.get("name", doc_name)
+    return build_model(yaml_text, spec or None, fmt="yaml", name=name, source=path.name,
+                       cache=cache)
+
+
+def osim_yaml_text(text, source, options=None):
+    """(model name, YAML graph text) of an OpenSim model's XML text; ``options`` as in a model
+    file's ``osim_options`` (wrap, other_forces, end_effector: [body, [x, y, z]])."""
+    from .graph.opensim_import import document_to_yaml, osim_to_document
+
+    options = dict(options or {})
+    if options.get("end_effector") is not None:
+        try:
+            body, location = options["end_effector"]
+            options["end_effector"] = (str(body), [float(v) for v in location])
+        except (TypeError, ValueError):
+            raise GraphError("osim_options.end_effector must be [body, [x, y, z]]",
+                             source=source) from None
+    unknown = set(options) - {"wrap", "other_forces", "end_effector", "name"}
+    if unknown:
+        raise GraphError(f"unknown osim_options {sorted(unknown)}", source=source)
+    doc = osim_to_document(text, source=source, **options)
+    return doc["name"], document_to_yaml(doc)
 
 
 def load_graph_text(text, name="graph", fmt="", source=None, cache=True):
-    """A model from graph text (DynaFlex or YAML, with an optional YAML model section)."""
+    """A model from graph text (DynaFlex or YAML, with an optional YAML model section) or
+    from an OpenSim model's XML text (format 'osim'; wrapping surfaces are refused)."""
+    if (fmt or detect_format(text)) == "osim":
+        _, yaml_text = osim_yaml_text(text, source or f"{name}.osim", {"name": name})
+        return build_model(yaml_text, None, fmt="yaml", name=name, source=source, cache=cache)
     return build_model(text, None, fmt=fmt, name=name, source=source, cache=cache)
 
 

@@ -1,5 +1,8 @@
 """Muscle laws: eq. 2.1 and its smooth form, and the pull-only De Groote (2016) muscle, checked
 against OpenSim's own curves (DeGrooteFregly2016Muscle) where OpenSim has them."""
+import pathlib
+import sys
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -17,25 +20,25 @@ def _fn(expr, *args):
     return sp.lambdify(args, expr, "numpy")
 
 
-@pytest.fixture(scope="module")
-def opensim_muscle():
-    osim = pytest.importorskip("opensim")
-    return osim.DeGrooteFregly2016Muscle()
+_BENCH = pathlib.Path(__file__).resolve().parents[3] / "bench"
+if str(_BENCH) not in sys.path:
+    sys.path.insert(0, str(_BENCH))
+
+import opensim_reference as orf  # noqa: E402
 
 
-def test_degroote_curves_equal_opensim(opensim_muscle):
-    m = opensim_muscle
+@pytest.mark.skipif(not orf.available(), reason="opensim is in requirements.txt")
+def test_degroote_curves_equal_opensim():
     x = sp.Symbol("x", real=True)
     fl, fpe = _fn(degroote_active_force_length(x), x), _fn(degroote_passive_force_length(x), x)
     fv = _fn(degroote_force_velocity(x), x)
-    for lt in np.linspace(0.3, 1.8, 31):
-        assert fl(lt) == pytest.approx(m.calcActiveForceLengthMultiplier(lt), abs=1e-12)
-        # no offset: OpenSim's subtracts exp(kPE (0.2 - 1) / e0) = 4.8e-3 and divides by
-        # exp(kPE) less that: a difference below 9e-5 (1 + f_PE)
-        ref = m.calcPassiveForceMultiplier(lt)
-        assert abs(fpe(lt) - ref) < 9e-5 * (1 + ref)
-    for vt in np.linspace(-0.95, 0.95, 39):
-        assert fv(vt) == pytest.approx(m.calcForceVelocityMultiplier(vt), abs=1e-12)
+    lengths, speeds = np.linspace(0.3, 1.8, 31), np.linspace(-0.95, 0.95, 39)
+    ref = orf.degroote_curves(lengths, speeds)
+    np.testing.assert_allclose(fl(lengths), ref["f_L"], rtol=0, atol=1e-12)
+    # no offset: OpenSim's subtracts exp(kPE (0.2 - 1) / e0) = 4.8e-3 and divides by
+    # exp(kPE) less that: a difference below 9e-5 (1 + f_PE)
+    assert np.all(np.abs(fpe(lengths) - ref["f_PE"]) < 9e-5 * (1 + ref["f_PE"]))
+    np.testing.assert_allclose(fv(speeds), ref["f_V"], rtol=0, atol=1e-12)
 
 
 def test_degroote_pulls_at_every_state():

@@ -13,13 +13,13 @@ import sys
 import numpy as np
 import pytest
 
-pytest.importorskip("opensim")
-
 _BENCH = pathlib.Path(__file__).resolve().parents[3] / "bench"
 if str(_BENCH) not in sys.path:
     sys.path.insert(0, str(_BENCH))
 
 import opensim_reference as orf  # noqa: E402
+
+pytestmark = pytest.mark.skipif(not orf.available(), reason="opensim is in requirements.txt")
 
 from arm_model.model import MODELS_DIR, load_builtin  # noqa: E402
 
@@ -53,6 +53,7 @@ def test_names_and_order(arm26, reference):
     ref, _ = reference
     assert arm26.coordinates == ref.coordinate_names
     assert arm26.muscles == ref.muscle_names == arm26.controls
+    assert ref.max_forces.min() > 400.0
 
 
 def test_mass_matrix_and_muscle_geometry_equal_opensim(arm26, states, reference):
@@ -69,9 +70,33 @@ def test_tensions_and_dynamics_equal_opensim(arm26, states, reference):
     q, qd, a = states
     ref, out = reference
     ms = arm26.muscle_state(np.hstack([q, qd]), a)
-    fmax = np.array([m.get_max_isometric_force() for m in ref.muscles])
-    np.testing.assert_array_less(np.abs(ms["forces"] - out["tensions"]), 2e-4 * fmax)
+    fmax = ref.max_forces
+    rel = np.abs(ms["forces"] - out["tensions"]) / fmax
+    assert rel.max() < 2e-4, f"tension differs by {rel.max():.2e} F_max"
+    assert np.abs(out["tensions"]).max() > 50.0     # the states load the muscles
     # M q'' = F: holding the state (q'' = 0) takes -F
     F = arm26.forcing(q, qd, a)
     bound = 2e-4 * np.abs(out["moment_arms"]).transpose(0, 2, 1) @ fmax + 1e-9
-    np.testing.assert_array_less(np.abs(-F - out["tau_id"]), bound)
+    excess = np.abs(-F - out["tau_id"]) / bound
+    assert excess.max() < 1.0, f"inverse dynamics differs by {excess.max():.2f} x the bound"
+
+
+def test_arm26_muscles_only_pull(arm26):
+    """No tension below zero for activations in [0, 1]: random states over the coordinate
+    ranges (and past them by 0.3 rad), fast speeds, and every corner of the ranges."""
+    rng = np.random.default_rng(2603)
+    lo = np.array([arm26.coordinate_ranges[c][0] for c in arm26.coordinates])
+    hi = np.array([arm26.coordinate_ranges[c][1] for c in arm26.coordinates])
+    q = rng.uniform(lo - 0.3, hi + 0.3, (5000, 2))
+    qd = rng.uniform(-20.0, 20.0, (5000, 2))
+    a = rng.uniform(0.0, 1.0, (5000, 6))
+    corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+    for speed in (-20.0, 0.0, 20.0):
+        for act in (0.0, 1.0):
+            q = np.vstack([q, corners])
+            qd = np.vstack([qd, np.full((4, 2), speed)])
+            a = np.vstack([a, np.full((4, 6), act)])
+    T = arm26.muscle_state(np.hstack([q, qd]), a)["forces"]
+    assert np.all(np.isfinite(T))
+    assert T.min() >= 0.0
+    assert T.max() > 100.0

@@ -21,7 +21,7 @@ from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemE
                       ReactionCost, Terminal)
 
 PROBLEMS_DIR = Path(__file__).parent / "problems"
-YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift")
+YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "arm26_reach", "arm26_lift")
 BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
@@ -113,6 +113,16 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
             raise ProblemError(f"{where}: path constraint on unknown coordinate {coord!r}")
         paths.append(PathConstraint(model.coordinates.index(coord), float(pc["lower"]),
                                     float(pc["upper"]), str(pc.get("name", coord))))
+    limits = spec.get("joint_limits")
+    if limits not in (None, "coordinate_ranges"):
+        raise ProblemError(f"{where}: joint_limits must be 'coordinate_ranges' (the model's "
+                           f"coordinate ranges as path constraints), not {limits!r}")
+    if limits:
+        if not model.coordinate_ranges:
+            raise ProblemError(f"{where}: model {model_name} has no coordinate ranges")
+        for coord, (lo_q, hi_q) in model.coordinate_ranges.items():
+            paths.append(PathConstraint(model.coordinates.index(coord), float(lo_q),
+                                        float(hi_q), f"{coord} range"))
     obj_spec = spec.get("objective") or {}
     weights = dict(weights or {})
     unknown = set(weights) - {"final_time", "joint_reaction", "terminal", "path"}

@@ -221,7 +221,8 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
         if wraps:
             if wrap != "ignore":
                 raise b.error(f"{where}: wraps over {', '.join(wraps)}; wrapping surfaces are "
-                              "not supported (wrap='ignore' imports the path without them)")
+                              "not supported (osim_options wrap: ignore, or arm-model convert "
+                              "--wrap ignore, imports the path without them)")
             ignored_wraps += [f"{fname}/{w}" for w in wraps]
         symbol = f"f{fname}"
         number = b.edge(**{"from": nodes[0], "to": nodes[-1], "tree": False,
@@ -371,5 +372,6 @@ def document_to_yaml(doc):
     for e in doc["edges"]:
         lines.append("  - " + yaml.safe_dump(e, default_flow_style=True, sort_keys=False,
                                              width=10000).strip())
-    lines.append(yaml.safe_dump({"model": doc["model"]}, sort_keys=False, width=100).rstrip())
+    lines.append(yaml.safe_dump({"model": doc["model"]}, sort_keys=False, width=100,
+                                default_flow_style=None).rstrip())
     return "\n".join(lines) + "\n"

@@ -1,0 +1,28 @@
+# Vertical reach with OpenSim's arm26 (arm_model built-in; muscles that only pull): from rest
+# with the arm hanging (shoulder 10 deg behind the vertical, elbow 18 deg flexed, bio_reach's
+# start posture in arm26's coordinates) to the hand at rest at the position of the posture
+# (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
+# plus joint-reaction stress as bio_reach; activations strictly in [0, 1] (there are no
+# relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
+name: arm26_reach
+description: Vertical reach with OpenSim's arm26 (6 pull-only muscles), minimum time + joint-reaction stress
+model: arm26
+params: {eff_load: 0.0}
+nodes: 51
+x0: [-0.17453292519943295, 0.3141592653589793, 0.0, 0.0]
+terminal: {kind: end_effector, target_posture: [2.6, 0.35], weight: 1000.0}
+controls: {lower: 0.0, upper: 1.0, strict_lower: 0.0, strict_upper: 1.0, resolution: 0.1}
+final_time: {lower: 0.2, upper: 2.0, resolution: 0.01}
+joint_limits: coordinate_ranges
+objective:
+  final_time: {weight: 1.0, power: 1}
+  joint_reaction:
+    weight: 1.0
+    form: listing
+    joints: [joint4, joint6]                   # shoulder, elbow (edges of the imported graph)
+    # bio_reach's weights with the axes swapped: arm26's segments lie along their y-axes
+    weights: [[4.0e-5, 1.0e-5], [1.0e-4, 1.5e-5]]
+steps_per_interval: 8
+ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
+sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
+      final_candidates: 4, compiled: true, max_steps_per_interval: 32}
