@@ -2,10 +2,13 @@
 # with the arm hanging (shoulder 10 deg behind the vertical, elbow 18 deg flexed, bio_reach's
 # start posture in arm26's coordinates) to the hand at rest at the position of the posture
 # (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
-# plus joint-reaction stress as bio_reach; activations strictly in [0, 1] (there are no
+# (bio_reach adds joint-reaction stress; see objective below); activations strictly in [0, 1] (there are no
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
+# Status (issue 9 note): the problem loads, but its NLP is not yet practical to solve: the
+# imported model's expressions (tilted axes, 32 path points, unsimplified) make the
+# compiled NLP's C source so large that gcc needs > 4 GB and many minutes per compile.
 name: arm26_reach
-description: Vertical reach with OpenSim's arm26 (6 pull-only muscles), minimum time + joint-reaction stress
+description: Vertical reach with OpenSim's arm26 (6 pull-only muscles), minimum time
 model: arm26
 params: {eff_load: 0.0}
 nodes: 51
@@ -15,13 +18,10 @@ controls: {lower: 0.0, upper: 1.0, strict_lower: 0.0, strict_upper: 1.0, resolut
 final_time: {lower: 0.2, upper: 2.0, resolution: 0.01}
 joint_limits: coordinate_ranges
 objective:
+  # minimum time only for now: the joint-reaction cost reads its distal frames' x as the axial
+  # and y as the shear component (bio_arm's segments lie along x); arm26's lie along y, so
+  # the cost needs a choice of axes before it means the same here (issue 9 note)
   final_time: {weight: 1.0, power: 1}
-  joint_reaction:
-    weight: 1.0
-    form: listing
-    joints: [joint4, joint6]                   # shoulder, elbow (edges of the imported graph)
-    # bio_reach's weights with the axes swapped: arm26's segments lie along their y-axes
-    weights: [[4.0e-5, 1.0e-5], [1.0e-4, 1.5e-5]]
 steps_per_interval: 8
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
