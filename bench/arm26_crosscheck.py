@@ -41,15 +41,21 @@ def compare(model, ref, q, qd, a):
     out = ref.evaluate(q, qd, a)
     ms = model.muscle_state(np.hstack([q, qd]), a)
     fmax = ref.max_forces
-    diffs = {
-        "mass matrix (kg m^2)": np.abs(model.mass_matrix(q) - out["M"]).max(),
-        "-F vs inverse dynamics (N m)": np.abs(-model.forcing(q, qd, a) - out["tau_id"]).max(),
-        "lengths (m)": np.abs(ms["lengths"] - out["lengths"]).max(),
-        "lengthening speeds (m/s)": np.abs(ms["velocities"] - out["velocities"]).max(),
-        "moment arms (m)": np.abs(ms["moment_arms"] - out["moment_arms"]).max(),
-        "tensions / F_max": (np.abs(ms["forces"] - out["tensions"]) / fmax).max(),
+    pairs = {
+        "mass matrix (kg m^2)": (model.mass_matrix(q), out["M"]),
+        "-F vs inverse dynamics (N m)": (-model.forcing(q, qd, a), out["tau_id"]),
+        "lengths (m)": (ms["lengths"], out["lengths"]),
+        "lengthening speeds (m/s)": (ms["velocities"], out["velocities"]),
+        "moment arms (m)": (ms["moment_arms"], out["moment_arms"]),
+        "tensions / F_max": (ms["forces"] / fmax, out["tensions"] / fmax),
     }
-    return diffs, out
+    diffs, nans = {}, {}
+    for name, (ours, theirs) in pairs.items():
+        d = np.abs(ours - theirs)
+        # OpenSim's wrapping returns NaN at some states: counted, not hidden
+        nans[name] = int(np.isnan(theirs).sum())
+        diffs[name] = float(np.nanmax(d)) if np.isfinite(d).any() else np.nan
+    return diffs, nans, out
 
 
 def plots(model, refs, outdir):
@@ -82,6 +88,9 @@ def plots(model, refs, outdir):
                 for (label, vals), style in zip(theirs.items(), ("C1--", "C0:")):
                     ax.plot(np.degrees(sweep), scale * vals[:, j], style, lw=1.6,
                             label=f"OpenSim {label}")
+                lo_y, hi_y = ax.get_ylim()
+                if hi_y - lo_y < 2.0:      # a muscle that does not cross this joint: 0 +- 1e-13
+                    ax.set_ylim(-1.0, 1.0)
                 ax.set_ylabel(f"{mname}\n{quantity} ({unit})", fontsize=8)
                 ax.tick_params(labelsize=7)
                 if j == 0:
@@ -124,9 +133,11 @@ def main(argv=None):
     ok = True
     for label, ref in refs.items():
         t1 = time.perf_counter()
-        diffs, _ = compare(model, ref, q, qd, a)
+        diffs, nans, _ = compare(model, ref, q, qd, a)
         print(f"\nOpenSim {label}: {args.states} states, {time.perf_counter() - t1:.1f} s")
         for name, value in diffs.items():
+            if nans[name]:
+                print(f"  OpenSim gave NaN in {nans[name]} values of {name}")
             flag = ""
             if label == "no wrapping" and name in tol:
                 good = value <= tol[name]
