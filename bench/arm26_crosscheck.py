@@ -89,8 +89,9 @@ def plots(model, refs, outdir):
                     ax.plot(np.degrees(sweep), scale * vals[:, j], style, lw=1.6,
                             label=f"OpenSim {label}")
                 lo_y, hi_y = ax.get_ylim()
-                if hi_y - lo_y < 2.0:      # a muscle that does not cross this joint: 0 +- 1e-13
-                    ax.set_ylim(-1.0, 1.0)
+                if hi_y - lo_y < 2.0:      # a muscle that does not cross this joint:
+                    mid_y = 0.0 if key == "moment_arms" else round((lo_y + hi_y) / 2)
+                    ax.set_ylim(mid_y - 1.0, mid_y + 1.0)   # 0 +- 1e-13, or constant
                 ax.set_ylabel(f"{mname}\n{quantity} ({unit})", fontsize=8)
                 ax.tick_params(labelsize=7)
                 if j == 0:
