@@ -25,7 +25,7 @@ from .errors import GraphError, ModelError
 from .graph.muscle_laws import muscle_law, with_law
 from .graph.dynaflex import parse_dynaflex
 from .graph.expressions import to_sympy
-from .graph.yaml_format import load_yaml_document, parse_yaml_graph
+from .graph.yaml_format import _strip_lines, load_yaml_document, parse_yaml_graph
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
@@ -487,7 +487,7 @@ def _read_spec(name):
     """The model file of a built-in model as a plain dict; ``extends: OTHER`` takes OTHER's
     file first (its parameters merged key by key, everything else replaced)."""
     spec_path = MODELS_DIR / f"{name}.yaml"
-    spec = _strip(load_yaml_document(spec_path.read_text(), source=str(spec_path)))
+    spec = _strip_lines(load_yaml_document(spec_path.read_text(), source=str(spec_path)))
     base_name = spec.pop("extends", None)
     if base_name is None:
         return spec
@@ -497,14 +497,6 @@ def _read_spec(name):
     base.update(spec)
     base["parameters"] = params
     return base
-
-
-def _strip(obj):
-    if isinstance(obj, dict):
-        return {k: _strip(v) for k, v in obj.items() if k != "__line__"}
-    if isinstance(obj, list):
-        return [_strip(v) for v in obj]
-    return obj
 
 
 def load_builtin(name, cache=True, muscle_law=None):
