@@ -66,7 +66,7 @@ class ModelSpec:
     control_bounds: dict = field(default_factory=dict)
     end_effector: int | None = None
     coordinate_ranges: dict = field(default_factory=dict)   # coordinate -> [lower, upper]
-    simplify: object = True   # True/'trig': trigsimp the derived terms; 'expand'; False
+    simplify: object = "auto"   # trigsimp the derived terms: True, False, or "auto" (planar)
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
@@ -85,7 +85,7 @@ class ModelSpec:
                    end_effector=d.get("end_effector"),
                    coordinate_ranges={str(k): [float(x) for x in v] for k, v in
                                       (d.get("coordinate_ranges") or {}).items()},
-                   simplify=d.get("simplify", True))
+                   simplify=d.get("simplify", "auto"))
 
 
 def build_equations(graph, graph_controls, spec, simplify=None, muscle_law_name=None):

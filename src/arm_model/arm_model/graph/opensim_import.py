@@ -270,7 +270,7 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
         "coordinate_ranges": coordinate_ranges, "parameters": parameters,
         # numeric tilted axes: trigsimp is slow on them and leaves float round-off terms;
         # common-subexpression elimination in the generated code does the work instead
-        # (expanding them, simplify: expand, is slower still: measured on arm26)
+        # (sympy.expand of them instead was slower still, measured on arm26)
         "simplify": False,
     }
     if end_node is not None:

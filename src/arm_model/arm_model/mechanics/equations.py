@@ -128,7 +128,7 @@ def _tidy(expr):
 
 
 def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=None,
-           simplify=True):
+           simplify="auto"):
     """Equations of motion of ``graph`` (a :class:`LinearGraph`) by virtual work.
 
     ``controls`` lists the names of the input symbols (the time functions of the graph and
@@ -136,7 +136,7 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
     ``muscle_names`` maps LSD edge numbers to names (default ``lsd<edge>``).
     """
     tree = tree or graph.spanning_tree()
-    if simplify is True:
+    if simplify == "auto":
         # auto: trigsimp pays off for the thesis's planar graphs (revolutes about z: sums of
         # angles collapse) but is very slow on spatial rotations and float axes, where the
         # generated code's common-subexpression elimination does better
@@ -144,17 +144,14 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
                      and (not isinstance(e.component, RevoluteJoint)
                           or list(e.component.axis) == [0, 0, 1])
                      for e in tree.branches if isinstance(e.component, Joint))
-        simplify = "trig" if planar else False
+        simplify = planar
     coords = joint_coordinates(tree, coordinate_names)
     q = [c.q for c in coords]
     qd = [c.qd for c in coords]
     qdd = [c.qdd for c in coords]
     n = len(coords)
     frames = branch_transformations(graph, tree, coords, simplify=simplify)
-    # simplify: True/'trig' -> trigsimp(expand(.)), 'expand' -> expand only (numeric tilted
-    # axes: products of sines and cosines with float coefficients stay compact polynomials,
-    # where trigsimp is slow and unexpanded trees swell under differentiation)
-    tidy = {True: _tidy, "trig": _tidy, "expand": sp.expand}.get(simplify, lambda e: e)
+    tidy = _tidy if simplify else (lambda e: e)
     qd_vec, qdd_vec = sp.Matrix(qd), sp.Matrix(qdd)
 
     jv = {node: f.position.jacobian(q) if n else sp.zeros(3, 0) for node, f in frames.items()}

@@ -82,10 +82,8 @@ def branch_transformations(graph, tree, coordinates, simplify=True):
             rel = comp.rotation(qj)
             rotation = parent.rotation * rel if forward else parent.rotation * rel.T
             # c1 c2 - s1 s2 -> cos(q1 + q2): keeps every later expression compact
-            if simplify in (True, "trig"):
+            if simplify:
                 rotation = rotation.applyfunc(sp.trigsimp)
-            elif simplify == "expand":
-                rotation = rotation.applyfunc(sp.expand)
             axes = comp.axes(qj)
             jw = sp.Matrix(parent.omega_jacobian)
             # omega_end - omega_start = R_start * axes * q'_joint
