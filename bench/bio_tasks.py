@@ -7,8 +7,9 @@ against multistart IPOPT on the same transcription, in the same wall time.
 
 Per task and bounds: every seed's final time, objective, terminal violation on the grid and
 re-simulated adaptively (resimulate.py), path-constraint excess, wall time; then IPOPT from
-random starts (direct_hybrid.run_multistart, the same NLP) for the total wall time the seeds
-took, and the best objective of each side by side. Targets (issue 8): every result meets its
+random starts (direct_hybrid.run_multistart, the same NLP, on the same executor: as many
+workers as the hybrid's lives had) for the total wall time the seeds took, and the best
+objective of each side by side. Targets (issue 8): every result meets its
 terminal conditions to 1e-6 on the grid and 1e-4 re-simulated and its path constraints; the
 best objective at least as good as multistart IPOPT's; median wall <= 120 s per solve.
 Thesis (section 4.2.4): reach 0.328 s, lift 0.715 s.
@@ -75,14 +76,21 @@ def main(argv=None):
                 budget = float(np.sum(walls))
                 ref_d = load_definition(task, strict_bounds=strict, settings=settings)
                 t0 = time.perf_counter()
-                # the same NLP, the same start rule for the states as the solve's
-                ref, runs = run_multistart(
-                    ref_d.problem, 777, budget_s=budget,
-                    compiled=bool(ref_d.sqp.get("compiled", False)),
-                    initial_states=str(ref_d.sqp.get("initial_states", "simulate")))
+                # the same NLP, the same start rule for the states as the solve's, the same
+                # number of worker processes
+                ex = make_executor(args.executor)
+                try:
+                    ref, runs = run_multistart(
+                        ref_d.problem, 777, budget_s=budget,
+                        compiled=bool(ref_d.sqp.get("compiled", False)),
+                        initial_states=str(ref_d.sqp.get("initial_states", "simulate")),
+                        executor=ex)
+                finally:
+                    ex.close()
                 ref_obj = ref.objective if ref is not None else np.inf
                 n_ok = sum(1 for q in runs if q.violation <= TOL_GRID)
-                line += (f"; multistart IPOPT in the same {budget:.0f} s: {len(runs)} starts, "
+                line += (f"; multistart IPOPT in the same {budget:.0f} s "
+                         f"({getattr(ex, 'parallelism', 1)} workers): {len(runs)} starts, "
                          f"{n_ok} feasible, best objective {ref_obj:.5f} "
                          f"({time.perf_counter() - t0:.0f} s)")
                 ok = ok and best <= ref_obj + 1e-9

@@ -1,5 +1,7 @@
-"""The main job end to end with small settings: synthetic session -> bags -> nodes ->
-optimizer goal -> replay -> comparison, everything in one folder, every process stopped."""
+"""The main job end to end, as the README runs it (51 nodes, strict activations, the problem
+file's settings): synthetic session -> bags -> nodes -> optimizer goal -> replay ->
+comparison, everything in one folder, every process stopped; the prediction meets its
+constraints on the grid and re-simulated, and its elbow stays in the model's range."""
 import json
 import os
 import subprocess
@@ -14,12 +16,11 @@ def _children_of(pid):
     return [int(x) for x in out.stdout.split()]
 
 
-def test_main_job_small(tmp_path, ros_domain_id):
+def test_main_job(tmp_path, ros_domain_id):
     exe = Path(get_package_prefix("arm_compare")) / "lib" / "arm_compare" / "arm-suite"
     out = tmp_path / "job"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id))
-    p = subprocess.Popen([str(exe), "-o", str(out), "--population", "8", "--nodes", "6",
-                          "--generations", "2"], stdout=subprocess.PIPE,
+    p = subprocess.Popen([str(exe), "-o", str(out)], stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, text=True, env=env)
     try:
         log, _ = p.communicate(timeout=900)
@@ -31,7 +32,14 @@ def test_main_job_small(tmp_path, ros_domain_id):
     assert "output folder" in log and "report:" in log
     headline = json.loads((out / "headline.json").read_text())
     assert headline["task"] == 1 and headline["trials"] == 5
-    assert 0.1 <= headline["predicted_final_time_s"] <= 1.5
+    # bio_reach's final-time bounds, and a motion that meets its own constraints: terminal
+    # conditions on the grid (1e-6) and re-simulated adaptively (1e-4), the elbow limit
+    assert 0.25 <= headline["predicted_final_time_s"] <= 1.5
+    assert headline["prediction_meets_constraints"], headline["prediction_message"]
+    assert "WARNING" not in log
+    assert headline["activation_bounds"] == [0.0, 1.0]
+    q2_lo, q2_hi = headline["predicted_joint_range_deg"]["q2"]
+    assert -1e-4 <= q2_lo and q2_hi <= 180.0 + 1e-4        # 0 <= q2 <= pi (eq. 4.22)
     assert headline["time_ratio"] > 0
     report = Path(headline["report"])
     assert report.is_file() and report.stat().st_size > 500

@@ -1,15 +1,16 @@
 """The suite's main job: predict a vertical reach (or 5 kg lift) by optimal control, replay the
 observed trials of the same task, compare, and leave everything in one folder.
 
-    arm-suite [-o OUT] [--task reach|lift] [--full] [--bags DIR] [--seed N]
+    arm-suite [-o OUT] [--task reach|lift] [--relaxed] [--full] [--bags DIR] [--seed N]
 
 Steps (each node a separate process, as `ros2 run` would start it):
   1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
      (arm-mocap convert) in OUT/session and OUT/bags;
   2. start model_server, optimizer_server, mocap_player and compare_node;
   3. ask the model server to describe bio_arm; send the optimizer the bio_reach (or bio_lift)
-     goal, with settings that finish here in minutes (--full: the thesis's GA settings),
-     printing its feedback; the result bag lands in OUT/optimizer;
+     goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
+     settings of bench/bio_tasks.py) and strict activations [0, 1] (--relaxed: the thesis's
+     [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback; the result bag lands in OUT/optimizer;
   4. replay every observed trial of the task with mocap_player (at 4x speed);
   5. ask compare_node to compare the prediction with those trials: report, figures and the
      Foxglove bag in OUT/compare;
@@ -27,8 +28,8 @@ import time
 from pathlib import Path
 
 TASKS = {"reach": ("bio_reach", 1), "lift": ("bio_lift", 7)}
-QUICK = {"population": 16, "nodes": 11,
-         "settings": {"max_generations": 15, "n_sqp": 5, "final_iterations": 100, "i_max": 6}}
+# population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
+PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
 FULL = {"population": 120, "nodes": 51,
         "settings": {"max_generations": 100, "i_max": 10, "final_iterations": 300}}
 
@@ -134,13 +135,14 @@ class Client:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def optimize(client, problem, settings, out_dir, seed):
+def optimize(client, problem, settings, out_dir, seed, strict_bounds=True):
     from rclpy.action import ActionClient
 
     from arm_interfaces.action import OptimizeMotion
 
     goal = OptimizeMotion.Goal(problem=problem, seed=seed, population=settings["population"],
-                               nodes=settings["nodes"], load=-1.0, bag_path=str(out_dir))
+                               nodes=settings["nodes"], load=-1.0, bag_path=str(out_dir),
+                               strict_bounds=bool(strict_bounds))
     goal.setting_names = list(settings["settings"])
     goal.setting_values = [float(v) for v in settings["settings"].values()]
     ac = ActionClient(client.node, OptimizeMotion, "/optimizer_server/optimize")
@@ -164,6 +166,17 @@ def optimize(client, problem, settings, out_dir, seed):
         print(f"== WARNING: the prediction misses its constraints: {res.message}",
               flush=True)
     return res
+
+
+def _joint_ranges_deg(trajectory):
+    """[min, max] in degrees of every coordinate of the predicted JointTrajectory."""
+    import numpy as np
+
+    q = np.array([p.positions for p in trajectory.points], float)
+    if q.size == 0:
+        return {}
+    return {name: [float(np.degrees(q[:, i].min())), float(np.degrees(q[:, i].max()))]
+            for i, name in enumerate(trajectory.joint_names)}
 
 
 def replay(client, bags, rate=4.0):
@@ -208,6 +221,8 @@ def main(argv=None):
     ap.add_argument("-o", "--output", default="output/main_job")
     ap.add_argument("--task", choices=sorted(TASKS), default="reach")
     ap.add_argument("--full", action="store_true", help="the thesis's GA settings (hours)")
+    ap.add_argument("--relaxed", action="store_true",
+                    help="the thesis's relaxed activations [-1, 2] instead of [0, 1]")
     ap.add_argument("--bags", help="a folder of converted trial bags (with session.yaml)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--population", type=int, help="override the GA population")
@@ -243,8 +258,9 @@ def main(argv=None):
         print(f"== {len(observed)} observed trials of task {task} in {bags_dir}", flush=True)
         print("== starting nodes", flush=True)
         procs.start("arm_model", "model_server")
+        # the lives of a generation on every core (the server's default is serial)
         procs.start("arm_optimizer", "optimizer_server", "-p",
-                    f"output_dir:={out / 'optimizer'}")
+                    f"output_dir:={out / 'optimizer'}", "-p", "executor:=processes")
         procs.start("arm_mocap", "mocap_player")
         procs.start("arm_compare", "compare_node", "-p", f"output_dir:={out / 'compare'}")
         procs.wait_ready("model_server", "model server ready")
@@ -258,16 +274,19 @@ def main(argv=None):
             raise RuntimeError(f"model_server: {d.message}")
         print(f"== model bio_arm: coordinates {list(d.coordinates)}, actuators "
               f"{list(d.actuators)}", flush=True)
-        settings = json.loads(json.dumps(FULL if args.full else QUICK))
+        settings = json.loads(json.dumps(FULL if args.full else PROBLEM_FILE))
         if args.population:
             settings["population"] = args.population
         if args.nodes:
             settings["nodes"] = args.nodes
         if args.generations:
             settings["settings"]["max_generations"] = args.generations
-        print(f"== optimizing {problem} (population {settings['population']}, nodes "
-              f"{settings['nodes']}{', quick settings' if not args.full else ''})", flush=True)
-        res = optimize(client, problem, settings, out / "optimizer", args.seed)
+        shown = {k: v or "problem file's" for k, v in settings.items() if k != "settings"}
+        bounds = "relaxed [-1, 2]" if args.relaxed else "strict [0, 1]"
+        print(f"== optimizing {problem} (population {shown['population']}, nodes "
+              f"{shown['nodes']}, activations {bounds})", flush=True)
+        res = optimize(client, problem, settings, out / "optimizer", args.seed,
+                       strict_bounds=not args.relaxed)
         print(f"== prediction: final time {res.final_time:.3f} s, cost {res.cost:.4g}, "
               f"violation {res.terminal_violation:.2e}, {res.generations} generations; bag "
               f"{res.bag_path}", flush=True)
@@ -284,6 +303,8 @@ def main(argv=None):
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
             "prediction_meets_constraints": bool(res.success),
+            "activation_bounds": [-1.0, 2.0] if args.relaxed else [0.0, 1.0],
+            "predicted_joint_range_deg": _joint_ranges_deg(res.trajectory),
             "prediction_message": res.message,
             "observed_time_mean_s": cmp.observed_time_mean,
             "time_ratio": cmp.time_ratio,

@@ -27,7 +27,8 @@ BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
            "max_generations"}
 SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid",
-            "method", "starts", "compiled", "initial_states", "max_steps_per_interval"}
+            "method", "starts", "compiled", "initial_states", "max_steps_per_interval",
+            "life_steps_per_interval"}
 METHODS = ("hybrid", "multistart", "ga-sqp")
 
 
@@ -214,6 +215,12 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
         if str(sqp.get(key, choices[0])) not in choices:
             raise ProblemError(f"sqp {key} must be one of {', '.join(choices)}, got "
                                f"{sqp[key]!r}")
+    for key in ("life_steps_per_interval", "max_steps_per_interval"):
+        v = sqp.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                              or v != int(v) or v < 1):
+            raise ProblemError(f"sqp {key} must be a whole number of RK4 steps >= 1, got "
+                               f"{v!r}")
     if population:
         ga["population"] = int(population)
     if int(ga.get("population", 2)) < 2:

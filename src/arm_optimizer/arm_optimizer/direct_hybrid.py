@@ -127,18 +127,24 @@ def _map_chunks(executor, task, problem, rows, settings):
 
 
 def _finish_task(problem, payload):
-    W0, iterations, spi, compiled = payload
-    _, ls = transcription_for(problem, spi, compiled)
+    W0, iterations, spi, compiled, from_spi = payload
+    ms, ls = transcription_for(problem, spi, compiled)
+    if from_spi != spi:      # starts on the lives' grid: interpolated onto this one
+        coarse, _ = transcription_for(problem, from_spi, compiled)
+        W0 = [ms.from_coarser(coarse, w0) for w0 in W0]
     return [ls.solve(w0, max_iter=iterations) for w0 in W0]
 
 
 def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
-           tolerance=1e-6, compiled=False):
+           tolerance=1e-6, compiled=False, starts_steps_per_interval=None):
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
-    else the least infeasible. Returns (best LocalResult, all results)."""
+    else the least infeasible. Returns (best LocalResult, all results). Starts that are
+    points of another grid (``starts_steps_per_interval``, the lives') are interpolated
+    onto this one first (MultipleShooting.from_coarser)."""
     spi = int(steps_per_interval or problem.steps_per_interval)
+    from_spi = int(starts_steps_per_interval or spi)
     results = _map_chunks(executor, _finish_task, problem, np.asarray(starts),
-                          (int(iterations), spi, compiled))
+                          (int(iterations), spi, compiled, from_spi))
     best = best_feasible(results, tolerance)
     return (best or min(results, key=lambda r: r.violation)), results
 
@@ -152,39 +158,86 @@ def best_feasible(results, tolerance=1e-6):
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
                executor=None, callback=None, steps_per_interval=None, compiled=False,
-               initial_states="simulate"):
-    """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives)."""
-    lives = IpoptLives(problem, life_iterations, executor, steps_per_interval, compiled,
+               initial_states="simulate", life_steps_per_interval=None):
+    """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives).
+
+    ``life_steps_per_interval``: the lives' RK4 grid, if coarser than the finish's
+    (``steps_per_interval``, default the problem's). A life only has to bring a chromosome
+    into its basin and rank it; a grid of 4 steps per interval does that at a quarter of
+    the cost of 16, and the finish converges on the fine grid from the best lives'
+    points, interpolated onto it."""
+    spi = int(steps_per_interval or problem.steps_per_interval)
+    life_spi = int(life_steps_per_interval or spi)
+    lives = IpoptLives(problem, life_iterations, executor, life_spi, compiled,
                        initial_states)
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     if res.cancelled:     # stop within a generation: the best life as it is, no finish
         starts = lives.best(1)
-        best, _ = finish(problem, starts, 0, None, steps_per_interval, compiled=compiled)
+        best, _ = finish(problem, starts, 0, None, spi, compiled=compiled,
+                         starts_steps_per_interval=life_spi)
     else:
         starts = lives.best(int(final_candidates))
-        best, _ = finish(problem, starts, final_iterations, executor, steps_per_interval,
-                         compiled=compiled)
+        best, _ = finish(problem, starts, final_iterations, executor, spi,
+                         compiled=compiled, starts_steps_per_interval=life_spi)
     lives.local_solves += len(starts)
     return res, best, lives
 
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
                    steps_per_interval=None, tolerance=1e-6, compiled=False,
-                   initial_states="simulate", callback=None):
+                   initial_states="simulate", callback=None, executor=None):
     """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
     or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results).
-    ``callback(info)`` after every start (returning False stops)."""
+    ``callback(info)`` after every start (returning False stops).
+
+    With an ``executor`` running W tasks at once, worker k runs starts k, k + W, k + 2W, ...
+    of the one seeded sequence of chromosomes, for the same ``budget_s``: multistart on as
+    many cores as the hybrid's lives get, and with ``starts`` the same starts whichever the
+    executor. The callback is then called once, when every worker has ended."""
+    workers = max(int(getattr(executor, "parallelism", 1) or 1), 1)
+    if starts is not None:
+        workers = min(workers, max(int(starts), 1))
+    if workers > 1:
+        payloads = [(seed, budget_s, starts, iterations, steps_per_interval, tolerance,
+                     compiled, initial_states, None, (k, workers)) for k in range(workers)]
+        parts = executor.map(_multistart_task, payloads, context=problem)
+        results = [r for part in parts for r in part]
+        if callback is not None:
+            ok = [r.objective for r in results if r.violation <= tolerance]
+            callback({"phase": "multistart", "generation": len(results),
+                      "best_cost": min(ok, default=float("inf")),
+                      "evaluations": len(results)})
+        return best_feasible(results, tolerance), results
+    return _multistart_stream(problem, seed, budget_s, starts, iterations,
+                              steps_per_interval, tolerance, compiled, initial_states,
+                              callback)
+
+
+def _multistart_task(problem, payload):
+    """Worker task: one seeded stream of multistart runs."""
+    return _multistart_stream(problem, *payload)[1]
+
+
+def _multistart_stream(problem, seed, budget_s, starts, iterations, steps_per_interval,
+                       tolerance, compiled, initial_states, callback=None, share=(0, 1)):
+    """Starts ``share[0]``, ``share[0] + share[1]``, ... of the seeded sequence (of
+    ``starts`` in all, if given)."""
     ms, ls = transcription_for(problem, steps_per_interval, compiled)
     rng = np.random.default_rng(seed)
+    offset, stride = share
     t0 = time.perf_counter()
     results = []
+    index = -1
     while True:
-        if starts is not None and len(results) >= starts:
+        index += 1
+        if starts is not None and index >= starts:
             break
         if budget_s is not None and time.perf_counter() - t0 >= budget_s:
             break
         y = rng.uniform(problem.lower, problem.upper)
+        if index % stride != offset:
+            continue
         results.append(ls.solve(ms.from_designs(y[None], initial_states)[0],
                                 max_iter=iterations))
         if callback is not None:

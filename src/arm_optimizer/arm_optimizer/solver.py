@@ -393,7 +393,8 @@ def _solve_direct(definition, method, executor, callback):
         res, best, lives = run_hybrid(problem, ga_options(definition),
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
-                                      callback=cb, compiled=compiled, initial_states=states)
+                                      callback=cb, compiled=compiled, initial_states=states,
+                                      life_steps_per_interval=s.get("life_steps_per_interval"))
         sqp_steps = int(res.sqp_steps) + best.iterations
         local_solves = lives.local_solves
     else:

@@ -109,6 +109,30 @@ def test_planar_solve_meets_its_constraints_and_is_a_known_optimum():
     np.testing.assert_allclose(r.evaluation.x[-1, 2:], 0.0, atol=1e-6)
 
 
+def test_lives_on_a_coarser_grid_finish_on_the_problems_grid():
+    """life_steps_per_interval: the lives run on 1 RK4 step per interval, the finish on the
+    problem's 2 (or finer, if the refinement asks for it); the result is a solution of the
+    fine grid (its size, its constraints), at one of the manoeuvre's optima."""
+    d = load_definition("planar_min_time", seed=0, nodes=21,
+                        settings={"population": 6, "max_generations": 1, "compiled": False,
+                                  "life_steps_per_interval": 1})
+    r = solve(d)
+    assert r.success, r.reason
+    assert r.steps_per_interval >= d.problem.steps_per_interval == 2
+    ms, _ = transcription_for(d.problem, r.steps_per_interval)
+    assert r.evaluation.x.shape == (ms.K, 4)
+    assert r.grid_violations["defect"] <= TOL_GRID
+    assert min(abs(r.final_time - 0.917), abs(r.final_time - 1.238)) < 0.01
+
+
+def test_bad_grid_settings_are_refused_by_name():
+    from arm_optimizer.problem import ProblemError
+
+    for bad in (0, 2.5, "4", True):
+        with pytest.raises(ProblemError, match="life_steps_per_interval"):
+            load_definition("planar_min_time", settings={"life_steps_per_interval": bad})
+
+
 def test_path_constraints_are_constraints_at_every_integration_point():
     """An elbow range that excludes the counter-revolution: the solution keeps q2 inside it
     at every grid point and between them (re-simulated), not just on average."""
@@ -151,3 +175,20 @@ def test_cli_reports_the_checks_and_exits_3_when_constraints_are_missed(capsys):
     assert rc == 3
     assert json.loads(captured.out)["success"] is False
     assert "misses its constraints" in captured.err
+
+
+def test_multistart_on_two_workers_runs_the_serial_starts():
+    """The benchmarks' reference on as many processes as the hybrid gets: with a count of
+    starts, the same chromosomes are solved whichever the executor (worker k takes starts
+    k, k + 2, ...), so the objectives found are the serial ones."""
+    from arm_optimizer.direct_hybrid import run_multistart
+    from arm_optimizer.executors import make_executor
+
+    problem = load_definition("planar_min_time", nodes=11).problem
+    kw = dict(starts=3, iterations=40, compiled=False)
+    _, serial = run_multistart(problem, 5, **kw)
+    with make_executor("processes:2") as ex:
+        _, parallel = run_multistart(problem, 5, executor=ex, **kw)
+    assert len(serial) == len(parallel) == 3
+    key = lambda r: (round(r.objective, 9), r.iterations)     # noqa: E731
+    assert sorted(map(key, serial)) == sorted(map(key, parallel))
