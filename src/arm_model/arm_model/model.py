@@ -161,6 +161,10 @@ class ArmModel:
                 defs[k] = float(v)
             except (TypeError, ValueError):
                 raise ModelError(f"parameter {k!r} must be a number, got {v!r}") from None
+        key = tuple(sorted((k, v) for k, v in defs.items() if k in (overrides or {})))
+        memo = self.__dict__.setdefault("_by_overrides", {})
+        if key in memo:         # the definitions are sympy text: parsing them takes ms
+            return dict(memo[key])
         values, pending = {}, dict(defs)
         while pending:
             progressed = False
@@ -182,6 +186,8 @@ class ArmModel:
             raise ModelError(f"model {self.name} needs values for parameters {missing}")
         if not overrides:
             self._default = dict(values)
+        elif len(memo) < 256:
+            memo[key] = dict(values)
         return values
 
     def _pvec(self, params):

@@ -127,24 +127,25 @@ def _map_chunks(executor, task, problem, rows, settings):
 
 
 def _finish_task(problem, payload):
-    W0, iterations, spi, compiled, from_spi = payload
+    W0, iterations, spi, compiled, from_spi, warm = payload
     ms, ls = transcription_for(problem, spi, compiled)
     if from_spi != spi:      # starts on the lives' grid: interpolated onto this one
         coarse, _ = transcription_for(problem, from_spi, compiled)
         W0 = [ms.from_coarser(coarse, w0) for w0 in W0]
-    return [ls.solve(w0, max_iter=iterations) for w0 in W0]
+    return [ls.solve(w0, max_iter=iterations, warm=warm) for w0 in W0]
 
 
 def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
-           tolerance=1e-6, compiled=False, starts_steps_per_interval=None):
+           tolerance=1e-6, compiled=False, starts_steps_per_interval=None, warm=False):
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
     else the least infeasible. Returns (best LocalResult, all results). Starts that are
     points of another grid (``starts_steps_per_interval``, the lives') are interpolated
-    onto this one first (MultipleShooting.from_coarser)."""
+    onto this one first (MultipleShooting.from_coarser); ``warm``: they are converged
+    solutions there (LocalSolver.solve)."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     from_spi = int(starts_steps_per_interval or spi)
     results = _map_chunks(executor, _finish_task, problem, np.asarray(starts),
-                          (int(iterations), spi, compiled, from_spi))
+                          (int(iterations), spi, compiled, from_spi, bool(warm)))
     best = best_feasible(results, tolerance)
     return (best or min(results, key=lambda r: r.violation)), results
 
@@ -178,10 +179,29 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
                          starts_steps_per_interval=life_spi)
     else:
         starts = lives.best(int(final_candidates))
+        if life_spi != spi:
+            # converge on the lives' grid first (cheap), then carry the best few onto the
+            # fine grid, where they need few iterations
+            _, coarse = finish(problem, starts, final_iterations, executor, life_spi,
+                               compiled=compiled)
+            lives.local_solves += len(starts)
+            starts = [r.w for r in _ranked(coarse)[:FINE_FINISHES]]
         best, _ = finish(problem, starts, final_iterations, executor, spi,
-                         compiled=compiled, starts_steps_per_interval=life_spi)
+                         compiled=compiled, starts_steps_per_interval=life_spi,
+                         warm=life_spi != spi)
     lives.local_solves += len(starts)
     return res, best, lives
+
+
+FINE_FINISHES = 2    # coarse finishes carried onto the fine grid (one per worker of two)
+
+
+def _ranked(results, tolerance=1e-6):
+    """LocalResults feasible first, then by objective (infeasible ones by violation)."""
+    return sorted(results, key=lambda r: (not (r.violation <= tolerance
+                                               and np.isfinite(r.objective)),
+                                          r.objective if r.violation <= tolerance
+                                          else r.violation))
 
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,

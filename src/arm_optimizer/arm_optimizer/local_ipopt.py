@@ -33,13 +33,26 @@ class LocalResult:
 def compiled_nlp(nlp, options=None):
     """The NLP's functions (objective, constraints, their Jacobians and the Hessian of the
     Lagrangian) generated as C by CasADi and compiled once into a shared library, cached on
-    disk by the hash of the generated code (``ARM_OPTIMIZER_CACHE``, default
-    ~/.cache/arm_optimizer). Returns its path. Compiled code evaluates the exact Hessian
-    3-5 times faster than CasADi's virtual machine; compiling takes seconds (planar arm) to
-    minutes (five-muscle arm), once per machine and problem."""
+    disk (``ARM_OPTIMIZER_CACHE``, default ~/.cache/arm_optimizer). Returns its path.
+    Compiled code evaluates the exact Hessian 3-5 times faster than CasADi's virtual
+    machine; compiling takes seconds (planar arm) to minutes (five-muscle arm), once per
+    machine and problem.
+
+    The cache key is a hash of the NLP's serialised expression graph, the CasADi version,
+    the solver options and the compiler command: what the generated C is a function of.
+    Generating the C only to hash it took 5 s per process for bio_reach (16 RK4 steps per
+    interval), in every worker of every solve."""
     root = Path(os.environ.get("ARM_OPTIMIZER_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "arm_optimizer"))
     root.mkdir(parents=True, exist_ok=True)
+    graph = ca.Function("nlp_key", [nlp["x"]], [nlp["f"], nlp["g"]]).serialize()
+    h = hashlib.sha256()
+    for part in (graph, ca.__version__, repr(sorted(dict(options or {}).items())),
+                 " ".join(_CC)):
+        h.update(str(part).encode())
+    so = root / f"nlp_{h.hexdigest()[:24]}.so"
+    if so.exists():
+        return str(so)
     probe = ca.nlpsol("probe", "ipopt", nlp, dict(options or {}))
     with tempfile.TemporaryDirectory(dir=root) as tmp:
         c_file = Path(tmp) / "nlp.c"
@@ -49,17 +62,20 @@ def compiled_nlp(nlp, options=None):
             probe.generate_dependencies("nlp.c")
         finally:
             os.chdir(cwd)
-        digest = hashlib.sha256(c_file.read_bytes()).hexdigest()[:24]
-        so = root / f"nlp_{digest}.so"
-        if not so.exists():
-            part = Path(tmp) / "nlp.so"
-            try:
-                subprocess.run(["gcc", "-O1", "-fPIC", "-shared", str(c_file), "-o",
-                                str(part), "-lm"], check=True, capture_output=True)
-            except (OSError, subprocess.CalledProcessError) as exc:
-                raise RuntimeError(f"cannot compile the NLP: {exc}") from None
-            os.replace(part, so)
+        part = Path(tmp) / "nlp.so"
+        try:
+            subprocess.run([*_CC, str(c_file), "-o", str(part), "-lm"], check=True,
+                           capture_output=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            raise RuntimeError(f"cannot compile the NLP: {exc}") from None
+        os.replace(part, so)      # atomic: a concurrent compile of the same NLP is harmless
     return str(so)
+
+
+_CC = ("gcc", "-O1", "-fPIC", "-shared")
+
+
+WARM_MU_INIT = 1e-6     # IPOPT's initial barrier parameter for warm starts (solve(warm=True))
 
 
 class LocalSolver:
@@ -76,25 +92,34 @@ class LocalSolver:
         self._solvers = {}
         self._library = None
 
-    def _solver(self, max_iter):
-        if max_iter not in self._solvers:
+    def _solver(self, max_iter, warm=False):
+        key = (int(max_iter), bool(warm))
+        if key not in self._solvers:
             opts = {"print_time": 0, "ipopt.print_level": 0, "ipopt.sb": "yes",
                     "ipopt.max_iter": int(max_iter), "ipopt.tol": self.tol,
                     "ipopt.constr_viol_tol": self.constr_viol_tol,
                     "ipopt.acceptable_iter": 0}
+            if warm:
+                opts["ipopt.mu_init"] = WARM_MU_INIT
             if self.hessian != "exact":
                 opts["ipopt.hessian_approximation"] = "limited-memory"
             if self.compiled:
                 if self._library is None:
                     self._library = compiled_nlp(self.t.nlp)
-                self._solvers[max_iter] = ca.nlpsol("ipopt", "ipopt", self._library, opts)
+                self._solvers[key] = ca.nlpsol("ipopt", "ipopt", self._library, opts)
             else:
-                self._solvers[max_iter] = ca.nlpsol("ipopt", "ipopt", self.t.nlp, opts)
-        return self._solvers[max_iter]
+                self._solvers[key] = ca.nlpsol("ipopt", "ipopt", self.t.nlp, opts)
+        return self._solvers[key]
 
-    def solve(self, w0, max_iter=500):
+    def solve(self, w0, max_iter=500, warm=False):
+        """IPOPT from ``w0``. ``warm``: ``w0`` is a converged solution of a neighbouring NLP
+        (the same problem on a coarser grid): the barrier starts at ``WARM_MU_INIT``
+        instead of IPOPT's 0.1, so the solve stays near it instead of first moving back
+        into the interior (measured on strict bio_reach, 4 -> 16 RK4 steps per interval: 14
+        iterations instead of 57, and the optimum next to the coarse one, 0.80433, not
+        0.80671 further away)."""
         b = self.t.bounds
-        solver = self._solver(int(max_iter))
+        solver = self._solver(int(max_iter), warm)
         w0 = np.clip(np.asarray(w0, dtype=float), b.lbw, b.ubw)
         t0 = time.perf_counter()
         try:

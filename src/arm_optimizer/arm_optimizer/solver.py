@@ -426,7 +426,8 @@ def _solve_direct(definition, method, executor, callback):
         # iterations, compiling a finer NLP would take longer than solving it
         fine, fine_ls = transcription_for(problem, spi, False)
         r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=min(final_iterations,
-                                                                 REFINE_ITERATIONS))
+                                                                 REFINE_ITERATIONS),
+                          warm=True)
         sqp_steps += r.iterations
         local_solves += 1
         ms, w, best = fine, r.w, r

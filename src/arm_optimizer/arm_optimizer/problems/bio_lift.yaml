@@ -34,9 +34,13 @@ steps_per_interval: 16
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
 # hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
 # conditions and the elbow limit as constraints; lives start from the states interpolated
-# from x0 to the target posture at rest (initial_states: interpolate). The thesis's
-# penalised single-shooting method stays available: --method ga-sqp (sqp.life/finish below).
-# Every solution is re-simulated adaptively and the grid refined while it drifts (to 16 RK4
-# steps per interval at most); a solution that still drifts is reported as a failure.
+# from x0 to the target posture at rest (initial_states: interpolate). The lives run on a
+# grid of 4 RK4 steps per interval (life_steps_per_interval: a life only has to find its
+# basin), the finish converges there and carries the best two onto the 16-step grid (warm,
+# a few iterations). The thesis's penalised single-shooting method stays available:
+# --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
+# grid refined while it drifts (to 32 RK4 steps per interval at most); a solution that
+# still drifts is reported as a failure.
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      final_candidates: 4, compiled: true, life: penalised, finish: slsqp}
+      final_candidates: 4, compiled: true, life_steps_per_interval: 4,
+      max_steps_per_interval: 32, life: penalised, finish: slsqp}
