@@ -116,11 +116,11 @@ BAD_GOALS = [
     (_goal("tripod"), "unknown problem 'tripod'"),
     (_goal("", problem_yaml="model: [unclosed"), "bad problem YAML"),
     (_goal(population=1), "population must be at least 2"),
-    (_goal(nodes=1), "nodes must be at least 2"),
+    (_goal(nodes=1), "nodes: must be >= 2"),
     (_goal("", problem_yaml="name: rev\nmodel: planar_manipulator\n"
                             "controls: {lower: 5, upper: -5}\n"
                             "terminal: {kind: end_effector, target: [0, 0.65]}\n"),
-     "control bounds reversed"),
+     "lower .* must be below upper"),
 ]
 
 

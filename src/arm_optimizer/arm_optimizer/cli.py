@@ -118,9 +118,11 @@ def main(argv=None):
         if name not in BUILTIN_PROBLEMS and (name.endswith((".yaml", ".yml"))
                                              or os.path.exists(name)):
             try:
-                text = Path(name).read_text()
+                text = Path(name).read_text(encoding="utf-8")
             except OSError as exc:
                 raise ProblemError(f"cannot read {name}: {exc.strerror}") from None
+            except UnicodeDecodeError as exc:
+                raise ProblemError(f"{name}: not UTF-8 text (byte {exc.start})") from None
             name = ""
         definition = load_definition(name, text, seed=args.seed, population=args.population,
                                      nodes=args.nodes, settings=settings, weights=weights,
@@ -131,7 +133,10 @@ def main(argv=None):
 
         progress = Progress(max_generations=definition.ga.get("max_generations"))
         problem = definition.problem
-        executor = make_executor(args.executor)
+        try:
+            executor = make_executor(args.executor)
+        except ValueError as exc:
+            raise ProblemError(f"--executor: {exc}") from None
         try:
             result = solve(definition, executor=executor, method=args.method,
                            callback=lambda info: progress(feedback_info(problem, info)))

@@ -17,6 +17,7 @@ import yaml
 from arm_model.errors import GraphError, ModelError
 from arm_model.model import load_builtin
 
+from .problem_schema import SCHEMA, check_section, validate
 from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemError,
                       ReactionCost, Terminal)
 
@@ -24,11 +25,8 @@ PROBLEMS_DIR = Path(__file__).parent / "problems"
 YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "arm26_reach", "arm26_lift")
 BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
-GA_KEYS = {"population", "mutation_rate", "mean_crossovers", "i_max", "d_max", "n_g",
-           "max_generations"}
-SQP_KEYS = {"n_sqp", "final_iterations", "final_candidates", "life", "finish", "hybrid",
-            "method", "starts", "compiled", "initial_states", "max_steps_per_interval",
-            "life_steps_per_interval"}
+GA_KEYS = set(SCHEMA.fields["ga"].fields)        # the problem file's layout owns the keys
+SQP_KEYS = set(SCHEMA.fields["sqp"].fields)
 METHODS = ("hybrid", "multistart", "ga-sqp")
 
 
@@ -64,6 +62,11 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
         raise ProblemError("a problem definition must be a mapping")
     name = str(spec.get("name", "problem"))
     where = f"problem {name}"
+    if nodes:
+        check_section("nodes", nodes, where)
+    if load is not None and not np.isfinite(load):
+        raise ProblemError(f"{where}: load must be a finite mass in kg (negative: the "
+                           f"problem's own), got {load!r}")
     model_name = spec.get("model")
     if not model_name:
         raise ProblemError(f"{where}: missing 'model'")
@@ -198,29 +201,22 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
             if problem not in YAML_PROBLEMS:
                 raise ProblemError(f"unknown problem {problem!r}; built-in problems: "
                                    f"{', '.join(BUILTIN_PROBLEMS)}")
-            spec = parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+            text = (PROBLEMS_DIR / f"{problem}.yaml").read_text()
         elif problem_yaml.strip():
-            spec = parse_yaml(problem_yaml)
+            text = problem_yaml
         else:
             raise ProblemError("no problem given (a built-in name or YAML text)")
+        spec = parse_yaml(text)
+        validate(spec, f"problem {spec.get('name', problem or 'problem')}", text)
         prob = build_problem(spec, load=load, strict_bounds=strict_bounds,
                              nodes=nodes or None, weights=weights, muscle_law=muscle_law)
     ga = dict(spec.get("ga") or {})
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
     sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
-    for key, choices in (("method", METHODS), ("initial_states", ("simulate", "interpolate")),
-                         ("life", ("constrained", "penalised")),
-                         ("finish", ("constrained", "slsqp"))):
-        if str(sqp.get(key, choices[0])) not in choices:
-            raise ProblemError(f"sqp {key} must be one of {', '.join(choices)}, got "
-                               f"{sqp[key]!r}")
-    for key in ("life_steps_per_interval", "max_steps_per_interval"):
-        v = sqp.get(key)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
-                              or v != int(v) or v < 1):
-            raise ProblemError(f"sqp {key} must be a whole number of RK4 steps >= 1, got "
-                               f"{v!r}")
+    where = f"problem {spec.get('name', problem)}"
+    check_section("ga", ga, where)
+    check_section("sqp", sqp, where)
     if population:
         ga["population"] = int(population)
     if int(ga.get("population", 2)) < 2:

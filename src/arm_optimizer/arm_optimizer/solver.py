@@ -25,15 +25,9 @@ SolveResult = Solution   # the name of the result type before there was one for 
 
 
 def ga_options(definition):
-    from .ga import GAOptions
+    from .problem_schema import ga_options as from_mapping
 
-    ga = definition.ga
-    kw = {k: ga[k] for k in ("population", "mutation_rate", "mean_crossovers", "i_max",
-                             "d_max", "n_g", "max_generations") if k in ga}
-    for k in ("population", "i_max", "n_g", "max_generations"):
-        if k in kw:
-            kw[k] = int(kw[k])
-    return GAOptions(seed=definition.seed, **kw)
+    return from_mapping(definition.ga, f"problem {definition.name}", seed=definition.seed)
 
 
 def hybrid_options(definition):

@@ -1,0 +1,126 @@
+"""The problem file's validation layer (problem_schema.py): every bad field is a ProblemError
+that names the field's path and line, found before any model is loaded or solve started.
+
+The reproducers are minimal edits of a built-in problem file (issue 12's classes: wrong
+types, non-finite numbers, counts that would exhaust memory, settings out of range)."""
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+from arm_optimizer.definitions import PROBLEMS_DIR, YAML_PROBLEMS, load_definition
+from arm_optimizer.problem import ProblemError
+from arm_optimizer.problem_schema import key_lines, validate
+
+BASE = yaml.safe_load((PROBLEMS_DIR / "bio_reach.yaml").read_text())
+
+
+def _edited(path, value):
+    spec = copy.deepcopy(BASE)
+    *parents, last = path.split(".")
+    node = spec
+    for key in parents:
+        node = node[key]
+    node[last] = value
+    return yaml.safe_dump(spec, sort_keys=False)
+
+
+BAD = [
+    ("terminal", [1, 2], r"terminal \(line \d+\): must be a mapping"),
+    ("x0", [[1], [2, 3]], r"x0 \(line \d+\): \[0\] must be a number"),
+    ("params", [1, 2], r"params \(line \d+\): must be a mapping"),
+    ("params.eff_load", float("nan"), r"params.eff_load \(line \d+\): must be finite"),
+    ("nodes", float("nan"), r"nodes \(line \d+\): must be finite"),
+    ("nodes", 1.8e301, r"nodes \(line \d+\): must be <= 2000"),
+    ("nodes", 10.5, r"nodes \(line \d+\): must be a whole number"),
+    ("steps_per_interval", 0, r"steps_per_interval \(line \d+\): must be >= 1"),
+    ("model", ["arm"], r"model \(line \d+\): must be text"),
+    ("controls.resolution", 0, r"controls.resolution \(line \d+\): must be > 0"),
+    ("controls.upper", -5.0, r"controls \(line \d+\): lower \(-1.0\) must be below upper"),
+    ("final_time.lower", 2.0, r"final_time \(line \d+\): lower \(2.0\) must be below"),
+    ("terminal.kind", "teleport", r"terminal.kind \(line \d+\): must be one of end_effector"),
+    ("objective.joint_reaction.weights", [[1.0, 2.0]],
+     r"objective.joint_reaction \(line \d+\): weights has 1 rows for 2 joints"),
+    ("objective.joint_reaction.weights", [[1.0], [2.0]],
+     r"weights\[0\] \(line \d+\): must have 2 values"),
+    ("path_constraints", [{"coordinate": "q2", "lower": 1.0}],
+     r"path_constraints\[0\] \(line \d+\): missing 'upper'"),
+    ("ga.mutation_rate", 5, r"ga.mutation_rate \(line \d+\): must be in \[0, 0.5\]"),
+    ("ga.max_generations", float("nan"), r"ga.max_generations \(line \d+\): must be finite"),
+    ("ga.population", float("inf"), r"ga.population \(line \d+\): must be finite"),
+    ("ga.population", True, r"ga.population \(line \d+\): must be a number"),
+    ("sqp.method", "simplex", r"sqp.method \(line \d+\): must be one of hybrid"),
+    ("sqp.life_steps_per_interval", 0, r"sqp.life_steps_per_interval \(line \d+\): must be"),
+    ("sqp.compiled", "yes please", r"sqp.compiled \(line \d+\): must be true or false"),
+    ("steps", 4, r"steps \(line \d+\): unknown key; known: .*steps_per_interval"),
+]
+
+
+@pytest.mark.parametrize("path, value, message", BAD)
+def test_bad_fields_are_named_with_their_line(path, value, message):
+    with pytest.raises(ProblemError, match=message):
+        load_definition(problem_yaml=_edited(path, value))
+
+
+def test_the_line_named_is_the_fields_line():
+    text = _edited("ga.mutation_rate", 5)
+    with pytest.raises(ProblemError) as info:
+        load_definition(problem_yaml=text)
+    line = int(str(info.value).split("(line ")[1].split(")")[0])
+    assert "mutation_rate" in text.splitlines()[line - 1]
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"mutation_rate": 5}, r"ga.mutation_rate: must be in \[0, 0.5\]"),
+    ({"max_generations": float("nan")}, r"ga.max_generations: must be finite"),
+    ({"steps_per_interval": 0}, "unknown settings"),
+    ({"final_iterations": -1}, r"sqp.final_iterations: must be >= 0"),
+])
+def test_overrides_are_checked_like_the_file(settings, message):
+    with pytest.raises(ProblemError, match=message):
+        load_definition("planar_min_time", settings=settings)
+
+
+def test_overridden_counts_and_loads_are_checked():
+    with pytest.raises(ProblemError, match="nodes: must be <= 2000"):
+        load_definition("planar_min_time", nodes=99999999999999999999)
+    with pytest.raises(ProblemError, match="load must be a finite mass"):
+        load_definition("bio_reach", load=float("nan"))
+
+
+@pytest.mark.parametrize("name", YAML_PROBLEMS)
+def test_every_built_in_problem_file_is_valid(name):
+    text = (PROBLEMS_DIR / f"{name}.yaml").read_text()
+    validate(yaml.safe_load(text), name, text)
+
+
+def test_fuzzed_fields_give_problem_errors_or_definitions():
+    """Seeded mutation fuzzing: a random field of bio_reach's file replaced by a random
+    value of another type; the loader either accepts it or raises ProblemError (never
+    another exception)."""
+    rng = np.random.default_rng(12)
+    paths = [k for k in key_lines((PROBLEMS_DIR / "bio_reach.yaml").read_text())
+             if "[" not in k and k != "model"]
+    values = [None, True, -1, 0, 0.5, 1e308, float("nan"), float("-inf"), "x", [], [1, "a"],
+              {"a": 1}, [[1, 2], [3]]]
+    for _ in range(400):
+        path = paths[rng.integers(len(paths))]
+        value = values[rng.integers(len(values))]
+        try:
+            load_definition(problem_yaml=_edited(path, value))
+        except ProblemError:
+            pass
+
+
+def test_command_line_refuses_bad_files_and_executors_with_status_2(tmp_path, capsys):
+    from arm_optimizer.cli import main
+
+    assert main(["planar_min_time", "--executor", "bogus"]) == 2
+    assert "--executor: unknown executor spec 'bogus'" in capsys.readouterr().err
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes(b"name: caf\xe9\nmodel: planar_manipulator\n")
+    assert main([str(bad)]) == 2
+    assert "not UTF-8 text (byte 9)" in capsys.readouterr().err
+    assert main(["bio_reach", "--load", "nan"]) == 2
+    assert "load must be a finite mass" in capsys.readouterr().err
