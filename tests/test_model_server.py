@@ -115,6 +115,19 @@ def test_model_server_rejects_bad_requests_and_keeps_serving(server, ros_node):
         name="planar_manipulator", batch=2, x=[0.0] * 8, u=[0.0] * 3), timeout=30)
     assert not r.success and "u has 3 values" in r.message
 
+    r = ros_node.call(EvaluateDynamics, _srv("evaluate_dynamics"), EvaluateDynamics.Request(
+        name="planar_manipulator", batch=1, x=[0.0, float("nan"), 0.0, 0.0], u=[0.0] * 2),
+        timeout=30)
+    assert not r.success and "x[1] is nan" in r.message
+    r = ros_node.call(EvaluateDynamics, _srv("evaluate_dynamics"), EvaluateDynamics.Request(
+        name="planar_manipulator", batch=1, x=[0.0] * 4, u=[0.0] * 2,
+        parameter_names=["m2"], parameter_values=[float("inf")]), timeout=30)
+    assert not r.success and "parameter 'm2' must be a finite number" in r.message
+    r = ros_node.call(Simulate, _srv("simulate"), Simulate.Request(
+        name="planar_manipulator", x0=[0.0] * 4, final_time=float("inf"), nodes=2,
+        controls=[0.0] * 4), timeout=30)
+    assert not r.success and "final_time must be a finite positive time" in r.message
+
     r = ros_node.call(Simulate, _srv("simulate"), Simulate.Request(
         name="planar_manipulator", x0=[0.0] * 4, final_time=1.0, nodes=3,
         controls=[0.0] * 5), timeout=30)
@@ -123,7 +136,7 @@ def test_model_server_rejects_bad_requests_and_keeps_serving(server, ros_node):
     r = ros_node.call(Simulate, _srv("simulate"), Simulate.Request(
         name="planar_manipulator", x0=[0.0] * 4, final_time=-1.0, nodes=2,
         controls=[0.0] * 4), timeout=30)
-    assert not r.success and "final_time must be a positive" in r.message
+    assert not r.success and "final_time must be a finite positive" in r.message
 
     # still serving, and correctly
     ok = ros_node.call(EvaluateDynamics, _srv("evaluate_dynamics"), EvaluateDynamics.Request(

@@ -98,15 +98,15 @@ def _eval_command(args):
     if not isinstance(req, dict) or "x" not in req:
         raise ModelError('input must be a JSON object {"x": [[...]], "u": [[...]], '
                          '"params": {...}}')
-    x = np.asarray(req["x"], dtype=float)
-    u = np.asarray(req.get("u", np.zeros((x.shape[0] if x.ndim == 2 else 1, model.n_u))),
-                   dtype=float)
-    params = req.get("params") or None
-    out = {"xdot": model.state_derivative(x, u, params).tolist()}
+    from .requests import dynamics_inputs, finite_result
+
+    x, u, params = dynamics_inputs(model, req["x"], req.get("u"), req.get("params"))
+    out = {"xdot": finite_result("xdot", model.state_derivative(x, u, params)).tolist()}
     if req.get("jacobians"):
         _, A, B = model.jacobians(x, u, params)
-        out["dfdx"], out["dfdu"] = A.tolist(), B.tolist()
-    json.dump(out, sys.stdout)
+        out["dfdx"] = finite_result("dfdx", A).tolist()
+        out["dfdu"] = finite_result("dfdu", B).tolist()
+    json.dump(out, sys.stdout, allow_nan=False)
     sys.stdout.write("\n")
     return 0
 

@@ -207,4 +207,18 @@ def test_cli_eval_reads_json_and_reports_errors():
     bad = subprocess.run([installed("arm-model"), "eval", "planar_manipulator"],
                          input=json.dumps({"x": [[0.1, 0.2, 0.3]], "u": [[1, 2]]}),
                          capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "x must have 4 columns" in bad.stderr
+    assert bad.returncode == 2 and "x has 3 values" in bad.stderr
+    # non-finite numbers and a missing u are named, never evaluated (nor printed as
+    # Infinity, which is not JSON)
+    for text, message in [
+            ('{"x": [[NaN, 0, 0, 0]], "u": [[0, 0]]}', "x[0] is nan"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, Infinity]]}', "u[1] is inf"),
+            ('{"x": [[0, 0, 0, 0]]}', "u is missing"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": {"m2": -Infinity}}',
+             "parameter 'm2' must be a finite number"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": [1]}', "params must be a mapping"),
+            ('{"x": "abc", "u": [[0, 0]]}', "x must be numbers")]:
+        bad = subprocess.run([installed("arm-model"), "eval", "planar_manipulator"],
+                             input=text, capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and message in bad.stderr, (text, bad.stderr)
+        assert bad.stdout == ""

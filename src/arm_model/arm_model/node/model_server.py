@@ -14,6 +14,7 @@ success=false and a message naming the problem; the node keeps serving.
 """
 from __future__ import annotations
 
+import math
 import sys
 import traceback
 
@@ -27,6 +28,7 @@ from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, Loa
 
 from ..errors import GraphError, ModelError
 from ..model import BUILTIN, load_builtin, load_graph_text
+from ..requests import checked_params, dynamics_inputs, finite_array, finite_result
 from ..simulate import simulate
 from .messages import joint_trajectory, multiarray
 
@@ -143,7 +145,7 @@ class ModelServer(Node):
         names, values = list(request.parameter_names), list(request.parameter_values)
         if len(names) != len(values):
             raise ModelError(f"{len(names)} parameter names but {len(values)} values")
-        return dict(zip(names, values)) or None
+        return checked_params(dict(zip(names, values)))
 
     def _evaluate(self, request, response):
         try:
@@ -154,23 +156,15 @@ class ModelServer(Node):
             if B > self.get_parameter("max_batch").value:
                 raise ModelError(f"batch {B} exceeds max_batch "
                                  f"{self.get_parameter('max_batch').value}")
-            x = np.asarray(request.x, dtype=float)
-            u = np.asarray(request.u, dtype=float)
-            if x.size != B * model.n_x:
-                raise ModelError(f"x has {x.size} values; batch {B} x {model.n_x} states "
-                                 f"= {B * model.n_x} expected for model {model.name}")
-            if u.size != B * model.n_u:
-                raise ModelError(f"u has {u.size} values; batch {B} x {model.n_u} controls "
-                                 f"= {B * model.n_u} expected for model {model.name}")
-            x, u = x.reshape(B, model.n_x), u.reshape(B, model.n_u)
-            params = self._params(request)
+            x, u, params = dynamics_inputs(model, request.x, request.u,
+                                           self._params(request), batch=B)
             if request.with_jacobians:
                 xdot, A, Bu = model.jacobians(x, u, params)
-                response.dfdx = A.ravel().tolist()
-                response.dfdu = Bu.ravel().tolist()
+                response.dfdx = finite_result("dfdx", A).ravel().tolist()
+                response.dfdu = finite_result("dfdu", Bu).ravel().tolist()
             else:
                 xdot = model.state_derivative(x, u, params)
-            response.xdot = xdot.ravel().tolist()
+            response.xdot = finite_result("xdot", xdot).ravel().tolist()
             response.n_states = model.n_x
             response.n_controls = model.n_u
             response.success = True
@@ -183,17 +177,17 @@ class ModelServer(Node):
         try:
             model = self._model(request.name)
             nodes = int(request.nodes)
-            controls = np.asarray(request.controls, dtype=float)
             if nodes < 2:
                 raise ModelError(f"nodes must be at least 2, got {nodes}")
-            if controls.size != nodes * model.n_u:
-                raise ModelError(f"controls has {controls.size} values; {nodes} nodes x "
-                                 f"{model.n_u} controls = {nodes * model.n_u} expected")
+            controls = finite_array("controls", request.controls, nodes * model.n_u,
+                                    f"({nodes} nodes x {model.n_u} controls)")
             if request.samples > self.get_parameter("max_samples").value:
                 raise ModelError(f"samples {request.samples} exceeds max_samples")
-            x0 = np.asarray(request.x0, dtype=float)
-            if x0.size == 0:
-                x0 = np.zeros(model.n_x)
+            if not (math.isfinite(request.final_time) and request.final_time > 0):
+                raise ModelError(f"final_time must be a finite positive time, got "
+                                 f"{request.final_time}")
+            x0 = (np.zeros(model.n_x) if len(request.x0) == 0 else
+                  finite_array("x0", request.x0, model.n_x, "states"))
             traj = simulate(model, x0, float(request.final_time),
                             controls.reshape(nodes, model.n_u), samples=int(request.samples),
                             params=self._params(request))
