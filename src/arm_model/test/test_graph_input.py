@@ -95,6 +95,13 @@ BAD_DYNAFLEX = {
                        r"edge 3: coords: not an expression"),
     "duplicate edge": (lambda t: t.replace("edge[3]:=", "edge[2]:=", 1),
                        r"edge 2: edge 2 defined twice"),
+    # bounded work: a power of numbers is refused before sympy computes it (9^9^9 has
+    # 3.7e8 digits), a node count is checked against the edges before anything is allocated
+    "huge power": (lambda t: _replace_once(t, "mass=m2", "mass=9^9^9"),
+                   r"edge \d+: mass: power too large in '9\^9\^9'"),
+    "huge node count": (lambda t: _replace_once(t, "NOofnodes:=7;",
+                                                "NOofnodes:=99999999999999999999;"),
+                        r"99999999999999999999 nodes but 11 edges"),
 }
 
 
@@ -141,6 +148,10 @@ BAD_YAML = {
                           r"edge 3: node 9 out of range"),
     "no datum": ("datum: 7\n", "", r"no datum"),
     "not yaml": ("edges:", "edges: [", r"not valid YAML"),
+    "huge node count": ("nodes: 7", "nodes: 1.8e+301", r"\d+ nodes but 11 edges"),
+    "infinite node count": ("nodes: 7", "nodes: .inf", r"'nodes' and 'datum' must be integers"),
+    "nan node count": ("nodes: 7", "nodes: .nan", r"'nodes' and 'datum' must be integers"),
+    "huge power": ("mass: m1", "mass: 9^9^9", r"edge 7: mass: power too large"),
 }
 
 

@@ -49,9 +49,44 @@ def to_sympy(text, controls=None):
     src = _TIME_FUNCTION.sub(time_function, src)
     if not _ALLOWED.match(src):
         raise ValueError(f"not an expression: {text!r}")
+    if len(src) > MAX_LENGTH:
+        raise ValueError(f"expression of {len(src)} characters (at most {MAX_LENGTH}): "
+                         f"{src[:40]!r}...")
     names = {n: (_FUNCTIONS[n] if n in _FUNCTIONS else symbol(n)) for n in _IDENT.findall(src)
              if not n[0].isdigit()}
     try:
-        return parse_expr(src.replace("^", "**"), local_dict=names, evaluate=True)
+        # parsed without evaluation first: 9^9^9 would otherwise be computed (for ever)
+        tree = parse_expr(src.replace("^", "**"), local_dict=names, evaluate=False)
     except Exception as exc:  # sympy raises many types on bad syntax
         raise ValueError(f"not an expression: {text!r} ({exc.__class__.__name__})") from None
+    _check_powers(tree, text)
+    try:
+        return parse_expr(src.replace("^", "**"), local_dict=names, evaluate=True)
+    except Exception as exc:  # noqa: BLE001
+        raise ValueError(f"not an expression: {text!r} ({exc.__class__.__name__})") from None
+
+
+MAX_LENGTH = 4000        # characters of one expression
+MAX_DIGITS = 400         # digits of an exact power of numbers (|exponent| * log10|base|)
+
+
+def _check_powers(tree, text):
+    """Refuse exact powers of numbers whose value would have more than ``MAX_DIGITS`` digits
+    (innermost first, so that every exponent evaluated here is already known to be small);
+    powers with symbols or floats stay symbolic or floating-point, and are bounded."""
+    import math
+
+    for node in sp.postorder_traversal(tree):
+        if not isinstance(node, sp.Pow):
+            continue
+        base, exp = node.args
+        if not (base.is_number and exp.is_number):
+            continue
+        b, e = base.doit(), exp.doit()
+        if not (e.is_Rational and b.is_Rational) or b == 0:
+            continue
+        digits = abs(float(e)) * abs(math.log10(abs(float(b)))) if abs(e) < 10 ** 300 \
+            else math.inf
+        if digits > MAX_DIGITS:
+            raise ValueError(f"power too large in {text!r}: {base}^{exp} has about "
+                             f"{digits:.3g} digits (at most {MAX_DIGITS})")

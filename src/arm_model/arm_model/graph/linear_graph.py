@@ -114,6 +114,10 @@ class LinearGraph:
                              source=self.source)
         if not self.edges:
             raise GraphError("graph has no edges", source=self.source)
+        if self.n_nodes > len(self.edges) + 1:       # checked before anything is allocated
+            raise GraphError(f"{self.n_nodes} nodes but {len(self.edges)} edges: a connected "
+                             f"graph of {self.n_nodes} nodes needs at least "
+                             f"{self.n_nodes - 1} edges", source=self.source)
         seen = {}
         for e in self.edges:
             if e.number in seen:

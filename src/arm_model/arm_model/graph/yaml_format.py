@@ -111,7 +111,7 @@ def parse_yaml_graph(text, name=None, source=None):
             order.append(str(c))
     try:
         n_nodes, datum = int(doc["nodes"]), int(doc["datum"])
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise GraphError("'nodes' and 'datum' must be integers", line=line,
                          source=source) from None
     graph = LinearGraph(n_nodes=n_nodes, datum=datum, edges=edges,
