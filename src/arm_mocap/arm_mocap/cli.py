@@ -144,7 +144,7 @@ def build_parser():
     c.add_argument("-o", "--output", required=True, metavar="OUT")
     c.add_argument("--sequences", default="thesis", choices=["thesis", "isb"],
                    help="Euler sequences of /mocap/joint_angles (default: the thesis's)")
-    c.add_argument("--threshold-fraction", type=float, default=0.05,
+    c.add_argument("--threshold-fraction", type=_open_fraction, default=0.05,
                    help="movement threshold as a fraction of peak hand speed (default 0.05)")
     c.add_argument("--strict", action="store_true",
                    help="reject files that disagree with their header instead of warning")
@@ -169,6 +169,17 @@ def build_parser():
     r.add_argument("--strict", action="store_true")
     r.set_defaults(func=_read)
     return p
+
+
+def _open_fraction(text):
+    """argparse type: a number strictly between 0 and 1 (NaN and infinities refused)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 < v < 1.0:          # False for NaN too
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1 (exclusive), got {text}")
+    return v
 
 
 def main(argv=None):

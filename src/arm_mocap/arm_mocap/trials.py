@@ -89,7 +89,15 @@ def _first_run(mask, start=0, n=MIN_RUN):
 
 def detect_movement(positions, rate, fraction=0.05, threshold=None, cutoff=6.0,
                     min_run=MIN_RUN):
-    """:class:`Movement` of a trial from the hand marker's (F, 3) path, or None if it rests."""
+    """:class:`Movement` of a trial from the hand marker's (F, 3) path, or None if it rests.
+
+    Raises ValueError for a ``fraction`` outside (0, 1) or a ``threshold`` that is not a
+    positive finite speed (a NaN threshold would silently find no movement)."""
+    if threshold is None and not 0.0 < fraction < 1.0:
+        raise ValueError(f"movement threshold fraction must be between 0 and 1, got "
+                         f"{fraction}")
+    if threshold is not None and not 0.0 < float(threshold) < np.inf:
+        raise ValueError(f"movement threshold must be a positive speed, got {threshold}")
     speed = hand_speed(positions, rate, cutoff)
     peak = float(speed.max())
     thr = float(threshold) if threshold is not None else fraction * peak

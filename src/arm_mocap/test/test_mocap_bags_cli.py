@@ -170,6 +170,12 @@ def test_mocap_cli_errors_are_one_line_and_exit_2(tmp_path):
     assert r.returncode == 2 and "no calibration trial" in r.stderr
     r = _cli("info", tmp_path / "sess", "--json")
     assert r.returncode == 2 and "no rosbag2 bag" in r.stderr
+    for bad_fraction in ("nan", "-1", "1", "inf"):      # never a silently dropped detection
+        r = _cli("convert", tmp_path / "sess", "-o", tmp_path / "o", "--threshold-fraction",
+                 bad_fraction)
+        assert r.returncode == 2 and "--threshold-fraction: must be between 0 and 1" \
+            in r.stderr, (bad_fraction, r.stderr)
+    assert not (tmp_path / "o").exists()
     bad = tmp_path / "bad.n3d"
     bad.write_bytes(b"\x20" + b"\0" * 50)
     r = _cli("read", bad)

@@ -92,6 +92,11 @@ def test_mocap_movement_detection_thresholds_and_runs():
     assert detect_movement(np.zeros((100, 3)) + 5.0, rate, threshold=10.0) is None
     with pytest.raises(ValueError, match="never visible"):
         detect_movement(np.full((50, 3), np.nan), rate)
+    for bad in (np.nan, 0.0, 1.0, -0.5):
+        with pytest.raises(ValueError, match="threshold fraction must be between 0 and 1"):
+            detect_movement(p, rate, fraction=bad)
+    with pytest.raises(ValueError, match="threshold must be a positive speed"):
+        detect_movement(p, rate, threshold=np.nan)
 
 
 def test_mocap_time_normalisation_and_task_statistics():

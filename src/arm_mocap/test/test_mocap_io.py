@@ -82,7 +82,13 @@ def test_mocap_ndi_rejects_files_that_disagree_with_their_header(tmp_path):
         "rate.n3d": (bytes(blob[:9]) + struct.pack("<f", 0.0) + bytes(blob[13:]), "frequency",
                      "a positive rate"),
         "negative.n3d": (bytes(blob[:5]) + struct.pack("<i", -4) + bytes(blob[9:]), "frames",
-                         "cannot be negative"),
+                         "at least one complete frame"),
+        # a header claiming no frames, with data after it, is no recording (it was
+        # accepted, and convert failed later with an IndexError)
+        "zero.n3d": (bytes(blob[:5]) + struct.pack("<i", 0) + bytes(blob[9:]), "frames",
+                     "is 0; a recording has at least one complete frame"),
+        "infrate.n3d": (bytes(blob[:9]) + struct.pack("<f", float("inf")) + bytes(blob[13:]),
+                        "frequency", "a positive rate"),
     }
     for fname, (data, field, text) in cases.items():
         p = tmp_path / fname
@@ -196,3 +202,22 @@ def test_mocap_parse_ndi_on_bytes_matches_file():
     blob = bytes(_blob("kinematics_racing_probing_acromion_R.n3d"))
     rec = parse_ndi(blob, source="probe")
     assert rec.missing_count == 6 and rec.path == "probe"
+
+
+def test_mocap_c3d_with_an_infinite_rate_is_refused(tmp_path):
+    """POINT:RATE must be a positive finite rate (an infinite one used to be accepted and
+    overflowed later). The file is written by ezc3d itself (which aborts the process when
+    asked to write a zero rate)."""
+    import ezc3d
+
+    for rate, name in ((float("inf"), "inf.c3d"),):
+        c = ezc3d.c3d()
+        c["parameters"]["POINT"]["RATE"]["value"] = [rate]
+        c["parameters"]["POINT"]["LABELS"]["value"] = ["m1", "m2"]
+        c["data"]["points"] = np.random.default_rng(0).uniform(0, 1, (4, 2, 5))
+        c["data"]["points"][3] = 1.0
+        path = tmp_path / name
+        c.write(str(path))
+        with pytest.raises(MocapFormatError, match="POINT:RATE") as exc:
+            read_c3d(path)
+        assert "a positive finite rate expected" in str(exc.value) and str(path) in str(exc.value)

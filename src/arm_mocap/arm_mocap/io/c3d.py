@@ -158,8 +158,8 @@ def read_c3d(path, strict=False):
     labels = labels[:xyz.shape[1]]
     rate = float(np.asarray(_value(params, "POINT", "RATE", [c["header"]["points"]["frame_rate"]])
                             ).ravel()[0])
-    if not rate > 0:
-        raise MocapFormatError(f"is {rate!r}; a positive rate expected", source=src,
+    if not 0 < rate < np.inf:
+        raise MocapFormatError(f"is {rate!r}; a positive finite rate expected", source=src,
                                field="POINT:RATE")
 
     analogs = np.asarray(c["data"]["analogs"], dtype=float)
@@ -169,7 +169,7 @@ def read_c3d(path, strict=False):
                )[:analog.shape[1]]
     arate_v = np.asarray(_value(params, "ANALOG", "RATE", [0.0]) or [0.0]).ravel()
     arate = float(arate_v[0]) if arate_v.size else 0.0
-    if analog.shape[1] and not arate > 0:
+    if analog.shape[1] and not 0 < arate < np.inf:
         raise MocapFormatError(f"is {arate!r} with {analog.shape[1]} channels", source=src,
                                field="ANALOG:RATE")
     aunits = [str(s).strip() for s in (_value(params, "ANALOG", "UNITS", []) or [])]

@@ -228,8 +228,8 @@ def parse_ndi(blob, source="<bytes>", strict=False, expect=None):
         raise err("items", f"is {h.items}; at least 1 expected")
     if h.subitems < 1:
         raise err("subitems", f"is {h.subitems}; at least 1 expected")
-    if h.frames < 0:
-        raise err("frames", f"is {h.frames}; cannot be negative")
+    if h.frames < 1:
+        raise err("frames", f"is {h.frames}; a recording has at least one complete frame")
     if not math.isfinite(h.frequency) or h.frequency <= 0:
         raise err("frequency", f"is {h.frequency!r} Hz; a positive rate expected")
     if h.extended_flag == EXTENDED_HEADER_FLAG:
