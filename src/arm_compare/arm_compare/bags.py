@@ -433,6 +433,10 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS
         raise CompareError(f"{session_topic}: the session summary has no entry for this "
                            f"trial (looked for '{custom.get('arm_mocap.trial') or bag_name}' "
                            f"or a trial of {len(t)} frames in its trials)", source=p)
+    if entry.get("kind") == "calibration":
+        raise CompareError(f"{entry.get('name') or bag_name} is a calibration trial (for the "
+                           "joint-centre fit: no task, no movement); compare a prediction "
+                           "with the trials of its task", source=p)
     task = parse_task(entry.get("task")) or parse_task(entry.get("task_name")) or \
         parse_task(custom.get("arm_mocap.task"))
     mv = movement_from_entry(entry, float(t[0]))

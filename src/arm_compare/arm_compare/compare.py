@@ -115,7 +115,12 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
     task_no, warnings = check_inputs(predicted, trials, task)
     warnings = list(predicted.warnings) + [w for tr in trials for w in tr.warnings] + warnings
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise CompareError(f"output {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CompareError(f"cannot create the output folder {out}: {exc.strerror}") from None
     names = list(predicted.joint_names)
     T = predicted.final_time
     tau = normalised_grid(grid_points)

@@ -119,6 +119,23 @@ def test_bad_input_missing_topics(exact, bagdir, tmp_path):
         compare_bags(exact["equal"], [tmp_path / "empty"], tmp_path / "o")
 
 
+def test_bad_input_calibration_trial_and_output_onto_a_file(exact, bagdir, tmp_path):
+    """A calibration trial has no task and no movement: refused (it used to be compared,
+    with a warning); an output path that is a file is refused before anything is
+    written."""
+    cal = syn.write_observed_bag(bagdir / "bad", "calibration_000", session_trials=[
+        {"name": "calibration_000", "bag": "calibration_000", "kind": "calibration",
+         "number": 0}])
+    with pytest.raises(CompareError, match="calibration_000 is a calibration trial") as ei:
+        compare_bags(exact["equal"], [cal], tmp_path / "o")
+    assert str(cal) in str(ei.value)
+    target = tmp_path / "report.txt"
+    target.write_text("keep me")
+    with pytest.raises(CompareError, match="exists and is not a folder"):
+        compare_bags(exact["equal"], exact["observed"], target)
+    assert target.read_text() == "keep me"
+
+
 def test_bad_input_joint_names(exact, bagdir, tmp_path):
     other = syn.write_observed_bag(bagdir / "bad", "other_joints",
                                    joint_names=("shoulder", "elbow"))
