@@ -161,3 +161,33 @@ def test_model_server_simulates_bio_arm_with_muscles(server, ros_node):
     assert "biceps" in sim.muscle_forces.layout.dim[1].label
     assert (forces[:, :4] > 0).all() and np.allclose(forces[:, 4], 0.0)
     assert np.reshape(sim.joint_reactions.data, (16, -1)).shape[1] == 9
+
+
+def test_a_slow_derivation_neither_blocks_the_server_nor_runs_for_ever(start_node, ros_node):
+    """Derivations run in the server's child process within ``derive_timeout``: while one
+    runs, the other services answer (list_models comes back before load_graph), and one
+    that takes longer is stopped and reported; then the server serves a good request."""
+    import time
+
+    load_builtin("planar_manipulator")          # in this session's cache: read back fast
+    server = start_node("arm_model", "model_server",
+                        ros_args=["-p", "derive_timeout:=4.0"])
+    server.wait_for_output("model server ready", timeout=60)
+    # the five-muscle arm's graph under a name never derived before (a parameter renamed,
+    # so no cache entry matches): deriving it takes well over 4 s here
+    slow = (MODELS_DIR / "bio_arm.graph").read_text().replace("mass=m3", "mass=m3_renamed")
+    client = ros_node.node.create_client(LoadGraph, _srv("load_graph"))
+    assert client.wait_for_service(timeout_sec=30)
+    t0 = time.monotonic()
+    pending = client.call_async(LoadGraph.Request(name="slow_arm", graph_text=slow))
+    time.sleep(0.5)
+    listed = ros_node.call(ListModels, _srv("list_models"), timeout=30)
+    assert "planar_manipulator" in listed.names and not pending.done()
+    r = ros_node.wait_for_future(pending, timeout=60)
+    assert not r.success and "derive_timeout (4 s): stopped" in r.message, r.message
+    assert time.monotonic() - t0 < 30
+    ros_node.node.destroy_client(client)
+    ok = ros_node.call(EvaluateDynamics, _srv("evaluate_dynamics"), EvaluateDynamics.Request(
+        name="planar_manipulator", batch=1, x=[0.1, 0.2, 0.3, 0.4], u=[1.0, 2.0]), timeout=60)
+    assert ok.success, ok.message
+    assert server.is_running()

@@ -11,6 +11,11 @@ Services (arm_interfaces/srv):
 
 It publishes nothing. A bad request (malformed graph, unknown model, wrong array sizes) gets
 success=false and a message naming the problem; the node keeps serving.
+
+Concurrency: the services share one reentrant callback group on a multi-threaded executor.
+Derivations (a built-in model's first use, load_graph) run in a child process
+(derivations.py) within the ``derive_timeout`` parameter (s), so the other services keep
+answering while one runs, and a derivation that takes too long is stopped and reported.
 """
 from __future__ import annotations
 
@@ -21,15 +26,17 @@ import traceback
 import numpy as np
 import rclpy
 import rclpy.executors
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, LoadGraph,
                                 Simulate)
 
 from ..errors import GraphError, ModelError
-from ..model import BUILTIN, load_builtin, load_graph_text
+from ..model import BUILTIN
 from ..requests import checked_params, dynamics_inputs, finite_array, finite_result
 from ..simulate import simulate
+from .derivations import DerivationWorker
 from .messages import joint_trajectory, multiarray
 
 
@@ -41,18 +48,26 @@ class ModelServer(Node):
         self.declare_parameter("preload", [""])
         self.declare_parameter("max_batch", 1_000_000)
         self.declare_parameter("max_samples", 100_000)
+        self.declare_parameter("derive_timeout", 900.0)
         self._models = {}
         self._descriptions = {}
-        self.create_service(ListModels, "~/list_models", self._list)
-        self.create_service(LoadGraph, "~/load_graph", self._load_graph)
-        self.create_service(DescribeModel, "~/describe_model", self._describe)
-        self.create_service(EvaluateDynamics, "~/evaluate_dynamics", self._evaluate)
-        self.create_service(Simulate, "~/simulate", self._simulate)
+        self._derive = DerivationWorker(self.get_parameter("derive_timeout").value)
+        group = ReentrantCallbackGroup()
+        for srv, name, cb in ((ListModels, "list_models", self._list),
+                              (LoadGraph, "load_graph", self._load_graph),
+                              (DescribeModel, "describe_model", self._describe),
+                              (EvaluateDynamics, "evaluate_dynamics", self._evaluate),
+                              (Simulate, "simulate", self._simulate)):
+            self.create_service(srv, f"~/{name}", cb, callback_group=group)
         for name in self.get_parameter("preload").value:
             if name:
                 self._model(name)
         self.get_logger().info("model server ready (models: "
                                f"{', '.join(list(BUILTIN) + sorted(self._loaded()))})")
+
+    def destroy_node(self):
+        self._derive.close()
+        return super().destroy_node()
 
     def _loaded(self):
         return [k for k in self._models if k not in BUILTIN]
@@ -62,7 +77,7 @@ class ModelServer(Node):
             return self._models[name]
         if name in BUILTIN:
             self.get_logger().info(f"deriving built-in model {name} ...")
-            model = load_builtin(name)
+            model = self._derive.builtin(name)
             self.get_logger().info(f"{name} ready (derivation {model.derivation_time:.1f} s "
                                    "or from cache)")
             self._models[name] = model
@@ -99,8 +114,8 @@ class ModelServer(Node):
                 raise ModelError(f"{name!r} is a built-in model; choose another name")
             if not request.graph_text.strip():
                 raise GraphError("graph_text is empty")
-            model = load_graph_text(request.graph_text, name=name, fmt=request.format,
-                                    source=f"graph '{name}'")
+            model = self._derive.graph_text(request.graph_text, name, request.format,
+                                            f"graph '{name}'")
             self._models[name] = model
             response.success = True
             response.message = (f"derived {name}: {model.n_q} coordinates, "
@@ -215,7 +230,9 @@ def main(args=None):
     node = None
     try:
         node = ModelServer()
-        rclpy.spin(node)
+        executor = rclpy.executors.MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
