@@ -120,7 +120,7 @@ BAD_GOALS = [
     (_goal("", problem_yaml="name: rev\nmodel: planar_manipulator\n"
                             "controls: {lower: 5, upper: -5}\n"
                             "terminal: {kind: end_effector, target: [0, 0.65]}\n"),
-     "lower .* must be below upper"),
+     "lower (5) must be below upper (-5)"),
 ]
 
 

@@ -50,9 +50,9 @@ def _pairs(items, what):
 class Progress:
     """One status line per generation on stderr (rewritten in place on a terminal)."""
 
-    def __init__(self, stream=sys.stderr, max_generations=None):
-        self.stream = stream
-        self.tty = stream.isatty()
+    def __init__(self, stream=None, max_generations=None):
+        self.stream = stream or sys.stderr      # looked up now: sys.stderr may be replaced
+        self.tty = self.stream.isatty()
         self.max = max_generations
 
     def __call__(self, info):
@@ -131,12 +131,12 @@ def main(argv=None):
         from .executors import make_executor
         from .solver import solve
 
-        progress = Progress(max_generations=definition.ga.get("max_generations"))
-        problem = definition.problem
         try:
             executor = make_executor(args.executor)
         except ValueError as exc:
             raise ProblemError(f"--executor: {exc}") from None
+        progress = Progress(max_generations=definition.ga.get("max_generations"))
+        problem = definition.problem
         try:
             result = solve(definition, executor=executor, method=args.method,
                            callback=lambda info: progress(feedback_info(problem, info)))

@@ -133,7 +133,7 @@ def test_constrained_sqp_meets_the_terminal_conditions_and_lowers_the_final_time
 def test_unknown_life_or_finish_is_a_problem_error(key, value):
     from arm_optimizer.problem import ProblemError
 
-    with pytest.raises(ProblemError, match=f"sqp {key} must be one of"):
+    with pytest.raises(ProblemError, match=f"sqp.{key}: must be one of"):
         load_definition("planar_min_time", settings={key: value})
 
 
