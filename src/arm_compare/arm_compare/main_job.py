@@ -10,7 +10,8 @@ Steps (each node a separate process, as `ros2 run` would start it):
   3. ask the model server to describe bio_arm; send the optimizer the bio_reach (or bio_lift)
      goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
      settings of bench/bio_tasks.py) and strict activations [0, 1] (--relaxed: the thesis's
-     [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback; the result bag lands in OUT/optimizer;
+     [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback;
+     the result bag lands in OUT/optimizer;
   4. replay every observed trial of the task with mocap_player (at 4x speed);
   5. ask compare_node to compare the prediction with those trials: report, figures and the
      Foxglove bag in OUT/compare;
