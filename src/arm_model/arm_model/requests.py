@@ -34,9 +34,7 @@ def dynamics_inputs(model, x, u, params=None, batch=None):
     ``model``, every number finite, parameters by name. ``u`` may be left out (None) only
     by a model without controls."""
     x = finite_array("x", x)
-    if x.ndim == 1:
-        x = x[None, :] if batch is None else x
-    B = int(batch) if batch is not None else x.shape[0]
+    B = int(batch) if batch is not None else (x.shape[0] if x.ndim == 2 else 1)
     if x.size != B * model.n_x:
         raise ModelError(f"x has {x.size} values; batch {B} x {model.n_x} states = "
                          f"{B * model.n_x} expected for model {model.name}")

@@ -96,7 +96,7 @@ def simulate(model, x0, final_time, controls, samples=0, params=None, steps_per_
     if controls.shape[0] < 2:
         raise ModelError(f"at least 2 control nodes are needed, got {controls.shape[0]}")
     if not np.isfinite(final_time) or final_time <= 0:
-        raise ModelError(f"final_time must be a positive number, got {final_time}")
+        raise ModelError(f"final_time must be a finite positive time, got {final_time}")
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(controls))):
         raise ModelError("x0 and controls must be finite numbers")
     if samples < 0 or samples == 1:

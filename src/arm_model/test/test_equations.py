@@ -217,7 +217,8 @@ def test_cli_eval_reads_json_and_reports_errors():
             ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": {"m2": -Infinity}}',
              "parameter 'm2' must be a finite number"),
             ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": [1]}', "params must be a mapping"),
-            ('{"x": "abc", "u": [[0, 0]]}', "x must be numbers")]:
+            ('{"x": "abc", "u": [[0, 0]]}', "x must be numbers"),
+            ('{"x": 5, "u": [[0, 0]]}', "x has 1 values; batch 1 x 4 states")]:
         bad = subprocess.run([installed("arm-model"), "eval", "planar_manipulator"],
                              input=text, capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and message in bad.stderr, (text, bad.stderr)

@@ -8,6 +8,7 @@ names such as ``beta`` or ``E`` are never taken for sympy's functions and consta
 """
 from __future__ import annotations
 
+import math
 import re
 
 import sympy as sp
@@ -74,8 +75,6 @@ def _check_powers(tree, text):
     """Refuse exact powers of numbers whose value would have more than ``MAX_DIGITS`` digits
     (innermost first, so that every exponent evaluated here is already known to be small);
     powers with symbols or floats stay symbolic or floating-point, and are bounded."""
-    import math
-
     for node in sp.postorder_traversal(tree):
         if not isinstance(node, sp.Pow):
             continue

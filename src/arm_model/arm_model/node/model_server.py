@@ -19,7 +19,6 @@ answering while one runs, and a derivation that takes too long is stopped and re
 """
 from __future__ import annotations
 
-import math
 import sys
 import traceback
 
@@ -198,9 +197,6 @@ class ModelServer(Node):
                                     f"({nodes} nodes x {model.n_u} controls)")
             if request.samples > self.get_parameter("max_samples").value:
                 raise ModelError(f"samples {request.samples} exceeds max_samples")
-            if not (math.isfinite(request.final_time) and request.final_time > 0):
-                raise ModelError(f"final_time must be a finite positive time, got "
-                                 f"{request.final_time}")
             x0 = (np.zeros(model.n_x) if len(request.x0) == 0 else
                   finite_array("x0", request.x0, model.n_x, "states"))
             traj = simulate(model, x0, float(request.final_time),
