@@ -175,6 +175,11 @@ def parse_yaml(text):
     return spec
 
 
+def _where(spec, problem):
+    """How messages name the problem: by the file's name, else the built-in's."""
+    return f"problem {spec.get('name', problem or 'problem')}"
+
+
 def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
                     settings=None, weights=None, load=None, strict_bounds=False,
                     dimension=None, muscle_law=None):
@@ -207,16 +212,15 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
         else:
             raise ProblemError("no problem given (a built-in name or YAML text)")
         spec = parse_yaml(text)
-        validate(spec, f"problem {spec.get('name', problem or 'problem')}", text)
+        validate(spec, _where(spec, problem), text)
         prob = build_problem(spec, load=load, strict_bounds=strict_bounds,
                              nodes=nodes or None, weights=weights, muscle_law=muscle_law)
     ga = dict(spec.get("ga") or {})
     sqp = dict(spec.get("sqp") or {})
     ga.update({k: v for k, v in settings.items() if k in GA_KEYS})
     sqp.update({k: v for k, v in settings.items() if k in SQP_KEYS})
-    where = f"problem {spec.get('name', problem)}"
-    check_section("ga", ga, where)
-    check_section("sqp", sqp, where)
+    check_section("ga", ga, _where(spec, problem))
+    check_section("sqp", sqp, _where(spec, problem))
     if population:
         ga["population"] = int(population)
     if int(ga.get("population", 2)) < 2:

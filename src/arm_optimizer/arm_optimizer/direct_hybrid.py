@@ -185,7 +185,7 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
             _, coarse = finish(problem, starts, final_iterations, executor, life_spi,
                                compiled=compiled)
             lives.local_solves += len(starts)
-            starts = [r.w for r in _ranked(coarse)[:FINE_FINISHES]]
+            starts = _distinct([r.w for r in _ranked(coarse)[:FINE_FINISHES]])
         best, _ = finish(problem, starts, final_iterations, executor, spi,
                          compiled=compiled, starts_steps_per_interval=life_spi,
                          warm=life_spi != spi)
@@ -194,6 +194,16 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
 
 
 FINE_FINISHES = 2    # coarse finishes carried onto the fine grid (one per worker of two)
+
+
+def _distinct(points, atol=1e-6):
+    """``points`` without repeats: coarse finishes that converged to the same point (every
+    entry within ``atol``) would give the same fine finish twice."""
+    out = []
+    for w in points:
+        if not any(np.allclose(w, v, rtol=0.0, atol=atol) for v in out):
+            out.append(w)
+    return out
 
 
 def _ranked(results, tolerance=1e-6):
