@@ -28,7 +28,7 @@ from .errors import GraphError, ModelError
 
 def _derive_command(args):
     from .model import (BUILTIN, MODELS_DIR, ModelSpec, _read_spec, build_equations,
-                        detect_format, osim_yaml_text, parse_graph)
+                        detect_format, osim_yaml_text, parse_graph, read_graph_text)
 
     options = None
     if args.graph in BUILTIN:
@@ -38,10 +38,7 @@ def _derive_command(args):
         path = MODELS_DIR / (spec_d.pop("osim", None) or spec_d["graph"])
     else:
         spec_d, path = {}, Path(args.graph)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GraphError(f"cannot read graph file: {exc}", source=str(path)) from None
+    text = read_graph_text(path)
     if path.suffix.lower() == ".osim" or detect_format(text) == "osim":
         _, text = osim_yaml_text(text, path.name, options)
     t0 = time.perf_counter()
@@ -82,42 +79,29 @@ def _derive_command(args):
     return 0
 
 
-def _read_json_stdin():
-    text = sys.stdin.read()
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"stdin is not valid JSON: {exc.msg} at line {exc.lineno}") from None
-
-
 def _eval_command(args):
     from .model import load
+    from .requests import evaluate_request
 
     model = load(args.model)
-    req = _read_json_stdin()
-    if not isinstance(req, dict) or "x" not in req:
-        raise ModelError('input must be a JSON object {"x": [[...]], "u": [[...]], '
-                         '"params": {...}}')
-    from .requests import dynamics_inputs, finite_result
-
-    x, u, params = dynamics_inputs(model, req["x"], req.get("u"), req.get("params"))
-    out = {"xdot": finite_result("xdot", model.state_derivative(x, u, params)).tolist()}
-    if req.get("jacobians"):
-        _, A, B = model.jacobians(x, u, params)
-        out["dfdx"] = finite_result("dfdx", A).tolist()
-        out["dfdu"] = finite_result("dfdu", B).tolist()
-    json.dump(out, sys.stdout, allow_nan=False)
+    json.dump(evaluate_request(model, sys.stdin.read()), sys.stdout, allow_nan=False)
     sys.stdout.write("\n")
     return 0
 
 
 def _simulate_command(args):
     from .model import load
+    from .requests import finite_array, simulation_controls
     from .simulate import simulate
 
     model = load(args.model)
-    controls = np.asarray(json.loads(Path(args.controls).read_text()), dtype=float)
-    x0 = np.asarray(args.x0 if args.x0 else np.zeros(model.n_x), dtype=float)
+    try:
+        text = Path(args.controls).read_bytes()
+    except OSError as exc:
+        raise ModelError(f"cannot read controls file {args.controls}: {exc.strerror}") from None
+    controls = simulation_controls(text, what=f"controls file {args.controls}")
+    x0 = finite_array("--x0", args.x0 if args.x0 else np.zeros(model.n_x), model.n_x,
+                      "states")
     traj = simulate(model, x0, args.final_time, controls, samples=args.samples)
     out = {"t": traj.t.tolist(), "x": traj.x.tolist(), "u": traj.u.tolist(),
            "muscle_forces": traj.muscle_forces.tolist(),

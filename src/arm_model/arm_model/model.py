@@ -573,11 +573,21 @@ def load_graph_file(path, cache=True):
     path = Path(path)
     if path.suffix.lower() == ".osim":
         return load_osim_file(path, cache=cache)
+    return load_graph_text(read_graph_text(path), name=path.stem, source=path.name,
+                           cache=cache)
+
+
+def read_graph_text(path):
+    """The text of a graph or model file (UTF-8); a GraphError naming the file if it cannot
+    be read or is not UTF-8 text."""
+    path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise GraphError(f"cannot read graph file: {exc.strerror}", source=str(path)) from None
-    return load_graph_text(text, name=path.stem, source=path.name, cache=cache)
+    except UnicodeDecodeError as exc:
+        raise GraphError(f"not UTF-8 text (byte {exc.start}: {exc.reason})",
+                         source=str(path)) from None
 
 
 def load(name_or_path, cache=True):

@@ -82,6 +82,9 @@ class Trajectory:
     joint_reactions: np.ndarray
 
 
+MAX_SAMPLES = 1_000_000      # output points of one simulation
+
+
 def simulate(model, x0, final_time, controls, samples=0, params=None, steps_per_interval=8):
     """Simulate one motion from ``x0`` over ``final_time`` with ``controls`` (N, m) at N nodes
     (eq. 3.25). ``samples`` output points including both ends (0: one per node)."""
@@ -99,8 +102,8 @@ def simulate(model, x0, final_time, controls, samples=0, params=None, steps_per_
         raise ModelError(f"final_time must be a finite positive time, got {final_time}")
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(controls))):
         raise ModelError("x0 and controls must be finite numbers")
-    if samples < 0 or samples == 1:
-        raise ModelError(f"samples must be 0 or at least 2, got {samples}")
+    if samples < 0 or samples == 1 or samples > MAX_SAMPLES:
+        raise ModelError(f"samples must be 0 or 2..{MAX_SAMPLES}, got {samples}")
     tau, xs, xds = integrate(model, x0[None], final_time, controls[None], steps_per_interval,
                              params)
     xs, xds = xs[0], xds[0]

@@ -211,11 +211,19 @@ def test_cli_eval_reads_json_and_reports_errors():
     # non-finite numbers and a missing u are named, never evaluated (nor printed as
     # Infinity, which is not JSON)
     for text, message in [
-            ('{"x": [[NaN, 0, 0, 0]], "u": [[0, 0]]}', "x[0] is nan"),
-            ('{"x": [[0, 0, 0, 0]], "u": [[0, Infinity]]}', "u[1] is inf"),
+            ('{"x": [[NaN, 0, 0, 0]], "u": [[0, 0]]}', "NaN is not a JSON number"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, Infinity]]}', "Infinity is not a JSON number"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 1e999]]}', "u[1] is inf"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, %s]]}' % ("9" * 400), "too large for a float"),
             ('{"x": [[0, 0, 0, 0]]}', "u is missing"),
-            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": {"m2": -Infinity}}',
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": {"m2": -1e999}}',
              "parameter 'm2' must be a finite number"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": {"m2": %s}}' % ("9" * 400),
+             "parameter 'm2' must be a finite number"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "jacobian": true}',
+             "unknown fields ['jacobian']"),
+            ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]]', "not valid JSON"),
+            ('[' * 100000, "nested too deeply"),
             ('{"x": [[0, 0, 0, 0]], "u": [[0, 0]], "params": [1]}', "params must be a mapping"),
             ('{"x": "abc", "u": [[0, 0]]}', "x must be numbers"),
             ('{"x": 5, "u": [[0, 0]]}', "x has 1 values; batch 1 x 4 states")]:
@@ -223,3 +231,27 @@ def test_cli_eval_reads_json_and_reports_errors():
                              input=text, capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and message in bad.stderr, (text, bad.stderr)
         assert bad.stdout == ""
+
+
+def test_cli_simulate_names_bad_controls_files(tmp_path):
+    good = tmp_path / "u.json"
+    good.write_text("[[1, 2], [1, 2], [0, 0]]")
+    out = subprocess.run([installed("arm-model"), "simulate", "planar_manipulator",
+                          "--final-time", "0.5", "--controls", str(good)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert len(json.loads(out.stdout)["t"]) == 3
+    for body, args, message in [
+            (b"[[1, 2], [1,", [], "is not valid JSON"),
+            (b"[[1, 2], [NaN, 2]]", [], "NaN is not a JSON number"),
+            (b"\xff\xfe", [], "is not UTF-8 text"),
+            (b"[[1, 2], [1, 2]]", ["--x0", "0", "0", "nan", "0"], "--x0[2] is nan"),
+            (b"[[1, 2], [1, 2]]", ["--samples", "10000000"], "samples must be 0 or 2.."),
+            (b"[[1, 2, 3], [1, 2, 3]]", [], "controls must be nodes x 2")]:
+        bad = tmp_path / "bad.json"
+        bad.write_bytes(body)
+        r = subprocess.run([installed("arm-model"), "simulate", "planar_manipulator",
+                            "--final-time", "0.5", "--controls", str(bad), *args],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and message in r.stderr, (body, args, r.stderr)
+        assert "Traceback" not in r.stderr

@@ -1,6 +1,11 @@
 """C3D recordings through ezc3d: labelled markers (mm, NaN when missing) and analog channels.
 
-ezc3d parses the file; this module checks what ezc3d does not report. ezc3d quietly reads
+ezc3d parses the file; this module checks what ezc3d does not report. ezc3d trusts the
+parameter section (a dimension byte off by one makes it segfault or loop), so the section is
+walked and checked first (:mod:`.c3d_parameters`), and ezc3d then reads the file in a child
+process with a time limit (:data:`READ_TIMEOUT` s, environment ``ARM_MOCAP_C3D_TIMEOUT``): a
+file that still crashes or hangs it is refused with a :class:`MocapFormatError`, and the
+calling process (a converter, a node) lives on. ezc3d quietly reads
 as many frames as the data section holds, so the frame counts are checked here against
 the file itself: the 512-byte header's first/last frame words, the parameter section's
 ``POINT:FRAMES`` and the number of complete frames the data section holds. When they
@@ -11,13 +16,21 @@ ezc3d cannot parse is rejected with a :class:`MocapFormatError`.
 """
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import struct
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import MocapFormatError, format_warning
+from .c3d_parameters import read_parameter_section
+
+READ_TIMEOUT = 10.0         # s: a C3D file that ezc3d has not read by then is refused
+_GROUPS = ("POINT", "ANALOG")  # the parameter groups read_c3d uses
 
 _UNIT_TO_MM = {"mm": 1.0, "m": 1000.0, "cm": 10.0, "dm": 100.0, "in": 25.4, "inch": 25.4}
 
@@ -87,6 +100,92 @@ def _raw_header(path, src):
     return first, last, npoints, analog_words, scale, data_start
 
 
+def _check_counts(params, npoints, analog_words, src):
+    """The counts ezc3d allocates from agree with the header (before ezc3d sees them)."""
+    used = params.get("POINT:USED")
+    if used is not None:
+        values = used.integers() or []
+        if values and values[0] != npoints:
+            raise MocapFormatError(f"is {values[0]}; the header gives {npoints} points per "
+                                   "frame", source=src, field="POINT:USED")
+    a_used = params.get("ANALOG:USED")
+    if a_used is not None:
+        values = a_used.integers() or []
+        if values and (values[0] < 0 or (values[0] == 0 and analog_words)
+                       or (values[0] and analog_words % values[0])):
+            raise MocapFormatError(f"is {values[0]}; the header gives {analog_words} analog "
+                                   "samples per frame (a whole number per channel)",
+                                   source=src, field="ANALOG:USED")
+        channels = values[0] if values else 0
+        for name in ("ANALOG:SCALE", "ANALOG:OFFSET"):   # ezc3d indexes them per channel
+            p = params.get(name)
+            if channels and (p is None or p.count < channels):
+                raise MocapFormatError(f"{'is missing' if p is None else f'has {p.count} values'}"
+                                       f"; ANALOG:USED gives {channels} channels",
+                                       source=src, field=name)
+
+
+def _ezc3d_contents(src):
+    """What read_c3d uses of ``ezc3d.c3d(src)``, as plain numpy arrays and dicts."""
+    import ezc3d
+
+    c = ezc3d.c3d(src)
+    params = {g: {n: {"value": c["parameters"][g][n]["value"]}
+                  for n in c["parameters"][g].keys() if n != "__METADATA__"}
+              for g in _GROUPS if g in c["parameters"].keys()}
+    data = {"points": np.asarray(c["data"]["points"]),
+            "analogs": np.asarray(c["data"]["analogs"])}
+    if "meta_points" in c["data"]:
+        data["meta_points"] = {"residuals": np.asarray(c["data"]["meta_points"]["residuals"])}
+    return {"parameters": params, "data": data,
+            "header": {"points": {"frame_rate": c["header"]["points"]["frame_rate"]}}}
+
+
+def _child(conn, src):
+    try:
+        conn.send(("ok", _ezc3d_contents(src)))
+    except Exception as exc:  # noqa: BLE001 - ezc3d's OSError/RuntimeError, reported
+        conn.send(("error", f"{exc}"))
+    finally:
+        conn.close()
+
+
+def _read_guarded(src):
+    """``_ezc3d_contents(src)`` in a child process: a crash or a hang of ezc3d becomes a
+    MocapFormatError. The child is forked when this process has one thread (instant),
+    else started by the forkserver (forking a threaded process is unsafe)."""
+    timeout = float(os.environ.get("ARM_MOCAP_C3D_TIMEOUT", READ_TIMEOUT))
+    method = "fork" if threading.active_count() == 1 else "forkserver"
+    ctx = multiprocessing.get_context(method)
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(child, src), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        if not parent.poll(timeout):
+            proc.kill()
+            raise MocapFormatError(f"ezc3d did not finish reading it within {timeout:g} s "
+                                   "(a malformed file can make it loop)", source=src)
+        try:
+            status, payload = parent.recv()
+        except EOFError:
+            proc.join(5.0)
+            code = proc.exitcode
+            what = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
+                    else f"exit status {code}")
+            raise MocapFormatError(f"ezc3d crashed reading it ({what}); the file is "
+                                   "malformed", source=src) from None
+    finally:
+        parent.close()
+        proc.join(5.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+    if status != "ok":
+        raise MocapFormatError(f"not a readable C3D file ({payload})", source=src)
+    return payload
+
+
 def _value(params, group, name, default=None):
     try:
         return params[group][name]["value"]
@@ -96,17 +195,14 @@ def _value(params, group, name, default=None):
 
 def read_c3d(path, strict=False):
     """Read a C3D file into a :class:`C3DRecording` (markers in mm, NaN for missing)."""
-    import ezc3d
-
     path = Path(path)
     src = str(path)
     if not path.is_file():
         raise MocapFormatError("no such file", source=src)
     first, last, npoints, analog_words, scale, data_start = _raw_header(path, src)
-    try:
-        c = ezc3d.c3d(src)
-    except Exception as exc:  # ezc3d raises OSError/RuntimeError with its own words
-        raise MocapFormatError(f"not a readable C3D file ({exc})", source=src) from None
+    _check_counts(read_parameter_section(path.read_bytes(), source=src), npoints,
+                  analog_words, src)
+    c = _read_guarded(src)
     params = c["parameters"]
     warns = []
 

@@ -1,0 +1,186 @@
+"""Mutation fuzzing of one reader of untrusted input, for as long as one likes.
+
+    python bench/fuzz.py --target T [--minutes 10] [--seed 1] [--hang 10] [--out DIR]
+    python bench/fuzz.py --list
+
+Targets (tests/fuzz_targets.py): ndi, c3d, dynaflex, yaml_graph, problem, eval_json. The
+inputs are seeded mutations of real inputs (the same generator as the normal test run's
+``tests/test_fuzz.py``, which runs a few hundred per target). Every input runs in a worker
+process: an input that raises anything but the reader's own error, that kills the worker
+(a crash) or that takes longer than ``--hang`` seconds (the worker is killed and restarted)
+is a defect. Each distinct defect (its kind and first line) is shrunk (delta debugging,
+keeping the same defect) and saved as ``DIR/<target>/defect_<n>.bin`` with a ``.txt``
+beside it saying what happened. Prints inputs tried, accepted, rejected cleanly, and the
+defects; exits 1 if there was any.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import random
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+import fuzz_targets as ft  # noqa: E402
+
+
+def _worker(name, conn):
+    target = ft.TARGETS[name]
+    conn.send("ready")
+    while True:
+        data = conn.recv()
+        if data is None:
+            return
+        try:
+            kind, detail = ft.outcome(target, data)
+            conn.send((kind, detail[:200]))
+        except ft.Defect as exc:
+            conn.send(("defect", str(exc)[:500]))
+
+
+class Runner:
+    """One input at a time in a worker process; restarts the worker after a crash or hang."""
+
+    def __init__(self, name, hang):
+        self.name, self.hang = name, hang
+        self.ctx = multiprocessing.get_context("spawn")
+        self.proc = None
+        self._start()
+
+    def _start(self):
+        self.conn, child = self.ctx.Pipe()
+        self.proc = self.ctx.Process(target=_worker, args=(self.name, child), daemon=True)
+        self.proc.start()
+        child.close()
+        if not self.conn.poll(120) or self.conn.recv() != "ready":
+            raise RuntimeError("the fuzz worker did not start")
+
+    def _restart(self):
+        self.proc.kill()
+        self.proc.join()
+        self._start()
+
+    def run(self, data):
+        """("accepted"|"rejected"|"defect"|"crash"|"hang", detail)."""
+        self.conn.send(data)
+        if not self.conn.poll(self.hang):
+            self._restart()
+            return "hang", f"no answer within {self.hang:g} s"
+        try:
+            return self.conn.recv()
+        except EOFError:
+            self.proc.join(5)
+            code = self.proc.exitcode
+            self._start()
+            return "crash", f"the worker died (exit code {code})"
+
+    def close(self):
+        try:
+            self.conn.send(None)
+            self.proc.join(5)
+        except (BrokenPipeError, OSError):
+            pass
+        if self.proc.is_alive():
+            self.proc.kill()
+
+
+def signature(kind, detail):
+    return kind, detail.splitlines()[0][:80] if detail else ""
+
+
+def shrink(runner, data, sig, budget):
+    """Delta debugging (ddmin) on bytes: a smaller input with the same defect signature."""
+    n, tries = 2, 0
+    while len(data) >= 2 and tries < budget:
+        chunk = max(len(data) // n, 1)
+        reduced = False
+        for start in range(0, len(data), chunk):
+            candidate = data[:start] + data[start + chunk:]
+            tries += 1
+            if candidate and signature(*runner.run(candidate)) == sig:
+                data, n, reduced = candidate, max(n - 1, 2), True
+                break
+            if tries >= budget:
+                break
+        if not reduced:
+            if chunk == 1:
+                break
+            n = min(n * 2, len(data))
+    return data
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--target", choices=sorted(ft.TARGETS))
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--hang", type=float, default=10.0, help="seconds before an input is a hang")
+    ap.add_argument("--out", default=str(ROOT / "output" / "fuzz"))
+    ap.add_argument("--shrink-budget", type=int, default=300)
+    ap.add_argument("--list", action="store_true")
+    args = ap.parse_args(argv)
+    if args.list or not args.target:
+        print("targets:", ", ".join(sorted(ft.TARGETS)))
+        return 0 if args.list else 2
+    target = ft.TARGETS[args.target]
+    out = Path(args.out) / args.target
+    rng = random.Random(args.seed)
+    seeds = target.seeds()
+    runner = Runner(args.target, args.hang)
+    counts = {"accepted": 0, "rejected": 0, "defect": 0, "crash": 0, "hang": 0}
+    found, slowest = {}, (0.0, b"")
+    t_end = time.monotonic() + 60.0 * args.minutes
+    t0, tried, last_report = time.monotonic(), 0, time.monotonic()
+    print(f"fuzzing {args.target} for {args.minutes:g} min (seed {args.seed}, "
+          f"{len(seeds)} seed inputs, hang > {args.hang:g} s)", flush=True)
+    try:
+        queue = list(seeds)
+        while time.monotonic() < t_end:
+            data = queue.pop(0) if queue else mutate_one(rng, target, seeds)
+            t = time.monotonic()
+            kind, detail = runner.run(data)
+            dt = time.monotonic() - t
+            if dt > slowest[0]:
+                slowest = (dt, data)
+            tried += 1
+            counts[kind] += 1
+            if kind not in ("accepted", "rejected"):
+                sig = signature(kind, detail)
+                if sig not in found:
+                    small = shrink(runner, data, sig, args.shrink_budget)
+                    found[sig] = small
+                    out.mkdir(parents=True, exist_ok=True)
+                    k = len(found)
+                    (out / f"defect_{k}.bin").write_bytes(small)
+                    (out / f"defect_{k}.txt").write_text(
+                        f"target {args.target}, seed {args.seed}, input {tried}\n{kind}: "
+                        f"{detail}\nshrunk from {len(data)} to {len(small)} bytes\n")
+                    print(f"  defect {k}: {kind}: {detail.splitlines()[0][:150]} "
+                          f"({len(data)} -> {len(small)} bytes, {out / f'defect_{k}.bin'})",
+                          flush=True)
+            if time.monotonic() - last_report > 60:
+                last_report = time.monotonic()
+                print(f"  {time.monotonic() - t0:6.0f} s: {tried} inputs, {counts}",
+                      flush=True)
+    finally:
+        runner.close()
+    elapsed = time.monotonic() - t0
+    bad = counts["defect"] + counts["crash"] + counts["hang"]
+    print(f"{args.target}: {tried} inputs in {elapsed:.0f} s ({tried / elapsed:.1f}/s): "
+          f"{counts['accepted']} accepted, {counts['rejected']} rejected cleanly, "
+          f"{counts['defect']} uncaught exceptions, {counts['crash']} crashes, "
+          f"{counts['hang']} hangs (> {args.hang:g} s); {len(found)} distinct defects; "
+          f"slowest input {slowest[0]:.2f} s  {'FAIL' if bad else 'PASS'}")
+    return 1 if bad else 0
+
+
+def mutate_one(rng, target, seeds):
+    return ft.mutate(rng, rng.choice(seeds), seeds, target.text, target.hot)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
