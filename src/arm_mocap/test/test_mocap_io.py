@@ -221,3 +221,67 @@ def test_mocap_c3d_with_an_infinite_rate_is_refused(tmp_path):
         with pytest.raises(MocapFormatError, match="POINT:RATE") as exc:
             read_c3d(path)
         assert "a positive finite rate expected" in str(exc.value) and str(path) in str(exc.value)
+
+
+def _parameter_record(blob, name):
+    """(start of the name, index of the dimension-count byte) of parameter ``name``."""
+    i = blob.index(name.encode(), (blob[0] - 1) * 512)
+    return i, i + len(name) + 2 + 1
+
+
+def test_mocap_c3d_parameter_section_is_checked_before_ezc3d(tmp_path):
+    """One changed byte in POINT:UNITS of the shared Optotrak.c3d used to make ezc3d segfault
+    (its dimension count) or loop for more than 12 s (its dimensions): both are refused,
+    naming the parameter, before ezc3d sees the file."""
+    blob = (C3D / "Optotrak.c3d").read_bytes()
+    name, ndims = _parameter_record(blob, "UNITS")
+    assert blob[ndims] == 2 and blob[ndims + 1:ndims + 3] == bytes([4, 54])
+    cases = [
+        (ndims, 255, "255 dimensions"),             # ezc3d: segfault
+        (ndims, 3, "dimensions"),                   # the data would overrun the record
+        (ndims + 2, 255, "need"),                   # 4 x 255 characters: ezc3d looped
+        (ndims + 1, 200, "need"),
+    ]
+    for k, (i, value, message) in enumerate(cases):
+        bad = bytearray(blob)
+        bad[i] = value
+        path = tmp_path / f"units_{k}.c3d"
+        path.write_bytes(bytes(bad))
+        with pytest.raises(MocapFormatError, match=message) as exc:
+            read_c3d(path)
+        assert "UNITS" in str(exc.value) and str(path) in str(exc.value)
+    # a description length of 128-255 (ezc3d reads it as negative: a hang or a segfault)
+    frames = blob.index(b"FRAMES", (blob[0] - 1) * 512)
+    desc = frames + len("FRAMES") + 2 + 2 + 2       # offset, type, ndims (0), 2 data bytes
+    assert blob[desc] == 0
+    bad = bytearray(blob)
+    bad[desc] = 200
+    path = tmp_path / "desc.c3d"
+    path.write_bytes(bytes(bad))
+    with pytest.raises(MocapFormatError, match="description length 200"):
+        read_c3d(path)
+
+
+def test_mocap_c3d_reader_survives_ezc3d_crashing_or_hanging(tmp_path, monkeypatch):
+    """What the section check cannot foresee: ezc3d runs in a child process, so a crash or a
+    hang becomes a MocapFormatError and this process goes on (the child really dies of
+    SIGSEGV here, and really loops)."""
+    import os
+    import signal
+    import time
+
+    from arm_mocap.io import c3d as c3d_module
+
+    path = C3D / "Optotrak.c3d"
+    monkeypatch.setattr(c3d_module, "_ezc3d_contents",
+                        lambda src: os.kill(os.getpid(), signal.SIGSEGV))
+    with pytest.raises(MocapFormatError, match="ezc3d crashed reading it .signal SIGSEGV"):
+        read_c3d(path)
+    monkeypatch.setattr(c3d_module, "_ezc3d_contents", lambda src: time.sleep(60))
+    monkeypatch.setenv("ARM_MOCAP_C3D_TIMEOUT", "1")
+    t0 = time.monotonic()
+    with pytest.raises(MocapFormatError, match="did not finish reading it within 1 s"):
+        read_c3d(path)
+    assert time.monotonic() - t0 < 10
+    monkeypatch.undo()
+    assert read_c3d(path).n_frames == 29                # and the next file reads

@@ -142,6 +142,9 @@ def _ezc3d_contents(src):
 
 
 def _child(conn, src):
+    import faulthandler
+
+    faulthandler.disable()       # a crash is the parent's to report, in its own words
     try:
         conn.send(("ok", _ezc3d_contents(src)))
     except Exception as exc:  # noqa: BLE001 - ezc3d's OSError/RuntimeError, reported

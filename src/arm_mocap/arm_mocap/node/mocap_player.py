@@ -37,6 +37,7 @@ millisecond of scheduling error (see realtime_priority for a loaded machine).
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import sys
 import threading
@@ -126,6 +127,9 @@ class MocapPlayer(Node):
     # ------------------------------------------------------------------ playing
     def play(self, path, rate=None, start_offset=None, loop=None, publish_clock=None):
         """Start playing ``path``; returns (messages per pass, duration, topics)."""
+        for name, value in (("rate", rate), ("start_offset", start_offset)):
+            if value is not None and not math.isfinite(value):
+                raise MocapError(f"{name} must be a finite number, got {value}")
         rate = float(rate) if rate and rate > 0 else float(self.get_parameter("rate").value)
         if not rate > 0:
             raise MocapError(f"rate must be positive, got {rate}")

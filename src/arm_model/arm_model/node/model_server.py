@@ -81,7 +81,9 @@ class ModelServer(Node):
                                    "or from cache)")
             self._models[name] = model
             return model
-        raise ModelError(f"unknown model {name!r}; known: "
+        shown = (repr(name) if len(name) <= 80
+                 else f"{name[:77]!r}... ({len(name)} characters)")
+        raise ModelError(f"unknown model {shown}; known: "
                          f"{', '.join(list(BUILTIN) + sorted(self._loaded()))}")
 
     def _fail(self, response, exc, what):

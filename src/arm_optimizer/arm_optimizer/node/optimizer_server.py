@@ -64,7 +64,8 @@ class OptimizerServer(Node):
             population=int(goal.population), nodes=int(goal.nodes),
             settings=dict(zip(goal.setting_names, goal.setting_values)),
             weights=dict(zip(goal.weight_names, goal.weight_values)),
-            load=float(goal.load) if goal.load >= 0 else None,
+            # < 0: the problem's own load; NaN and infinities go on to be refused
+            load=None if float(goal.load) < 0 else float(goal.load),
             strict_bounds=bool(goal.strict_bounds))
 
     def _execute(self, goal_handle):
