@@ -285,3 +285,27 @@ def test_mocap_c3d_reader_survives_ezc3d_crashing_or_hanging(tmp_path, monkeypat
     assert time.monotonic() - t0 < 10
     monkeypatch.undo()
     assert read_c3d(path).n_frames == 29                # and the next file reads
+
+
+def test_mocap_ndi_non_numbers_read_as_missing_and_write_back_as_bad_float(tmp_path):
+    """+inf and NaN bit patterns in a data section (NDI software writes neither) are read as
+    missing with a warning naming the field, so the recording can be written back; every
+    missing value comes back as BAD_FLOAT (the documented round trip)."""
+    data = np.arange(2 * 3 * 3, dtype=float).reshape(2, 3, 3)
+    blob = bytearray(ndi_bytes(data, frequency=50.0, kind="3d"))
+    header = len(blob) - data.size * 4
+    values = np.frombuffer(blob, dtype="<f4", offset=header).copy()
+    values[1], values[4], values[7] = np.inf, -np.inf, -3.5e28
+    blob[header:] = values.tobytes()
+    blob[header + 4 * 10:header + 4 * 11] = b"\x01\x00\xc0\x7f"   # a NaN bit pattern
+    with pytest.warns(MocapFormatWarning, match="field 'data': 2 values are not numbers"):
+        rec = parse_ndi(bytes(blob), source="odd.n3d")
+    flat, odd = rec.data.ravel(), [1, 4, 7, 10]
+    assert np.isnan(flat[odd]).all() and np.isfinite(np.delete(flat, odd)).all()
+    with pytest.raises(MocapFormatError, match="field 'data'"):
+        parse_ndi(bytes(blob), source="odd.n3d", strict=True)
+    out = tmp_path / "back.n3d"
+    write_recording(out, rec)
+    back = np.frombuffer(out.read_bytes(), dtype="<f4", offset=header)
+    assert (back.view("<u4")[odd] == 0xEEEEEEEE).all()
+    np.testing.assert_array_equal(np.delete(back, odd), np.delete(values, odd))

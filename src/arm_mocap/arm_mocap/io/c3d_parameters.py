@@ -11,8 +11,8 @@ name, anything that does not fit:
 * every record: a name of 1-127 printable ASCII characters, a group id other than 0, a
   pointer to the next record that moves forward and stays inside the section;
 * every parameter: a data type of -1 (char), 1 (byte), 2 (int16) or 4 (float), at most 7
-  dimensions (at least one for characters), and dimensions, data and description (0-127 characters) that end inside the
-  section and before the next record;
+  dimensions (at least one for characters), and dimensions, data and description (0-127
+  characters) that end inside the section and before the next record;
 * at most :data:`MAX_RECORDS` records;
 * the parameters ezc3d interprets itself (:data:`EXPECTED_TYPES`: POINT:USED, ANALOG:RATE,
   FORCE_PLATFORM:CHANNEL, ...) of the type it converts them to (numbers or characters).
@@ -196,7 +196,8 @@ def read_parameter_section(data, source=None):
         p = Parameter(group, name, ptype, dims, value)
         want = EXPECTED_TYPES.get(p.key)
         if want is not None and ptype not in want:
-            raise MocapFormatError(f"data type {ptype}; {'characters (-1)' if want == CHARACTER else 'a number (1, 2 or 4)'} expected",
-                                   source=source, field=p.key)
+            kind = "characters (-1)" if want == CHARACTER else "a number (1, 2 or 4)"
+            raise MocapFormatError(f"data type {ptype}; {kind} expected", source=source,
+                                   field=p.key)
         params[p.key] = p
     return params

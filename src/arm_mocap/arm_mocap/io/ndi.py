@@ -27,8 +27,11 @@ offset      type        field
 ==========  ==========  ===========================================================
 
 Missing values: every value below -3.0e28 (NDI's BAD_FLOAT, -3.697314e28, bits 0xEEEEEEEE)
-is read as NaN; the writer writes NaN as BAD_FLOAT. A file read and written back unchanged is
-byte-identical (the header's unmodelled bytes travel with the recording).
+is read as NaN; so are +inf and NaN bit patterns, which NDI software does not write (with a
+:class:`MocapFormatWarning`, an error with ``strict=True``); the writer writes NaN as
+BAD_FLOAT. A file whose missing values are all BAD_FLOAT, read and written back unchanged, is
+byte-identical (the header's unmodelled bytes travel with the recording); any other missing
+value (-inf, a value below -3.0e28, +inf, NaN) comes back as BAD_FLOAT.
 
 A file that disagrees with its header is rejected with :class:`MocapFormatError` naming the
 file and field (truncated header, wrong file type, bad counts or rate, an item size that does
@@ -272,7 +275,14 @@ def parse_ndi(blob, source="<bytes>", strict=False, expect=None):
 
     raw = np.frombuffer(blob, dtype="<f4", count=n * h.items * h.subitems, offset=HEADER_SIZE)
     data = raw.astype(np.float64).reshape(n, h.items, h.subitems)
-    data[data < MISSING_BELOW] = np.nan
+    odd = ~np.isfinite(data) & ~(data < MISSING_BELOW)     # +inf and NaN bit patterns
+    if odd.any():
+        msg = (f"{int(odd.sum())} values are not numbers (+inf or NaN bit patterns, first at "
+               f"frame {int(np.argwhere(odd)[0][0])}); read as missing")
+        if strict:
+            raise err("data", msg)
+        format_warning(msg, source=source, field="data", sink=warns)
+    data[odd | (data < MISSING_BELOW)] = np.nan
     return NdiRecording(header=h, data=data, path=source, kind=kind, warnings=warns)
 
 
