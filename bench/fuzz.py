@@ -53,7 +53,9 @@ class Runner:
 
     def _start(self):
         self.conn, child = self.ctx.Pipe()
-        self.proc = self.ctx.Process(target=_worker, args=(self.name, child), daemon=True)
+        # not daemonic: a reader may start children of its own (read_c3d forks its guard;
+        # in a daemonic worker it would start a fresh interpreter per file, 50 times slower)
+        self.proc = self.ctx.Process(target=_worker, args=(self.name, child), daemon=False)
         self.proc.start()
         child.close()
         if not self.conn.poll(120) or self.conn.recv() != "ready":

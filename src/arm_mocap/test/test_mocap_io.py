@@ -309,3 +309,27 @@ def test_mocap_ndi_non_numbers_read_as_missing_and_write_back_as_bad_float(tmp_p
     back = np.frombuffer(out.read_bytes(), dtype="<f4", offset=header)
     assert (back.view("<u4")[odd] == 0xEEEEEEEE).all()
     np.testing.assert_array_equal(np.delete(back, odd), np.delete(values, odd))
+
+
+def test_mocap_c3d_reads_the_same_where_it_cannot_fork():
+    """In a process with other threads (a node, a test with rclpy) or in a daemonic worker,
+    ezc3d runs in a fresh interpreter instead of a forked child: same recording."""
+    import threading
+
+    from arm_mocap.io import c3d as c3d_module
+
+    forked = read_c3d(C3D / "Vicon.c3d")
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert threading.active_count() > 1
+        fresh = read_c3d(C3D / "Vicon.c3d")
+        status, payload = c3d_module._interpreter(str(C3D / "Vicon.c3d"), 30.0)
+    finally:
+        stop.set()
+        other.join()
+    assert status == "ok" and payload["data"]["points"].shape[1] == 51
+    np.testing.assert_array_equal(fresh.markers, forked.markers)
+    np.testing.assert_array_equal(fresh.analog, forked.analog)
+    assert fresh.labels == forked.labels

@@ -155,38 +155,70 @@ def _child(conn, src):
 
 def _read_guarded(src):
     """``_ezc3d_contents(src)`` in a child process: a crash or a hang of ezc3d becomes a
-    MocapFormatError. The child is forked when this process has one thread (instant),
-    else started by the forkserver (forking a threaded process is unsafe)."""
+    MocapFormatError. The child is forked when this process may fork safely (one thread,
+    not itself a daemonic worker, which may not have children), else it is a fresh
+    interpreter (``python -c``, about 0.3 s more)."""
     timeout = float(os.environ.get("ARM_MOCAP_C3D_TIMEOUT", READ_TIMEOUT))
-    method = "fork" if threading.active_count() == 1 else "forkserver"
-    ctx = multiprocessing.get_context(method)
+    if threading.active_count() == 1 and not multiprocessing.current_process().daemon:
+        status, payload = _forked(src, timeout)
+    else:
+        status, payload = _interpreter(src, timeout)
+    if status == "hang":
+        raise MocapFormatError(f"ezc3d did not finish reading it within {timeout:g} s "
+                               "(a malformed file can make it loop)", source=src)
+    if status == "crash":
+        what = (f"signal {signal.Signals(-payload).name}" if payload is not None
+                and payload < 0 else f"exit status {payload}")
+        raise MocapFormatError(f"ezc3d crashed reading it ({what}); the file is malformed",
+                               source=src)
+    if status != "ok":
+        raise MocapFormatError(f"not a readable C3D file ({payload})", source=src)
+    return payload
+
+
+def _forked(src, timeout):
+    ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(child, src), daemon=True)
     proc.start()
     child.close()
     try:
         if not parent.poll(timeout):
-            proc.kill()
-            raise MocapFormatError(f"ezc3d did not finish reading it within {timeout:g} s "
-                                   "(a malformed file can make it loop)", source=src)
+            return "hang", None
         try:
-            status, payload = parent.recv()
+            return parent.recv()
         except EOFError:
             proc.join(5.0)
-            code = proc.exitcode
-            what = (f"signal {signal.Signals(-code).name}" if code is not None and code < 0
-                    else f"exit status {code}")
-            raise MocapFormatError(f"ezc3d crashed reading it ({what}); the file is "
-                                   "malformed", source=src) from None
+            return "crash", proc.exitcode
     finally:
         parent.close()
-        proc.join(5.0)
         if proc.is_alive():
             proc.kill()
-            proc.join()
-    if status != "ok":
-        raise MocapFormatError(f"not a readable C3D file ({payload})", source=src)
-    return payload
+        proc.join(5.0)
+
+
+def _interpreter(src, timeout):
+    import pickle
+    import subprocess
+    import sys
+
+    code = ("import pickle, sys\n"
+            "from arm_mocap.io.c3d import _ezc3d_contents\n"
+            "try:\n    out = ('ok', _ezc3d_contents(sys.argv[1]))\n"
+            "except Exception as exc:\n    out = ('error', str(exc))\n"
+            "sys.stdout.buffer.write(pickle.dumps(out))\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    try:
+        r = subprocess.run([sys.executable, "-c", code, src], capture_output=True,
+                           timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        return "hang", None
+    if r.returncode < 0:
+        return "crash", r.returncode
+    if r.returncode != 0:
+        lines = r.stderr.decode("utf-8", "replace").strip().splitlines()
+        return "error", lines[-1] if lines else f"the reader exited with {r.returncode}"
+    return pickle.loads(r.stdout)
 
 
 def _value(params, group, name, default=None):
