@@ -152,6 +152,14 @@ BAD_YAML = {
     "infinite node count": ("nodes: 7", "nodes: .inf", r"'nodes' and 'datum' must be integers"),
     "nan node count": ("nodes: 7", "nodes: .nan", r"'nodes' and 'datum' must be integers"),
     "huge power": ("mass: m1", "mass: 9^9^9", r"edge 7: mass: power too large"),
+    # found by bench/fuzz.py --target yaml_graph (tracebacks before)
+    "boolean coordinate": ("coords: [r1, 0, 0]", "coords: [r1, 0, true]",
+                           r"edge 1: coords: True is not an expression"),
+    "list as type": ("type: arm", "type: []", r"edge 1: unknown component type \[\]"),
+    "infinite coordinate": ("coords: [r1, 0, 0]", "coords: [.inf, 0, 0]",
+                            r"edge 1: coords: inf is not a finite number"),
+    "division by zero": ("mass: m1", "mass: 1/0", r"edge 7: mass: not a finite expression"),
+    "boolean formula": ("mass: m1", "mass: 'True'", r"edge 7: mass: not a finite expression"),
 }
 
 

@@ -33,8 +33,12 @@ def to_sympy(text, controls=None):
     ``controls``, when given, is a set that collects the names of time functions found.
     Raises ValueError with the offending text when it is not an expression.
     """
+    if isinstance(text, bool):
+        raise ValueError(f"{text!r} is not an expression (a number or a formula expected)")
     if isinstance(text, (int, float)):
-        return sp.nsimplify(text) if isinstance(text, int) else sp.Float(text)
+        if isinstance(text, float) and not math.isfinite(text):
+            raise ValueError(f"{text!r} is not a finite number")
+        return sp.Integer(text) if isinstance(text, int) else sp.Float(text)
     if isinstance(text, sp.Basic):
         return text
     src = str(text).strip()
@@ -62,9 +66,12 @@ def to_sympy(text, controls=None):
         raise ValueError(f"not an expression: {text!r} ({exc.__class__.__name__})") from None
     _check_powers(tree, text)
     try:
-        return parse_expr(src.replace("^", "**"), local_dict=names, evaluate=True)
+        value = parse_expr(src.replace("^", "**"), local_dict=names, evaluate=True)
     except Exception as exc:  # noqa: BLE001
         raise ValueError(f"not an expression: {text!r} ({exc.__class__.__name__})") from None
+    if not isinstance(value, sp.Expr) or value.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise ValueError(f"not a finite expression: {text!r}")
+    return value
 
 
 MAX_LENGTH = 4000        # characters of one expression

@@ -144,7 +144,7 @@ def _axis(value, number, line, controls, source, what):
 
 def _component(raw, number, line, controls, source):
     kind = raw.get("type")
-    if kind not in TYPES:
+    if not isinstance(kind, str) or kind not in TYPES:
         raise GraphError(f"unknown component type {kind!r} (known: {', '.join(TYPES)})",
                          edge=number, line=line, source=source)
     if kind == "arm":
