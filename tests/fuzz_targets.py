@@ -59,18 +59,21 @@ class Defect(Exception):
     """An input the reader did not handle cleanly (the message says how)."""
 
 
+_INPUT_FILE = re.compile(r"\S*fuzz_\w+\.\w+")
+
+
 def outcome(target, data):
     """("accepted" | "rejected", detail) for one input; raises :class:`Defect` otherwise."""
     clean = target.clean()
     try:
         target.run(data)
     except clean as exc:
-        message = str(exc)
+        message = _INPUT_FILE.sub("<input>", str(exc))     # the temporary file's name
         if target.guard_defect(message):
             raise Defect(f"guard only: {message}") from None
         return "rejected", message
     except Exception as exc:  # noqa: BLE001 - what a fuzz target exists to find
-        raise Defect(f"{type(exc).__name__}: {exc}") from exc
+        raise Defect(f"{type(exc).__name__}: {_INPUT_FILE.sub('<input>', str(exc))}") from exc
     return "accepted", ""
 
 

@@ -260,6 +260,13 @@ def test_mocap_c3d_parameter_section_is_checked_before_ezc3d(tmp_path):
     path.write_bytes(bytes(bad))
     with pytest.raises(MocapFormatError, match="description length 200"):
         read_c3d(path)
+    # 49 bytes cut from the middle of POINT:USED (found by bench/fuzz.py): what is left is
+    # well formed but POINT:USED has no value, and ezc3d segfaulted reading its first one
+    used = blob.index(b"USED", (blob[0] - 1) * 512)
+    path = tmp_path / "cut.c3d"
+    path.write_bytes(blob[:used + 7] + blob[used + 56:])
+    with pytest.raises(MocapFormatError, match="'POINT:USED': has no value"):
+        read_c3d(path)
 
 
 def test_mocap_c3d_reader_survives_ezc3d_crashing_or_hanging(tmp_path, monkeypatch):

@@ -15,7 +15,8 @@ name, anything that does not fit:
   characters) that end inside the section and before the next record;
 * at most :data:`MAX_RECORDS` records;
 * the parameters ezc3d interprets itself (:data:`EXPECTED_TYPES`: POINT:USED, ANALOG:RATE,
-  FORCE_PLATFORM:CHANNEL, ...) of the type it converts them to (numbers or characters).
+  FORCE_PLATFORM:CHANNEL, ...) of the type it converts them to (numbers or characters), and
+  those it reads as one number (:data:`SCALARS`) with at least one value.
 
 The counts ezc3d allocates from (POINT:USED, ANALOG:USED, frame counts) are checked against
 the data section by :func:`arm_mocap.io.c3d.read_c3d` with the values found here.
@@ -46,6 +47,10 @@ EXPECTED_TYPES = {
     "FORCE_PLATFORM:CORNERS": NUMERIC, "FORCE_PLATFORM:ORIGIN": NUMERIC,
     "FORCE_PLATFORM:CHANNEL": NUMERIC, "FORCE_PLATFORM:CAL_MATRIX": NUMERIC,
 }
+# those of them ezc3d reads as one number (its first value: there must be one)
+# (ANALOG:BITS is left empty by ezc3d's own writer and by real files)
+SCALARS = {"POINT:USED", "POINT:FRAMES", "POINT:SCALE", "POINT:RATE", "POINT:DATA_START",
+           "ANALOG:USED", "ANALOG:RATE", "ANALOG:GEN_SCALE", "FORCE_PLATFORM:USED"}
 
 
 @dataclass(frozen=True)
@@ -199,5 +204,8 @@ def read_parameter_section(data, source=None):
             kind = "characters (-1)" if want == CHARACTER else "a number (1, 2 or 4)"
             raise MocapFormatError(f"data type {ptype}; {kind} expected", source=source,
                                    field=p.key)
+        if p.key in SCALARS and p.count < 1:
+            raise MocapFormatError(f"has no value (dimensions {list(dims)}); one number "
+                                   "expected", source=source, field=p.key)
         params[p.key] = p
     return params
