@@ -155,7 +155,8 @@ BAD_YAML = {
     # found by bench/fuzz.py --target yaml_graph (tracebacks before)
     "boolean coordinate": ("coords: [r1, 0, 0]", "coords: [r1, 0, true]",
                            r"edge 1: coords: True is not an expression"),
-    "list as type": ("type: arm", "type: []", r"edge 1: unknown component type \[\]"),
+    "list as type": ("type: arm", "type: []",
+                     r"edge 1: component type must be a name .* got a list"),
     "infinite coordinate": ("coords: [r1, 0, 0]", "coords: [.inf, 0, 0]",
                             r"edge 1: coords: inf is not a finite number"),
     "division by zero": ("mass: m1", "mass: 1/0", r"edge 7: mass: not a finite expression"),

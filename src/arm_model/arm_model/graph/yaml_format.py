@@ -144,7 +144,11 @@ def _axis(value, number, line, controls, source, what):
 
 def _component(raw, number, line, controls, source):
     kind = raw.get("type")
-    if not isinstance(kind, str) or kind not in TYPES:
+    if not isinstance(kind, (str, type(None))):
+        raise GraphError(f"component type must be a name ({', '.join(TYPES)}), got a "
+                         f"{'mapping' if isinstance(kind, dict) else type(kind).__name__}",
+                         edge=number, line=line, source=source)
+    if kind not in TYPES:
         raise GraphError(f"unknown component type {kind!r} (known: {', '.join(TYPES)})",
                          edge=number, line=line, source=source)
     if kind == "arm":
