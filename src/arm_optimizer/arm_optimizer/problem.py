@@ -93,6 +93,17 @@ class Evaluation:
     u: np.ndarray
 
 
+def _per_control(name, value, default, model):
+    """A control bound: one number for every control or one per control (model order)."""
+    a = np.asarray(default if value is None else value, dtype=float)
+    if a.ndim > 1 or (a.ndim == 1 and a.size not in (1, model.n_u)):
+        raise ProblemError(f"controls.{name} must be one number or {model.n_u} (one per "
+                           f"control: {', '.join(model.controls)}), got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ProblemError(f"controls.{name} must be finite, got {a.tolist()}")
+    return np.broadcast_to(a.reshape(-1) if a.ndim else a, (model.n_u,)).astype(float)
+
+
 class OptimalControlProblem:
     """Direct-method optimal control of an :class:`arm_model.model.ArmModel`.
 
@@ -117,10 +128,8 @@ class OptimalControlProblem:
         if nodes < 2:
             raise ProblemError(f"nodes must be at least 2, got {nodes}")
         self.nodes = nodes
-        lo = np.broadcast_to(np.asarray(control_lower if control_lower is not None else -1.0,
-                                        dtype=float), (self.n_u,)).copy()
-        hi = np.broadcast_to(np.asarray(control_upper if control_upper is not None else 1.0,
-                                        dtype=float), (self.n_u,)).copy()
+        lo = _per_control("lower", control_lower, -1.0, model)
+        hi = _per_control("upper", control_upper, 1.0, model)
         if np.any(lo >= hi):
             bad = [model.controls[i] for i in np.nonzero(lo >= hi)[0]]
             raise ProblemError(f"control bounds reversed or empty for {bad}: lower {lo} "

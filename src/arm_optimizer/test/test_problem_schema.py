@@ -54,6 +54,9 @@ BAD = [
     ("sqp.life_steps_per_interval", 0, r"sqp.life_steps_per_interval \(line \d+\): must be"),
     ("sqp.compiled", "yes please", r"sqp.compiled \(line \d+\): must be true or false"),
     ("steps", 4, r"steps \(line \d+\): unknown key; known: .*steps_per_interval"),
+    # found by bench/fuzz.py --target problem (a numpy broadcasting error before)
+    ("controls.upper", [], r"controls.upper must be one number or 5 \(one per control"),
+    ("controls.lower", [0.0, 0.0], r"controls.lower must be one number or 5"),
 ]
 
 
