@@ -33,6 +33,8 @@ def number(lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
     def check(v):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise _Bad(f"must be a number, got {v!r}")
+        if isinstance(v, int) and abs(v) > 1e300:       # beyond a float: not a measurement
+            raise _Bad(f"must be finite, got a number of {len(str(abs(v)))} digits")
         if not math.isfinite(v):
             raise _Bad(f"must be finite, got {v!r}")
         if integer and v != int(v):

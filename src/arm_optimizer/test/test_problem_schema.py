@@ -57,6 +57,8 @@ BAD = [
     # found by bench/fuzz.py --target problem (a numpy broadcasting error before)
     ("controls.upper", [], r"controls.upper must be one number or 5 \(one per control"),
     ("controls.lower", [0.0, 0.0], r"controls.lower must be one number or 5"),
+    ("terminal.target_posture", [int("1" * 400), 0.35],
+     r"terminal.target_posture \(line \d+\): \[0\] must be finite, got a number of 400"),
 ]
 
 
