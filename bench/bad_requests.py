@@ -1,6 +1,6 @@
 """How fast the nodes answer a good request right after a bad one (issue 12: within 1 s).
 
-    python bench/bad_requests.py [--count 50] [--seed 0] [--target 1.0]
+    python bench/bad_requests.py [--count 50] [--seed 0] [--target 1.0] [--kinds K,...]
 
 Starts the installed model_server (planar_manipulator preloaded), mocap_player,
 compare_node and optimizer_server, then for every kind of request
@@ -25,11 +25,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--count", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--target", type=float, default=1.0)
+    ap.add_argument("--kinds", default="", help="comma-separated kinds (default: all)")
     args = ap.parse_args(argv)
 
     import ros_harness                      # sets ROS_DOMAIN_ID and LOCALHOST discovery
@@ -67,6 +69,8 @@ def main(argv=None):
         ros_node = ros_harness.RosTestNode("bad_requests_bench")
         print(f"{'kind':18s} {'refused':>8s} {'served':>7s} {'max s':>7s} {'median s':>9s}")
         for k, kind in enumerate(br.KINDS):
+            if args.kinds and kind not in args.kinds.split(","):
+                continue
             ex = br.campaign(ros_node, kind, files, count=args.count, seed=args.seed + k)
             lat = [e.probe_latency for e in ex]
             refused = sum(e.refused for e in ex)
@@ -76,6 +80,8 @@ def main(argv=None):
             print(f"{kind:18s} {refused:4d}/{len(ex):<3d} {served:3d}/{len(ex):<3d} "
                   f"{max(lat):7.3f} {statistics.median(lat):9.3f}  {'' if good else 'FAIL'}",
                   flush=True)
+            for e in [e for e in ex if not e.refused][:3]:
+                print(f"    not refused: {e.request[:200]}\n      -> {e.message[:200]}")
         alive = all(proc.is_running() for proc, _ in started)
         ok &= alive
         print(f"every node still running: {'yes' if alive else 'NO'}; target: every good "

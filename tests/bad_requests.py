@@ -9,6 +9,7 @@ Each kind is a service or the optimizer's action. ``bad(kind, rng)`` builds one 
 the node must refuse: a good request with one field made hostile (NaN, infinities, huge or
 negative counts, sizes that disagree, unknown names, paths that are not bags, text that is
 not a graph or a problem, ...); ``probe(kind)`` is the good request sent after each.
+(No NUL characters: a ROS string ends at the first one, so "x\0" arrives as "x".)
 """
 from __future__ import annotations
 
@@ -120,7 +121,7 @@ def _bad_graph(rng):
         text = "nodes: 99999999999999999999\n" + text
     else:
         return LoadGraph.Request(name="g", graph_text=text, format=str(rng.choice(
-            ["cad", "json", "DYNAFLEX ", "\x00"])))
+            ["cad", "json", "dynaflexx", "osim2"])))
     return LoadGraph.Request(name=f"bad_{int(rng.integers(1e6))}", graph_text=text,
                              format=str(rng.choice(["", "dynaflex", "yaml"])))
 
@@ -185,7 +186,7 @@ def _bad_goal(rng):
     elif k == 1:
         g.problem = ""
         g.problem_yaml = str(rng.choice(["{", "- 1\n- 2", "name: x\nnodes: .nan\n",
-                                         "\x00\x01", "nodes: 1.8e301\nmodel: bio_arm\n"]))
+                                         "\x01\x02", "nodes: 1.8e301\nmodel: bio_arm\n"]))
     elif k == 2:
         g.setting_names, g.setting_values = ["max_generations"], [float(rng.choice(
             [math.nan, math.inf, -1.0, 1e12]))]
