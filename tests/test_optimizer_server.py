@@ -115,7 +115,7 @@ def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):
 BAD_GOALS = [
     (_goal("tripod"), "unknown problem 'tripod'"),
     (_goal("", problem_yaml="model: [unclosed"), "bad problem YAML"),
-    (_goal(population=1), "population must be at least 2"),
+    (_goal(population=1), "ga.population: must be >= 2, got 1"),
     (_goal(nodes=1), "nodes: must be >= 2"),
     (_goal("", problem_yaml="name: rev\nmodel: planar_manipulator\n"
                             "controls: {lower: 5, upper: -5}\n"

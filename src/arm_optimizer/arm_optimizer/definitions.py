@@ -223,8 +223,6 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
         ga["population"] = int(population)
     check_section("ga", ga, _where(spec, problem))
     check_section("sqp", sqp, _where(spec, problem))
-    if int(ga.get("population", 2)) < 2:
-        raise ProblemError(f"population must be at least 2, got {ga.get('population')}")
     return Definition(name=str(spec.get("name", "problem")), problem=prob, ga=ga, sqp=sqp,
                       seed=int(seed), description=str(spec.get("description", "")),
                       source=spec)

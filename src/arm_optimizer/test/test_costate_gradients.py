@@ -82,7 +82,7 @@ def test_batch_sqp_decreases_every_individual_and_keeps_bounds(planar):
 @pytest.mark.parametrize("kwargs, message", [
     ({"problem": "tripod"}, "unknown problem 'tripod'"),
     ({"problem_yaml": "name: x\nmodel: [unclosed"}, "bad problem YAML"),
-    ({"problem": "planar_min_time", "population": 1}, "population must be at least 2"),
+    ({"problem": "planar_min_time", "population": 1}, "ga.population: must be >= 2, got 1"),
     ({"problem": "planar_min_time", "nodes": 1}, "nodes: must be >= 2"),
     ({"problem_yaml": "name: r\nmodel: planar_manipulator\ncontrols: {lower: 5, upper: -5}\n"
                       "terminal: {kind: end_effector, target: [0, 0.65]}"},
