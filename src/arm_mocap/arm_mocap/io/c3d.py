@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MocapFormatError, format_warning
-from .c3d_parameters import read_parameter_section
+from .c3d_parameters import PROCESSORS, read_parameter_section
 
+HEAD_BLOCKS = 255 + 255     # header block number byte + parameter block count byte
 READ_TIMEOUT = 10.0         # s: a C3D file that ezc3d has not read by then is refused
 _GROUPS = ("POINT", "ANALOG")  # the parameter groups read_c3d uses
 
@@ -72,25 +73,19 @@ class C3DRecording:
         return [i for i, lab in enumerate(self.analog_labels) if "emg" in lab.lower()]
 
 
-def _raw_header(path, src):
+def _raw_header(head, src):
     """(first frame, last frame, points, analog words per frame, scale, data start) from the
-    512-byte header, decoded with the byte order of the processor type."""
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-        if len(head) < 512:
-            raise MocapFormatError(f"truncated header: {len(head)} bytes, 512 expected",
-                                   source=src, field="header")
-        pblock = head[0]
-        if head[1] != 0x50:
-            raise MocapFormatError(f"byte 2 is {head[1]:#x}; a C3D file has 0x50", source=src,
-                                   field="header key")
-        fh.seek(max(pblock - 1, 0) * 512)
-        phead = fh.read(4)
-    proc = phead[3] if len(phead) == 4 else 84
-    if proc not in (84, 85, 86):
-        raise MocapFormatError(f"processor type {proc} (84 Intel, 85 DEC, 86 MIPS expected)",
-                               source=src, field="parameter header")
-    end = ">" if proc == 86 else "<"
+    512-byte header at the start of ``head`` (bytes), decoded with the byte order of the
+    processor type (which read_parameter_section checks)."""
+    if len(head) < 512:
+        raise MocapFormatError(f"truncated header: {len(head)} bytes, 512 expected",
+                               source=src, field="header")
+    if head[1] != 0x50:
+        raise MocapFormatError(f"byte 2 is {head[1]:#x}; a C3D file has 0x50", source=src,
+                               field="header key")
+    at = max(head[0] - 1, 0) * 512 + 3
+    proc = head[at] if at < len(head) else 84
+    end = PROCESSORS.get(proc, "<")
     words = struct.unpack_from(end + "BBHHHHH", head, 0)
     npoints, analog_words, first, last = words[2], words[3], words[4], words[5]
     data_start = struct.unpack_from(end + "H", head, 16)[0]
@@ -234,9 +229,12 @@ def read_c3d(path, strict=False):
     src = str(path)
     if not path.is_file():
         raise MocapFormatError("no such file", source=src)
-    first, last, npoints, analog_words, scale, data_start = _raw_header(path, src)
-    _check_counts(read_parameter_section(path.read_bytes(), source=src), npoints,
-                  analog_words, src)
+    # the header and the parameter section: at most 255 blocks from at most block 255
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        head = fh.read(HEAD_BLOCKS * 512)
+    first, last, npoints, analog_words, scale, data_start = _raw_header(head, src)
+    _check_counts(read_parameter_section(head, source=src), npoints, analog_words, src)
     c = _read_guarded(src)
     params = c["parameters"]
     warns = []
@@ -249,7 +247,7 @@ def read_c3d(path, strict=False):
     # complete frames the data section holds
     word = 4 if scale < 0 else 2
     frame_bytes = (4 * npoints + analog_words) * word
-    data_bytes = path.stat().st_size - max(data_start - 1, 0) * 512
+    data_bytes = size - max(data_start - 1, 0) * 512
     in_file = data_bytes // frame_bytes if frame_bytes else n_frames
     big_file = last == 0xFFFF        # > 65535 frames: the header cannot hold the count
 

@@ -145,25 +145,24 @@ def read_parameter_section(data, source=None):
         if gid < 0:
             groups[-gid] = name
         else:
-            label = name
             if cursor + 2 > limit:
                 raise MocapFormatError("its type and dimension count run past its record",
-                                       source=source, field=label)
+                                       source=source, field=name)
             ptype, ndims = struct.unpack_from("bB", data, cursor)
             if ptype not in TYPE_SIZES:
                 raise MocapFormatError(f"data type {ptype} (-1, 1, 2 or 4 expected)",
-                                       source=source, field=label)
+                                       source=source, field=name)
             if ndims > MAX_DIMENSIONS:
                 raise MocapFormatError(f"{ndims} dimensions (at most {MAX_DIMENSIONS})",
-                                       source=source, field=label)
+                                       source=source, field=name)
             if ptype == -1 and ndims == 0:     # legal in the format; ezc3d segfaults on it
                 raise MocapFormatError("character data without dimensions (ezc3d cannot "
                                        "read a scalar character)", source=source,
-                                       field=label)
+                                       field=name)
             cursor += 2
             if cursor + ndims > limit:
                 raise MocapFormatError(f"its {ndims} dimensions run past its record",
-                                       source=source, field=label)
+                                       source=source, field=name)
             dims = tuple(data[cursor:cursor + ndims])
             cursor += ndims
             size = TYPE_SIZES[ptype]
@@ -173,7 +172,7 @@ def read_parameter_section(data, source=None):
                 raise MocapFormatError(f"dimensions {list(dims)} of type {ptype} need "
                                        f"{size} bytes of data; its record holds "
                                        f"{max(limit - cursor - 1, 0)}", source=source,
-                                       field=label)
+                                       field=name)
             value = bytes(data[cursor:cursor + size])
             cursor += size
             pending.append((gid, name, ptype, dims, value))
