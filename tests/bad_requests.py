@@ -38,12 +38,11 @@ class Services:
 
 
 def _dyn_request(**kw):
+    """A good evaluate_dynamics request, with the fields of ``kw`` replaced."""
     from arm_interfaces.srv import EvaluateDynamics
-    req = EvaluateDynamics.Request(name=MODEL, batch=2, x=[0.1, 0.2, 0.0, 0.0] * 2,
-                                   u=[1.0, -1.0] * 2)
-    for k, v in kw.items():
-        setattr(req, k, v)
-    return req
+    return EvaluateDynamics.Request(**{"name": MODEL, "batch": 2,
+                                       "x": [0.1, 0.2, 0.0, 0.0] * 2, "u": [1.0, -1.0] * 2,
+                                       **kw})
 
 
 def _bad_dynamics(rng):
@@ -71,12 +70,10 @@ def _bad_dynamics(rng):
 
 
 def _sim_request(**kw):
+    """A good simulate request, with the fields of ``kw`` replaced."""
     from arm_interfaces.srv import Simulate
-    req = Simulate.Request(name=MODEL, x0=[0.0] * 4, final_time=0.5, nodes=3,
-                           controls=[1.0, 0.5] * 3, samples=0)
-    for k, v in kw.items():
-        setattr(req, k, v)
-    return req
+    return Simulate.Request(**{"name": MODEL, "x0": [0.0] * 4, "final_time": 0.5, "nodes": 3,
+                               "controls": [1.0, 0.5] * 3, "samples": 0, **kw})
 
 
 def _bad_simulate(rng):
@@ -271,28 +268,30 @@ def campaign(ros_node, kind, files, count=50, seed=0, timeout=60.0):
         return _goal_campaign(ros_node, rng, count, timeout)
     srv, name = service_of(kind)
     p_srv, p_name, p_req, p_check = probe(kind, files)
+    from std_srvs.srv import Trigger
     bad_client, probe_client = ros_node.node.create_client(srv, name), \
         ros_node.node.create_client(p_srv, p_name)
+    stop = ros_node.node.create_client(Trigger, "/mocap_player/stop") if kind == "play" \
+        else None
     try:
-        for client in (bad_client, probe_client):
-            assert client.wait_for_service(timeout_sec=60), f"{name} not available"
+        for client in (bad_client, probe_client, stop):
+            if client is not None:
+                assert client.wait_for_service(timeout_sec=60), \
+                    f"{client.service_name} not available"
         for _ in range(count):
             req = bad(kind, rng, files)
             r = ros_node.wait_for_future(bad_client.call_async(req), timeout)
             t0 = time.monotonic()
             pr = ros_node.wait_for_future(probe_client.call_async(p_req), timeout)
             latency = time.monotonic() - t0
-            if kind == "play":                    # the probe started a playback: stop it
-                from std_srvs.srv import Trigger
-                stop = ros_node.node.create_client(Trigger, "/mocap_player/stop")
-                stop.wait_for_service(timeout_sec=10)
+            if stop is not None:                  # the probe started a playback: stop it
                 ros_node.wait_for_future(stop.call_async(Trigger.Request()), timeout)
-                ros_node.node.destroy_client(stop)
             out.append(Exchange(_short(req), not r.success and bool(r.message), r.message,
                                 bool(p_check(pr)), latency))
     finally:
-        ros_node.node.destroy_client(bad_client)
-        ros_node.node.destroy_client(probe_client)
+        for client in (bad_client, probe_client, stop):
+            if client is not None:
+                ros_node.node.destroy_client(client)
     return out
 
 

@@ -101,7 +101,7 @@ def _per_control(name, value, default, model):
                            f"control: {', '.join(model.controls)}), got {a.size}")
     if not np.all(np.isfinite(a)):
         raise ProblemError(f"controls.{name} must be finite, got {a.tolist()}")
-    return np.broadcast_to(a.reshape(-1) if a.ndim else a, (model.n_u,)).astype(float)
+    return np.broadcast_to(a, (model.n_u,)).astype(float)
 
 
 class OptimalControlProblem:
