@@ -25,7 +25,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--count", type=int, default=50)
@@ -36,17 +35,9 @@ def main(argv=None):
 
     import ros_harness                      # sets ROS_DOMAIN_ID and LOCALHOST discovery
     import bad_requests as br
-    from arm_compare import synthetic as syn
-    from arm_mocap.convert import convert
-    from arm_mocap.synth import generate_session, write_session
 
     base = Path(tempfile.mkdtemp(prefix="bad_requests_"))
-    write_session(generate_session(1, tasks=[1], trials_per_task=1), base / "session")
-    _, paths = convert([base / "session"], base / "bags")
-    files = br.Services(good_bag=next(p for p in paths if p.name.startswith("trial_")),
-                        predicted_bag=syn.write_predicted_bag(base / "pred", final_time=0.328),
-                        scratch=base / "scratch")
-    files.scratch.mkdir()
+    files = br.campaign_files(base)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs, ROS_DOMAIN_ID "
           f"{os.environ['ROS_DOMAIN_ID']}", flush=True)
     (base / "logs").mkdir()
@@ -54,18 +45,7 @@ def main(argv=None):
     ros_node = None
     ok = True
     try:
-        started = [
-            (group.start_node("arm_model", "model_server", ros_args=[
-                "-p", "preload:=[planar_manipulator]", "-p", "derive_timeout:=30.0"]),
-             "model server ready"),
-            (group.start_node("arm_mocap", "mocap_player"), "mocap player ready"),
-            (group.start_node("arm_compare", "compare_node", ros_args=[
-                "-p", f"output_dir:={base / 'compare'}"]), "compare node ready"),
-            (group.start_node("arm_optimizer", "optimizer_server", ros_args=[
-                "-p", f"output_dir:={base / 'opt'}", "-p", "record:=false"]),
-             "optimizer server ready")]
-        for proc, ready in started:
-            proc.wait_for_output(ready, timeout=300)
+        started = br.start_nodes(group.start_node, base)
         ros_node = ros_harness.RosTestNode("bad_requests_bench")
         print(f"{'kind':18s} {'refused':>8s} {'served':>7s} {'max s':>7s} {'median s':>9s}")
         for k, kind in enumerate(br.KINDS):
@@ -82,7 +62,7 @@ def main(argv=None):
                   flush=True)
             for e in [e for e in ex if not e.refused][:3]:
                 print(f"    not refused: {e.request[:200]}\n      -> {e.message[:200]}")
-        alive = all(proc.is_running() for proc, _ in started)
+        alive = all(proc.is_running() for proc in started.values())
         ok &= alive
         print(f"every node still running: {'yes' if alive else 'NO'}; target: every good "
               f"request answered within {args.target:g} s  {'PASS' if ok else 'FAIL'}")

@@ -12,6 +12,17 @@ is a defect. Each distinct defect (its kind and first line) is shrunk (delta deb
 keeping the same defect) and saved as ``DIR/<target>/defect_<n>.bin`` with a ``.txt``
 beside it saying what happened. Prints inputs tried, accepted, rejected cleanly, and the
 defects; exits 1 if there was any.
+
+    python bench/fuzz.py --target requests [--kinds evaluate_dynamics,...] [--minutes 10]
+
+fuzzes the nodes' requests instead (tests/request_fuzz.py): the installed model_server,
+mocap_player, compare_node and optimizer_server are started, and mutated requests of every
+kind (the model server's four services, play, compare, the optimize action; round robin, or
+the ``--kinds`` given) are sent one at a time, each with the node's good request sent while
+it is in flight. A defect is an internal error or a refusal without a message, no answer
+within ``--hang`` s, the good request not served within ``--probe-limit`` s (1 s, issue 12),
+or a node that stopped; each is shrunk to its fewest hostile fields and saved as
+``DIR/requests/defect_<n>.txt``. Per kind: requests, accepted, rejected, defects.
 """
 from __future__ import annotations
 
@@ -117,7 +128,10 @@ def shrink(runner, data, sig, budget):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--target", choices=sorted(ft.TARGETS))
+    ap.add_argument("--target", choices=[*sorted(ft.TARGETS), "requests"])
+    ap.add_argument("--kinds", default="", help="requests: comma-separated kinds (default all)")
+    ap.add_argument("--probe-limit", type=float, default=1.0,
+                    help="requests: seconds within which the good request must be served")
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--hang", type=float, default=10.0, help="seconds before an input is a hang")
@@ -126,8 +140,10 @@ def main(argv=None):
     ap.add_argument("--list", action="store_true")
     args = ap.parse_args(argv)
     if args.list or not args.target:
-        print("targets:", ", ".join(sorted(ft.TARGETS)))
+        print("targets:", ", ".join([*sorted(ft.TARGETS), "requests"]))
         return 0 if args.list else 2
+    if args.target == "requests":
+        return fuzz_requests(args)
     target = ft.TARGETS[args.target]
     out = Path(args.out) / args.target
     rng = random.Random(args.seed)
@@ -178,6 +194,98 @@ def main(argv=None):
           f"{counts['hang']} hangs (> {args.hang:g} s); {len(found)} distinct defects; "
           f"slowest input {slowest[0]:.2f} s  {'FAIL' if bad else 'PASS'}")
     return 1 if bad else 0
+
+
+def fuzz_requests(args):
+    """``--target requests``: see the module docstring."""
+    import tempfile
+
+    import ros_harness                      # sets ROS_DOMAIN_ID and LOCALHOST discovery
+    import bad_requests as br
+    import request_fuzz as rf
+    kinds = [k for k in br.KINDS if not args.kinds or k in args.kinds.split(",")]
+    if not kinds:
+        print(f"no such kinds: {args.kinds} (kinds: {', '.join(br.KINDS)})")
+        return 2
+    out = Path(args.out) / "requests"
+    base = Path(tempfile.mkdtemp(prefix="fuzz_requests_"))
+    files = br.campaign_files(base)
+    (base / "logs").mkdir()
+    group = ros_harness.ProcessGroup(base / "logs")
+    rng = rf.seeded(args.seed)
+    names = ("accepted", "rejected", "defect", "hang", "blocked", "crash")
+    counts = {k: dict.fromkeys(names, 0) for k in kinds}
+    found, slowest, tried = {}, (0.0, ""), 0
+    ros_node = fuzzer = None
+    print(f"fuzzing requests ({', '.join(kinds)}) for {args.minutes:g} min (seed "
+          f"{args.seed}, hang > {args.hang:g} s, good request within {args.probe_limit:g} s)",
+          flush=True)
+    try:
+        processes = br.start_nodes(group.start_node, base)
+        ros_node = ros_harness.RosTestNode("request_fuzz")
+        fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang,
+                                  probe_limit=args.probe_limit)
+        t0 = last_report = time.monotonic()
+        t_end = t0 + 60.0 * args.minutes
+        while time.monotonic() < t_end:
+            kind = kinds[tried % len(kinds)]
+            m = rf.mutant(rng, kind, files)
+            res = fuzzer.run(m)
+            tried += 1
+            counts[kind][res.kind] += 1
+            if res.latency > slowest[0]:
+                slowest = (res.latency, m.describe())
+            if res.kind not in ("accepted", "rejected"):
+                sig = signature(res.kind, res.detail)
+                if res.kind == "crash":       # the nodes again, so the run can go on
+                    group.stop_all()
+                    group = ros_harness.ProcessGroup(base / f"logs_{tried}")
+                    fuzzer.close()
+                    processes = br.start_nodes(group.start_node, base)
+                    fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang,
+                                              probe_limit=args.probe_limit)
+                    small = m
+                elif (kind, sig) not in found:
+                    small = rf.shrink(fuzzer, m, sig)
+                else:
+                    continue
+                if (kind, sig) in found:
+                    continue
+                found[kind, sig] = small
+                out.mkdir(parents=True, exist_ok=True)
+                n = len(found)
+                (out / f"defect_{n}.txt").write_text(
+                    f"target requests, seed {args.seed}, request {tried}\n{res.kind}: "
+                    f"{res.detail}\nshrunk to {len(small.overrides)} of "
+                    f"{len(m.overrides)} hostile fields:\n{small.describe()}\n")
+                print(f"  defect {n}: {res.kind}: {res.detail.splitlines()[0][:150]} "
+                      f"({small.describe()[:200]})", flush=True)
+            if time.monotonic() - last_report > 60:
+                last_report = time.monotonic()
+                total = {k: sum(c[k] for c in counts.values()) for k in names}
+                print(f"  {time.monotonic() - t0:6.0f} s: {tried} requests, {total}",
+                      flush=True)
+        elapsed = time.monotonic() - t0
+        alive = all(p.is_running() for p in processes.values())
+    finally:
+        if fuzzer is not None:
+            fuzzer.close()
+        if ros_node is not None:
+            ros_node.shutdown()
+        group.stop_all()
+    print(f"{'kind':18s} {'requests':>8s} {'accepted':>8s} {'rejected':>8s} {'defects':>8s}")
+    bad = 0
+    for kind, c in counts.items():
+        n_bad = c["defect"] + c["hang"] + c["blocked"] + c["crash"]
+        bad += n_bad
+        print(f"{kind:18s} {sum(c.values()):8d} {c['accepted']:8d} {c['rejected']:8d} "
+              f"{n_bad:8d}" + ("" if not n_bad else "  (" + ", ".join(
+                  f"{k} {c[k]}" for k in names[2:] if c[k]) + ")"))
+    print(f"requests: {tried} in {elapsed:.0f} s ({tried / elapsed:.1f}/s); {len(found)} "
+          f"distinct defects; slowest good answer {slowest[0]:.3f} s (after "
+          f"{slowest[1][:120]}); every node still running: {'yes' if alive else 'NO'}  "
+          f"{'FAIL' if bad or not alive else 'PASS'}")
+    return 1 if bad or not alive else 0
 
 
 def mutate_one(rng, target, seeds):

@@ -325,3 +325,43 @@ def _goal_campaign(ros_node, rng, count, timeout):
 def _short(msg):
     text = repr(msg)
     return text if len(text) < 300 else text[:297] + "..."
+
+
+def campaign_files(base):
+    """A synthetic trial bag, a predicted bag and scratch space under ``base``."""
+    from arm_compare import synthetic as syn
+    from arm_mocap.convert import convert
+    from arm_mocap.synth import generate_session, write_session
+    base = Path(base)
+    write_session(generate_session(1, tasks=[1], trials_per_task=1), base / "session")
+    _, paths = convert([base / "session"], base / "bags")
+    files = Services(good_bag=next(p for p in paths if p.name.startswith("trial_")),
+                     predicted_bag=syn.write_predicted_bag(base / "pred", final_time=0.328),
+                     scratch=base / "scratch")
+    files.scratch.mkdir()
+    return files
+
+
+# (package, executable, ros args given the run's folder, the line that says it is ready)
+NODES = {
+    "model": ("arm_model", "model_server",
+              lambda base: ["-p", "preload:=[planar_manipulator]", "-p", "derive_timeout:=30.0"],
+              "model server ready"),
+    "player": ("arm_mocap", "mocap_player", lambda base: [], "mocap player ready"),
+    "compare": ("arm_compare", "compare_node",
+                lambda base: ["-p", f"output_dir:={base / 'compare'}"], "compare node ready"),
+    "optimizer": ("arm_optimizer", "optimizer_server",
+                  lambda base: ["-p", f"output_dir:={base / 'opt'}", "-p", "record:=false"],
+                  "optimizer server ready"),
+}
+
+
+def start_nodes(start, base):
+    """The four nodes the campaigns talk to, started with ``start(package, executable,
+    ros_args=...)`` (a ProcessGroup's ``start_node`` or the pytest fixture) and ready:
+    {name: process}."""
+    started = {name: start(pkg, exe, ros_args=args(Path(base)))
+               for name, (pkg, exe, args, _) in NODES.items()}
+    for name, proc in started.items():
+        proc.wait_for_output(NODES[name][3], timeout=300)
+    return started

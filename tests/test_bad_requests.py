@@ -5,43 +5,18 @@ message, the node answers the good request correctly and keeps running
 import pytest
 
 import bad_requests as br
-from arm_compare import synthetic as syn
-from arm_mocap.convert import convert
-from arm_mocap.synth import generate_session, write_session
 
 COUNT = 50
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    base = tmp_path_factory.mktemp("bad_requests")
-    write_session(generate_session(1, tasks=[1], trials_per_task=1), base / "session")
-    _, paths = convert([base / "session"], base / "bags")
-    trial = next(p for p in paths if p.name.startswith("trial_"))
-    pred = syn.write_predicted_bag(base / "pred_reach", final_time=0.328)
-    scratch = base / "scratch"
-    scratch.mkdir()
-    return br.Services(good_bag=trial, predicted_bag=pred, scratch=scratch)
+    return br.campaign_files(tmp_path_factory.mktemp("bad_requests"))
 
 
 @pytest.fixture
 def nodes(start_node, tmp_path):
-    started = {
-        "model": start_node("arm_model", "model_server",
-                            ros_args=["-p", "preload:=[planar_manipulator]",
-                                      "-p", "derive_timeout:=30.0"]),
-        "player": start_node("arm_mocap", "mocap_player"),
-        "compare": start_node("arm_compare", "compare_node",
-                              ros_args=["-p", f"output_dir:={tmp_path / 'compare'}"]),
-        "optimizer": start_node("arm_optimizer", "optimizer_server",
-                                ros_args=["-p", f"output_dir:={tmp_path / 'opt'}",
-                                          "-p", "record:=false"]),
-    }
-    started["model"].wait_for_output("model server ready", timeout=300)
-    started["player"].wait_for_output("mocap player ready", timeout=60)
-    started["compare"].wait_for_output("compare node ready", timeout=60)
-    started["optimizer"].wait_for_output("optimizer server ready", timeout=60)
-    return started
+    return br.start_nodes(start_node, tmp_path)
 
 
 def test_every_node_refuses_50_bad_requests_of_each_kind_and_keeps_serving(nodes, ros_node,
@@ -63,3 +38,33 @@ def test_every_node_refuses_50_bad_requests_of_each_kind_and_keeps_serving(nodes
     for name, proc in nodes.items():
         assert proc.is_running(), (name, proc.read_output()[-2000:])
     print("\n".join(report))
+
+
+MUTANTS = 12      # per kind; bench/fuzz.py --target requests runs as many as one likes
+
+
+def test_mutated_requests_of_every_kind_are_answered_and_the_nodes_keep_serving(
+        nodes, ros_node, files):
+    """Seeded mutants (tests/request_fuzz.py: good requests with hostile fields) of every
+    kind: each is answered (accepted, or refused with a message that is not an internal
+    error), the good request sent while it is in flight is served, and no node stops. The
+    limits here only keep a hung node from stalling the run; bench/fuzz.py judges 1 s."""
+    import request_fuzz as rf
+    fuzzer = rf.RequestFuzzer(ros_node, files, nodes, hang=120.0, probe_limit=120.0,
+                              goal_grace=5.0)
+    rng = rf.seeded(7)
+    seen = {}
+    try:
+        for _ in range(MUTANTS):
+            for kind in br.KINDS:
+                m = rf.mutant(rng, kind, files)
+                out = fuzzer.run(m)
+                assert out.kind in ("accepted", "rejected"), (m.describe(), out)
+                seen.setdefault(kind, set()).add(out.kind)
+    finally:
+        fuzzer.close()
+    # the mutants are not all refused: the generator makes requests a node must serve too
+    assert any("accepted" in s for s in seen.values()), seen
+    assert all("rejected" in s for s in seen.values()), seen
+    for name, proc in nodes.items():
+        assert proc.is_running(), (name, proc.read_output()[-2000:])

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from arm_mocap.bags import find_bags as _mocap_find_bags
+from arm_mocap.bags import path_state as _path_state
 from .errors import CompareError
 from .tasks import parse_task, problem_task, task_name
 
@@ -118,9 +120,10 @@ def _read_bag(path, kind):
     from rosbags.highlevel import AnyReader
 
     p = Path(path)
-    if not p.exists():
+    state = path_state(p)
+    if state is None:
         raise CompareError(f"no such {kind} bag", source=p)
-    if p.is_dir() and not (p / "metadata.yaml").is_file():
+    if state == "dir":
         raise CompareError(f"not a rosbag2 bag directory (no metadata.yaml); a {kind} bag "
                            "is a folder with metadata.yaml and an .mcap file", source=p)
     ts = typestore()
@@ -478,14 +481,19 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS
                          movement_source=source, warnings=warnings)
 
 
+def path_state(p):
+    """arm_mocap.bags.path_state with this package's error."""
+    return _path_state(p, CompareError)
+
+
 def find_bags(path):
     """A bag directory, or the bag directories directly inside a folder (sorted)."""
     p = Path(path)
-    if (p / "metadata.yaml").is_file():
+    state = path_state(p)
+    if state == "bag":
         return [p]
-    if p.is_dir():
-        found = sorted(q for q in p.iterdir() if (q / "metadata.yaml").is_file()
-                       and not q.name.startswith("."))
+    if state == "dir":
+        found = _mocap_find_bags(p, CompareError)
         if found:
             return found
         raise CompareError("folder holds no bags (no */metadata.yaml)", source=p)

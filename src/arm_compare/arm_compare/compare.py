@@ -115,10 +115,10 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
     task_no, warnings = check_inputs(predicted, trials, task)
     warnings = list(predicted.warnings) + [w for tr in trials for w in tr.warnings] + warnings
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise CompareError(f"output {out} exists and is not a folder")
-    try:
+    try:        # one check: a file in the way, a name too long, no permission all raise here
         out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise CompareError(f"output {out} exists and is not a folder") from None
     except OSError as exc:
         raise CompareError(f"cannot create the output folder {out}: {exc.strerror}") from None
     names = list(predicted.joint_names)

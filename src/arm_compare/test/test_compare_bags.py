@@ -117,6 +117,18 @@ def test_bad_input_missing_topics(exact, bagdir, tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(CompareError, match="holds no bags"):
         compare_bags(exact["equal"], [tmp_path / "empty"], tmp_path / "o")
+    # paths the system cannot look at (found by bench/fuzz.py --target requests): a name
+    # longer than NAME_MAX is an OSError on stat, now an error naming the path
+    long = tmp_path / ("a" * 4096)
+    with pytest.raises(CompareError, match=r"characters\): cannot look at the path"):
+        compare_bags(long, exact["observed"], tmp_path / "o")
+    with pytest.raises(CompareError, match="cannot look at the path"):
+        compare_bags(exact["equal"], [long], tmp_path / "o")
+    with pytest.raises(CompareError, match="cannot create the output folder"):
+        compare_bags(exact["equal"], exact["observed"], long)
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(CompareError, match="exists and is not a folder"):
+        compare_bags(exact["equal"], exact["observed"], tmp_path / "a_file")
 
 
 def test_bad_input_calibration_trial_and_output_onto_a_file(exact, bagdir, tmp_path):

@@ -185,9 +185,22 @@ def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fa
 
 
 # ----------------------------------------------------------------------------- reading
-def _is_bag(path):
-    p = Path(path)
-    return p.is_dir() and (p / "metadata.yaml").is_file()
+def path_state(p, error=MocapError):
+    """What ``p`` is: "bag" (a folder with metadata.yaml), "dir", "file", or None (missing).
+    A path the system cannot look at (a name too long, no permission) raises ``error``
+    naming it (shortened), not an OSError."""
+    p = Path(p)
+    try:
+        if (p / "metadata.yaml").is_file():
+            return "bag"
+        if p.is_dir():
+            return "dir"
+        return "file" if p.exists() else None
+    except OSError as exc:
+        text = str(p)
+        if len(text) > 200:
+            text = f"{text[:200]}... ({len(text)} characters)"
+        raise error(f"cannot look at the path: {exc.strerror or exc}", source=text) from None
 
 
 def open_bag_messages(path):
@@ -198,9 +211,10 @@ def open_bag_messages(path):
     from rosbags.highlevel import AnyReader
 
     p = Path(path)
-    if not p.exists():
+    state = path_state(p)
+    if state is None:
         raise MocapError("no such bag", source=str(p))
-    if p.is_dir() and not (p / "metadata.yaml").is_file():
+    if state == "dir":
         raise MocapError("not a rosbag2 bag (no metadata.yaml)", source=str(p))
     try:
         with AnyReader([p]) as reader:
@@ -274,11 +288,19 @@ def bag_info(path):
     return info
 
 
-def find_bags(path):
-    """Bag directories at or directly under ``path`` (skipping ``.partial-*``)."""
+def find_bags(path, error=MocapError):
+    """Bag directories at or directly under ``path`` (skipping ``.partial-*``); ``error``
+    as path_state's."""
     p = Path(path)
-    if _is_bag(p):
+    state = path_state(p, error)
+    if state == "bag":
         return [p]
-    if p.is_dir():
-        return sorted(q for q in p.iterdir() if _is_bag(q) and not q.name.startswith("."))
+    if state == "dir":
+        try:
+            entries = list(p.iterdir())
+        except OSError as exc:
+            raise error(f"cannot list the folder: {exc.strerror or exc}",
+                        source=str(p)) from None
+        return sorted(q for q in entries if path_state(q, error) == "bag"
+                      and not q.name.startswith("."))
     return []

@@ -170,6 +170,9 @@ def test_mocap_cli_errors_are_one_line_and_exit_2(tmp_path):
     assert r.returncode == 2 and "no calibration trial" in r.stderr
     r = _cli("info", tmp_path / "sess", "--json")
     assert r.returncode == 2 and "no rosbag2 bag" in r.stderr
+    r = _cli("info", tmp_path / ("b" * 5000))          # stat itself fails (ENAMETOOLONG)
+    assert r.returncode == 2 and "cannot look at the path" in r.stderr \
+        and "characters): cannot" in r.stderr and "Traceback" not in r.stderr, r.stderr
     for bad_fraction in ("nan", "-1", "1", "inf"):      # never a silently dropped detection
         r = _cli("convert", tmp_path / "sess", "-o", tmp_path / "o", "--threshold-fraction",
                  bad_fraction)
