@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import random
+import signal
 import sys
 import time
 from pathlib import Path
@@ -208,6 +209,8 @@ def fuzz_requests(args):
         print(f"no such kinds: {args.kinds} (kinds: {', '.join(br.KINDS)})")
         return 2
     out = Path(args.out) / "requests"
+    # a terminated run still stops the nodes it started (the finally below)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     base = Path(tempfile.mkdtemp(prefix="fuzz_requests_"))
     files = br.campaign_files(base)
     (base / "logs").mkdir()

@@ -305,16 +305,21 @@ def _goal_campaign(ros_node, rng, count, timeout):
     try:
         for _ in range(count):
             goal = _bad_goal(rng)
-            handle = ros_node.wait_for_future(client.send_goal_async(goal), timeout)
+            # the action client's calls from the spin thread (RosTestNode.in_spin_thread)
+            handle = ros_node.wait_for_future(
+                ros_node.in_spin_thread(lambda: client.send_goal_async(goal)), timeout)
             if handle.accepted:
-                res = ros_node.wait_for_future(handle.get_result_async(), timeout).result
+                res = ros_node.wait_for_future(
+                    ros_node.in_spin_thread(handle.get_result_async), timeout).result
                 refused, message = not res.success and bool(res.message), res.message
             else:
                 refused, message = True, "goal rejected"
             t0 = time.monotonic()
-            good = ros_node.wait_for_future(client.send_goal_async(_good_goal()), timeout)
+            good = ros_node.wait_for_future(
+                ros_node.in_spin_thread(lambda: client.send_goal_async(_good_goal())), timeout)
             latency = time.monotonic() - t0           # the good goal accepted
-            res = ros_node.wait_for_future(good.get_result_async(), timeout).result
+            res = ros_node.wait_for_future(
+                ros_node.in_spin_thread(good.get_result_async), timeout).result
             out.append(Exchange(_short(goal), refused, message,
                                 bool(good.accepted and res.success), latency))
     finally:

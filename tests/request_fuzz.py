@@ -269,27 +269,29 @@ class RequestFuzzer:
         return Outcome("rejected", message[:200], latency)
 
     def _run_goal(self, m):
+        # the action client's calls from the spin thread (RosTestNode.in_spin_thread)
+        spin = self.ros.in_spin_thread
         goal = m.request(good_request("optimize", self.files))
-        sent = self.action.send_goal_async(goal)
+        sent = spin(lambda: self.action.send_goal_async(goal))
         if not self._wait(sent, self.hang):
             return Outcome("hang", f"goal not answered within {self.hang:g} s", 0.0)
         handle = sent.result()
         if not handle.accepted:
             return self._classify(False, "goal rejected", 0.0, True)
-        result = handle.get_result_async()
+        result = spin(handle.get_result_async)
         if not self._wait(result, self.goal_grace):      # a long valid goal: cancel it
-            self._wait(handle.cancel_goal_async(), self.hang)
+            self._wait(spin(handle.cancel_goal_async), self.hang)
             if not self._wait(result, 6 * self.hang):
                 return Outcome("hang", f"a cancelled goal still running after "
                                f"{6 * self.hang:g} s", 0.0)
         res = result.result().result
         # the probe: a good goal, accepted and answered
         t0 = time.monotonic()
-        good = self.action.send_goal_async(br._good_goal())
+        good = spin(lambda: self.action.send_goal_async(br._good_goal()))
         if not self._wait(good, self.hang):
             return Outcome("blocked", "the good goal was not answered", self.hang)
         latency = time.monotonic() - t0
-        good_result = good.result().get_result_async()
+        good_result = spin(good.result().get_result_async)
         ok = good.result().accepted and self._wait(good_result, 60.0) and \
             bool(good_result.result().result.success)
         return self._classify(res.success, res.message, latency, ok)

@@ -364,6 +364,21 @@ class RosTestNode:
     def publisher(self, msg_type, topic: str, qos=10):
         return self.node.create_publisher(msg_type, topic, qos)
 
+    def in_spin_thread(self, fn: Callable[[], Any], timeout: float = 10.0):
+        """``fn()`` run by the executor, in the spin thread; its return value.
+
+        For rclpy's ActionClient: ``send_goal_async``, ``get_result_async`` and
+        ``cancel_goal_async`` send the request and only then record its future, without a
+        lock; called from another thread, the response can be taken by the spin thread in
+        between and is dropped ("Ignoring unexpected goal response"), the future never
+        completes. Sent from the spin thread, the response is taken after it."""
+        task = self.executor.create_task(fn)
+        self.executor.wake()
+        wait_for(lambda: task.done() or self._error is not None, timeout,
+                 interval=0.002, message='a task in the spin thread')
+        self.check()
+        return task.result()
+
     def wait_for_future(self, future, timeout: float = 10.0):
         """Wait until an rclpy future is done; return its result."""
         wait_for(lambda: future.done() or self._error is not None, timeout,

@@ -39,8 +39,10 @@ def _goal(problem="planar_min_time", **kw):
 def _send(ros_node, goal, feedback=None, timeout=240):
     client = ActionClient(ros_node.node, OptimizeMotion, ACTION)
     assert client.wait_for_server(timeout_sec=30), "optimizer action server not available"
-    fut = client.send_goal_async(goal, feedback_callback=(
-        (lambda msg: feedback.append(msg.feedback)) if feedback is not None else None))
+    # from the spin thread: rclpy's ActionClient can drop a response otherwise
+    # (ros_harness.RosTestNode.in_spin_thread)
+    fut = ros_node.in_spin_thread(lambda: client.send_goal_async(goal, feedback_callback=(
+        (lambda msg: feedback.append(msg.feedback)) if feedback is not None else None)))
     handle = ros_node.wait_for_future(fut, timeout=30)
     return client, handle
 
@@ -52,7 +54,8 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     client, handle = _send(ros_node, _goal(settings={"max_generations": 2, "n_sqp": 30,
                                                      "final_iterations": 200}), feedback)
     assert handle.accepted
-    res = ros_node.wait_for_future(handle.get_result_async(), timeout=300).result
+    res = ros_node.wait_for_future(ros_node.in_spin_thread(handle.get_result_async),
+                                   timeout=300).result
     assert res.success, res.message
     assert res.terminal_violation <= 1e-6 and "re-simulated" in res.message
     assert len(feedback) >= 1
@@ -98,10 +101,20 @@ def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):
     client, handle = _send(ros_node, goal, feedback)
     assert handle.accepted
     wait_for(lambda: len(feedback) >= 2, timeout=240, message="two feedback messages")
+    # a goal sent meanwhile is aborted at once with the reason, not queued: queued goals
+    # would each hold an executor thread (five of them left the server deaf, cancels too)
+    for _ in range(5):
+        _, other = _send(ros_node, _goal("schaffer_f6"))
+        late = ros_node.wait_for_future(ros_node.in_spin_thread(other.get_result_async),
+                                        timeout=30)
+        assert late.status == 6 and "busy: the optimizer is running goal bio_reach" \
+            in late.result.message, late.result.message      # 6: STATUS_ABORTED
     n_before = len(feedback)
-    cancel = ros_node.wait_for_future(handle.cancel_goal_async(), timeout=30)
+    cancel = ros_node.wait_for_future(ros_node.in_spin_thread(handle.cancel_goal_async),
+                                      timeout=30)
     assert len(cancel.goals_canceling) == 1
-    out = ros_node.wait_for_future(handle.get_result_async(), timeout=240)
+    out = ros_node.wait_for_future(ros_node.in_spin_thread(handle.get_result_async),
+                                   timeout=240)
     res = out.result
     assert out.status == 5   # GoalStatus.STATUS_CANCELED
     # the best so far is returned; success says whether it meets its constraints (a
@@ -127,12 +140,13 @@ BAD_GOALS = [
 def test_goals_it_cannot_run_are_aborted_with_the_reason(server, ros_node):
     for goal, reason in BAD_GOALS:
         _, handle = _send(ros_node, goal)
-        out = ros_node.wait_for_future(handle.get_result_async(), timeout=120)
+        out = ros_node.wait_for_future(ros_node.in_spin_thread(handle.get_result_async),
+                                       timeout=120)
         assert out.status == 6, reason   # GoalStatus.STATUS_ABORTED
         assert not out.result.success and reason in out.result.message
     # and the server still serves
     _, handle = _send(ros_node, _goal(settings={"max_generations": 1, "n_sqp": 1,
                                                 "final_iterations": 2}))
-    ok = ros_node.wait_for_future(handle.get_result_async(), timeout=300)
+    ok = ros_node.wait_for_future(ros_node.in_spin_thread(handle.get_result_async), timeout=300)
     assert ok.status == 4, ok.result.message    # GoalStatus.STATUS_SUCCEEDED
     assert server.is_running()

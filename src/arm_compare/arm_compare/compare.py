@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -262,6 +263,9 @@ def bagio_type():
     return MOTION_COMPARISON_TYPE
 
 
+MAX_OBSERVED = 1000     # observed bags per comparison (a session of the thesis has 45 trials)
+
+
 def compare_bags(predicted, observed, out_dir, mapping=None, grid_points=101, task=None,
                  onset_fraction=ONSET_FRACTION, figures=True, write_bag=True, **topics):
     """Read a predicted bag and observed trial bags (or folders of them) and compare them.
@@ -272,12 +276,24 @@ def compare_bags(predicted, observed, out_dir, mapping=None, grid_points=101, ta
     """
     if isinstance(observed, (str, Path)):
         observed = [observed]
+    observed = list(observed)
+    if len(observed) > MAX_OBSERVED:
+        raise CompareError(f"{len(observed)} observed inputs given; at most {MAX_OBSERVED}")
     pred = bagio.read_predicted(predicted, **{k: v for k, v in topics.items()
                                               if k in ("trajectory_topic", "controls_topic",
                                                        "feedback_topic", "result_topic")})
     paths = [b for o in observed for b in bagio.find_bags(o)]
     if not paths:
         raise CompareError("no observed bags given")
+    if len(paths) > MAX_OBSERVED:
+        raise CompareError(f"{len(paths)} observed bags found; at most {MAX_OBSERVED}")
+    seen = {}
+    for p in paths:          # one trial twice would count twice in every statistic
+        key = os.path.realpath(p)
+        if key in seen:
+            raise CompareError("observed bag given more than once (also as "
+                               f"{seen[key]})", source=p)
+        seen[key] = p
     trials = [bagio.read_observed(p, **{k: v for k, v in topics.items()
                                         if k in ("angles_topic", "envelope_topic",
                                                  "session_topic")}) for p in paths]

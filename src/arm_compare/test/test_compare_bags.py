@@ -126,6 +126,12 @@ def test_bad_input_missing_topics(exact, bagdir, tmp_path):
         compare_bags(exact["equal"], [long], tmp_path / "o")
     with pytest.raises(CompareError, match="cannot create the output folder"):
         compare_bags(exact["equal"], exact["observed"], long)
+    # one trial twice (found by bench/fuzz.py --target requests: 100000 copies of one bag
+    # kept the compare node busy for minutes) and more inputs than any session holds
+    with pytest.raises(CompareError, match="given more than once"):
+        compare_bags(exact["equal"], [exact["observed"][0]] * 2, tmp_path / "o")
+    with pytest.raises(CompareError, match="at most 1000"):
+        compare_bags(exact["equal"], [exact["observed"][0]] * 1001, tmp_path / "o")
     (tmp_path / "a_file").write_text("x")
     with pytest.raises(CompareError, match="exists and is not a folder"):
         compare_bags(exact["equal"], exact["observed"], tmp_path / "a_file")

@@ -85,6 +85,11 @@ class Trajectory:
 MAX_SAMPLES = 1_000_000      # output points of one simulation
 
 
+# below this the integration grid's times are not distinct doubles (5e-324 s was accepted
+# and failed in the interpolation: found by bench/fuzz.py --target requests)
+MIN_FINAL_TIME = 1e-6
+
+
 def simulate(model, x0, final_time, controls, samples=0, params=None, steps_per_interval=8):
     """Simulate one motion from ``x0`` over ``final_time`` with ``controls`` (N, m) at N nodes
     (eq. 3.25). ``samples`` output points including both ends (0: one per node)."""
@@ -98,8 +103,9 @@ def simulate(model, x0, final_time, controls, samples=0, params=None, steps_per_
                          f"shape {controls.shape}")
     if controls.shape[0] < 2:
         raise ModelError(f"at least 2 control nodes are needed, got {controls.shape[0]}")
-    if not np.isfinite(final_time) or final_time <= 0:
-        raise ModelError(f"final_time must be a finite positive time, got {final_time}")
+    if not np.isfinite(final_time) or final_time < MIN_FINAL_TIME:
+        raise ModelError(f"final_time must be a finite time of at least {MIN_FINAL_TIME:g} s, "
+                         f"got {final_time}")
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(controls))):
         raise ModelError("x0 and controls must be finite numbers")
     if samples < 0 or samples == 1 or samples > MAX_SAMPLES:

@@ -27,7 +27,7 @@ from .definitions import BUILTIN_PROBLEMS, load_definition
 from .problem import OptimalControlProblem, ProblemError
 
 
-WORD_SETTINGS = {"life", "finish", "method"}
+WORD_SETTINGS = {"life", "finish", "method", "initial_states", "fine_restart"}
 
 
 def _pairs(items, what):

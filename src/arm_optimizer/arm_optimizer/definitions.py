@@ -188,6 +188,8 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     ``settings`` holds GA settings (population, mutation_rate, mean_crossovers, i_max, d_max,
     n_g, max_generations) and SQP settings (n_sqp, final_iterations, final_candidates, life,
     finish, hybrid)."""
+    if not (0 <= int(seed) < 2 ** 63):     # numpy's generators take non-negative seeds
+        raise ProblemError(f"seed: must be a whole number from 0 to 2**63 - 1, got {seed}")
     settings = dict(settings or {})
     unknown = set(settings) - GA_KEYS - SQP_KEYS - {"dimension", "seed"}
     if unknown:

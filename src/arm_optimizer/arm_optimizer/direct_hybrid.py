@@ -5,15 +5,19 @@ controls and final time, the thesis's encoding). Every new chromosome lives: the
 the multiple-shooting NLP (transcription.py) are initialised from it (its controls
 simulated, or, with ``initial_states='interpolate'``, the states interpolated to the target
 the problem states, with its controls and final time), and IPOPT (local_ipopt.py) runs
-``life_iterations`` iterations from there with the terminal and path constraints explicit. The mature individual's controls and final time replace the
-chromosome (Lamarckian) and its fitness is the penalised form of eq. 4.35 over the NLP,
+``life_iterations`` iterations from there with the terminal and path constraints explicit.
+The mature individual's controls and final time replace the chromosome (Lamarckian) and its
+fitness is the penalised form of eq. 4.35 over the NLP,
 
     J'(w) = J(w) + rho * ||max(0, violation of g(w))||^2,
 
 with rho the problem's terminal weight: the objective wherever the life ended feasible. The
 mature NLP points are remembered; the finish runs IPOPT to convergence from the best
 ``final_candidates`` distinct ones (warm: states and controls as the lives left them) and
-keeps the best that meets every constraint. Nothing here knows the problem beyond its NLP.
+keeps the best that meets every constraint. With lives on a coarser grid the finish
+converges there first and carries the best points onto the fine grid: warm, or, with
+``fine_restart='cold'``, the best warm and the runner-up cold (run_hybrid). Nothing here
+knows the problem beyond its NLP.
 
 Multistart: IPOPT to convergence from random chromosomes, the reference method of the
 benchmarks (the same transcription, the same local solver).
@@ -127,12 +131,16 @@ def _map_chunks(executor, task, problem, rows, settings):
 
 
 def _finish_task(problem, payload):
-    W0, iterations, spi, compiled, from_spi, warm = payload
+    rows, iterations, spi, compiled, from_spi = payload
     ms, ls = transcription_for(problem, spi, compiled)
-    if from_spi != spi:      # starts on the lives' grid: interpolated onto this one
-        coarse, _ = transcription_for(problem, from_spi, compiled)
-        W0 = [ms.from_coarser(coarse, w0) for w0 in W0]
-    return [ls.solve(w0, max_iter=iterations, warm=warm) for w0 in W0]
+    out = []
+    for row in rows:          # (start, warm) pairs
+        w0, warm = row[:-1], bool(row[-1])
+        if from_spi != spi:      # starts on the lives' grid: interpolated onto this one
+            coarse, _ = transcription_for(problem, from_spi, compiled)
+            w0 = ms.from_coarser(coarse, w0)
+        out.append(ls.solve(w0, max_iter=iterations, warm=warm))
+    return out
 
 
 def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
@@ -140,12 +148,15 @@ def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
     else the least infeasible. Returns (best LocalResult, all results). Starts that are
     points of another grid (``starts_steps_per_interval``, the lives') are interpolated
-    onto this one first (MultipleShooting.from_coarser); ``warm``: they are converged
-    solutions there (LocalSolver.solve)."""
+    onto this one first (MultipleShooting.from_coarser); ``warm`` (one flag, or one per
+    start): they are converged solutions there (LocalSolver.solve)."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     from_spi = int(starts_steps_per_interval or spi)
-    results = _map_chunks(executor, _finish_task, problem, np.asarray(starts),
-                          (int(iterations), spi, compiled, from_spi, bool(warm)))
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    flags = np.broadcast_to(np.asarray(warm, dtype=float), (len(starts),))
+    rows = np.column_stack([starts, flags])     # the flag travels with its start
+    results = _map_chunks(executor, _finish_task, problem, rows,
+                          (int(iterations), spi, compiled, from_spi))
     best = best_feasible(results, tolerance)
     return (best or min(results, key=lambda r: r.violation)), results
 
@@ -159,14 +170,22 @@ def best_feasible(results, tolerance=1e-6):
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
                executor=None, callback=None, steps_per_interval=None, compiled=False,
-               initial_states="simulate", life_steps_per_interval=None):
+               initial_states="simulate", life_steps_per_interval=None,
+               fine_restart="warm"):
     """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives).
 
     ``life_steps_per_interval``: the lives' RK4 grid, if coarser than the finish's
     (``steps_per_interval``, default the problem's). A life only has to bring a chromosome
     into its basin and rank it; a grid of 4 steps per interval does that at a quarter of
     the cost of 16, and the finish converges on the fine grid from the best lives'
-    points, interpolated onto it."""
+    points, interpolated onto it.
+
+    ``fine_restart``: how the second of the ``FINE_FINISHES`` fine solves starts. 'warm':
+    from the runner-up coarse finish, warm (both stay in their basins). 'cold': from the
+    runner-up (or the best again, when every coarse finish converged to one point) with
+    IPOPT's barrier restarted at its default: the iterate first moves back into the
+    interior of the bounds and settles in whichever basin of the fine NLP it reaches, a
+    restart that explores; the warm solve of the best point keeps what was found."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     life_spi = int(life_steps_per_interval or spi)
     lives = IpoptLives(problem, life_iterations, executor, life_spi, compiled,
@@ -185,10 +204,18 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
             _, coarse = finish(problem, starts, final_iterations, executor, life_spi,
                                compiled=compiled)
             lives.local_solves += len(starts)
-            starts = _distinct([r.w for r in _ranked(coarse)[:FINE_FINISHES]])
+            ranked = [r.w for r in _ranked(coarse)]
+            if fine_restart == "cold":
+                distinct = _distinct(ranked)[:2]
+                starts = [distinct[0], distinct[-1]]   # the runner-up, or the best again
+                warm = [True, False]
+            else:
+                starts = _distinct(ranked[:FINE_FINISHES])
+                warm = [True] * len(starts)
+        else:
+            warm = False
         best, _ = finish(problem, starts, final_iterations, executor, spi,
-                         compiled=compiled, starts_steps_per_interval=life_spi,
-                         warm=life_spi != spi)
+                         compiled=compiled, starts_steps_per_interval=life_spi, warm=warm)
     lives.local_solves += len(starts)
     return res, best, lives
 

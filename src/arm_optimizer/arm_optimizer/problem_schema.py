@@ -187,6 +187,7 @@ SCHEMA = Mapping({
     "sqp": Mapping({
         "method": string("hybrid", "multistart", "ga-sqp"),
         "initial_states": string("simulate", "interpolate"),
+        "fine_restart": string("warm", "cold"),
         "life": string("constrained", "penalised"),
         "finish": string("constrained", "slsqp"),
         "hybrid": boolean, "compiled": boolean,

@@ -388,7 +388,8 @@ def _solve_direct(definition, method, executor, callback):
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
                                       callback=cb, compiled=compiled, initial_states=states,
-                                      life_steps_per_interval=s.get("life_steps_per_interval"))
+                                      life_steps_per_interval=s.get("life_steps_per_interval"),
+                                      fine_restart=str(s.get("fine_restart", "warm")))
         sqp_steps = int(res.sqp_steps) + best.iterations
         local_solves = lives.local_solves
     else:

@@ -125,6 +125,38 @@ def test_lives_on_a_coarser_grid_finish_on_the_problems_grid():
     assert min(abs(r.final_time - 0.917), abs(r.final_time - 1.238)) < 0.01
 
 
+def test_fine_restart_cold_solves_one_start_cold_beside_the_best_warm():
+    """finish(warm=[...]): each start with its own flag; the same converged coarse point
+    solved warm (barrier at WARM_MU_INIT) and cold (IPOPT's default) on the fine grid: both
+    converge, and each is the solve that finish gives with that flag for every start.
+    solve() with fine_restart: cold runs through it to a solution of the fine grid."""
+    from arm_optimizer.direct_hybrid import finish, run_multistart
+
+    d = load_definition("planar_min_time", seed=0, nodes=21, settings={"compiled": False})
+    coarse, _ = run_multistart(d.problem, 0, starts=1, steps_per_interval=1)
+    assert coarse is not None and coarse.violation <= TOL_GRID
+    best, results = finish(d.problem, [coarse.w, coarse.w], 300, steps_per_interval=2,
+                           starts_steps_per_interval=1, warm=[True, False])
+    warm, cold = results
+    assert warm.violation <= TOL_GRID and cold.violation <= TOL_GRID
+    assert best.objective == min(warm.objective, cold.objective)
+    for flag, mixed in ((True, warm), (False, cold)):
+        _, same = finish(d.problem, [coarse.w], 300, steps_per_interval=2,
+                         starts_steps_per_interval=1, warm=flag)
+        assert same[0].iterations == mixed.iterations
+        np.testing.assert_array_equal(same[0].w, mixed.w)
+    assert (warm.iterations, warm.objective) != (cold.iterations, cold.objective)
+
+    d = load_definition("planar_min_time", seed=0, nodes=21,
+                        settings={"population": 6, "max_generations": 1, "compiled": False,
+                                  "life_steps_per_interval": 1, "fine_restart": "cold"})
+    r = solve(d)
+    assert r.success, r.reason
+    assert min(abs(r.final_time - 0.917), abs(r.final_time - 1.238)) < 0.01
+    with pytest.raises(Exception, match="fine_restart"):
+        load_definition("planar_min_time", settings={"fine_restart": "lukewarm"})
+
+
 def test_bad_grid_settings_are_refused_by_name():
     from arm_optimizer.problem import ProblemError
 

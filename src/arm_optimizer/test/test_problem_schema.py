@@ -92,6 +92,10 @@ def test_overridden_counts_and_loads_are_checked():
         load_definition("planar_min_time", nodes=99999999999999999999)
     with pytest.raises(ProblemError, match="load must be a finite mass"):
         load_definition("bio_reach", load=float("nan"))
+    # a goal's int64 seed below 0 reached numpy's generator (found by fuzzing the action)
+    for seed in (-1, -2 ** 63):
+        with pytest.raises(ProblemError, match="seed: must be a whole number from 0"):
+            load_definition("schaffer_f6", seed=seed)
 
 
 @pytest.mark.parametrize("name", YAML_PROBLEMS)

@@ -7,6 +7,10 @@ problem or carries YAML text, with overrides. Feedback every generation; a cance
 run within one generation and returns the best so far. The result carries the optimal
 trajectory, the controls, final time, cost, violation and run statistics, and is recorded to an
 MCAP bag. Goals it cannot run are aborted with the reason; the server keeps serving.
+
+One goal at a time: a goal sent while another runs is aborted at once ("busy: ..."), so
+that waiting goals never hold the executor's threads (concurrency: a MultiThreadedExecutor
+of 4 threads, one reentrant group for the action's callbacks; the run itself under one lock).
 """
 from __future__ import annotations
 
@@ -38,7 +42,8 @@ class OptimizerServer(Node):
         self.declare_parameter("output_dir", "optimizer_results")
         self.declare_parameter("executor", "serial")
         self.declare_parameter("record", True)
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()      # held by the goal that is running
+        self._running = ""
         self._server = ActionServer(
             self, OptimizeMotion, "~/optimize", execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
@@ -71,59 +76,72 @@ class OptimizerServer(Node):
     def _execute(self, goal_handle):
         goal = goal_handle.request
         result = OptimizeMotion.Result()
-        with self._lock:
+        # one goal at a time, and a goal that arrives meanwhile is aborted at once with the
+        # reason: waiting for the lock would hold one of the executor's threads per waiting
+        # goal, and with all four held the server would answer nothing, not even a cancel
+        if not self._lock.acquire(blocking=False):
+            return self._abort(goal_handle, result,
+                               f"busy: the optimizer is running goal {self._running}; send "
+                               "the goal again when it has finished, or cancel that one")
+        self._running = f"{goal.problem or '(yaml)'} seed {goal.seed}"
+        try:
+            return self._run(goal_handle, goal, result)
+        finally:
+            self._lock.release()
+
+    def _run(self, goal_handle, goal, result):
+        try:
+            definition = self._definition(goal)
+        except (ProblemError, ModelError, GraphError) as exc:
+            return self._abort(goal_handle, result, str(exc))
+        except Exception as exc:  # noqa: BLE001 - the server keeps serving
+            self.get_logger().error(traceback.format_exc())
+            return self._abort(goal_handle, result, f"internal error: {exc}")
+        problem = definition.problem
+        started = time.monotonic()
+
+        def on_generation(info):
+            if goal_handle.is_cancel_requested:
+                return False
+            info = feedback_info(problem, info)
+            fb = OptimizeMotion.Feedback()
+            fb.generation = int(info.get("generation", 0))
+            fb.best_cost = float(info.get("best_cost", np.nan))
+            fb.best_final_time = float(info.get("best_final_time", np.nan))
+            fb.terminal_violation = float(info.get("terminal_violation", np.nan))
+            fb.dominance = float(info.get("dominance", np.nan))
+            fb.mutation_rate = float(info.get("mutation_rate", np.nan))
+            fb.evaluations = int(info.get("evaluations", 0))
+            fb.elapsed = time.monotonic() - started
+            goal_handle.publish_feedback(fb)
+            return None
+
+        from ..executors import make_executor
+        from ..solver import solve
+
+        try:
+            executor = make_executor(self.get_parameter("executor").value)
             try:
-                definition = self._definition(goal)
-            except (ProblemError, ModelError, GraphError) as exc:
-                return self._abort(goal_handle, result, str(exc))
-            except Exception as exc:  # noqa: BLE001 - the server keeps serving
-                self.get_logger().error(traceback.format_exc())
-                return self._abort(goal_handle, result, f"internal error: {exc}")
-            problem = definition.problem
-            started = time.monotonic()
-
-            def on_generation(info):
-                if goal_handle.is_cancel_requested:
-                    return False
-                info = feedback_info(problem, info)
-                fb = OptimizeMotion.Feedback()
-                fb.generation = int(info.get("generation", 0))
-                fb.best_cost = float(info.get("best_cost", np.nan))
-                fb.best_final_time = float(info.get("best_final_time", np.nan))
-                fb.terminal_violation = float(info.get("terminal_violation", np.nan))
-                fb.dominance = float(info.get("dominance", np.nan))
-                fb.mutation_rate = float(info.get("mutation_rate", np.nan))
-                fb.evaluations = int(info.get("evaluations", 0))
-                fb.elapsed = time.monotonic() - started
-                goal_handle.publish_feedback(fb)
-                return None
-
-            from ..executors import make_executor
-            from ..solver import solve
-
+                res = solve(definition, executor=executor, callback=on_generation)
+            finally:
+                executor.close()
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(traceback.format_exc())
+            return self._abort(goal_handle, result, f"optimisation failed: {exc}")
+        self._fill(result, res, problem)
+        if self.get_parameter("record").value and res.evaluation is not None:
             try:
-                executor = make_executor(self.get_parameter("executor").value)
-                try:
-                    res = solve(definition, executor=executor, callback=on_generation)
-                finally:
-                    executor.close()
-            except Exception as exc:  # noqa: BLE001
-                self.get_logger().error(traceback.format_exc())
-                return self._abort(goal_handle, result, f"optimisation failed: {exc}")
-            self._fill(result, res, problem)
-            if self.get_parameter("record").value and res.evaluation is not None:
-                try:
-                    result.bag_path = str(self._record(goal, definition, res, problem))
-                except Exception as exc:  # noqa: BLE001 - the result is still returned
-                    self.get_logger().error(f"recording failed: {exc}")
-                    result.message += f"; recording failed: {exc}"
-            if res.cancelled or goal_handle.is_cancel_requested:
-                result.message = "cancelled; best so far. " + result.message
-                goal_handle.canceled()
-            else:
-                goal_handle.succeed()
-            self.get_logger().info(f"goal done: {result.message}")
-            return result
+                result.bag_path = str(self._record(goal, definition, res, problem))
+            except Exception as exc:  # noqa: BLE001 - the result is still returned
+                self.get_logger().error(f"recording failed: {exc}")
+                result.message += f"; recording failed: {exc}"
+        if res.cancelled or goal_handle.is_cancel_requested:
+            result.message = "cancelled; best so far. " + result.message
+            goal_handle.canceled()
+        else:
+            goal_handle.succeed()
+        self.get_logger().info(f"goal done: {result.message}")
+        return result
 
     def _abort(self, goal_handle, result, message):
         self.get_logger().warning(f"goal aborted: {message}")

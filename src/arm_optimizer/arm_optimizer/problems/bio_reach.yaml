@@ -31,16 +31,21 @@ objective:
 # adaptively (measured on bio_reach, strict bounds: 16 gives 2.4e-5)
 steps_per_interval: 16
 # the thesis had population 120 for 285-437 generations (30-62 h); lives of IPOPT need far fewer
-ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
+# (max_generations 2: measured on relaxed seeds 1 and 4, generations 3 and 4 found nothing the
+# finish used; their 18 s pay for the cold fine restart below)
+ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 2}
 # hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
 # conditions and the elbow limit as constraints; lives start from the states interpolated
 # from x0 to the target posture at rest (initial_states: interpolate). The lives run on a
 # grid of 4 RK4 steps per interval (life_steps_per_interval: a life only has to find its
-# basin), the finish converges there and carries the best two onto the 16-step grid (warm,
-# a few iterations). The thesis's penalised single-shooting method stays available:
-# --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
+# basin), the finish converges there and carries the best onto the 16-step grid warm (a few
+# iterations) and, beside it on the second worker, the runner-up cold (fine_restart: cold:
+# IPOPT's barrier restarted, so the iterate settles in whichever basin of the fine NLP it
+# reaches; on relaxed bio_reach this finds the best optimum known, 0.5040, which neither
+# the lives nor the warm finishes reach). The thesis's penalised single-shooting method
+# stays available: --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
 # grid refined while it drifts (to 32 RK4 steps per interval at most); a solution that
 # still drifts is reported as a failure.
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      final_candidates: 4, compiled: true, life_steps_per_interval: 4,
+      fine_restart: cold, final_candidates: 4, compiled: true, life_steps_per_interval: 4,
       max_steps_per_interval: 32, life: penalised, finish: slsqp}
