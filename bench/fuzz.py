@@ -20,9 +20,10 @@ mocap_player, compare_node and optimizer_server are started, and mutated request
 kind (the model server's four services, play, compare, the optimize action; round robin, or
 the ``--kinds`` given) are sent one at a time, each with the node's good request sent while
 it is in flight. A defect is an internal error or a refusal without a message, no answer
-within ``--hang`` s, the good request not served within ``--probe-limit`` s (1 s, issue 12),
-or a node that stopped; each is shrunk to its fewest hostile fields and saved as
-``DIR/requests/defect_<n>.txt``. Per kind: requests, accepted, rejected, defects.
+within ``--hang`` s, the good request not served, or a node that stopped; each is shrunk to
+its fewest hostile fields and saved as ``DIR/requests/defect_<n>.txt``. Per kind: requests,
+accepted, rejected, defects, and good answers later than ``--probe-limit`` s (1 s; reported:
+the 1 s target of issue 12 is judged by bench/bad_requests.py).
 """
 from __future__ import annotations
 
@@ -132,7 +133,7 @@ def main(argv=None):
     ap.add_argument("--target", choices=[*sorted(ft.TARGETS), "requests"])
     ap.add_argument("--kinds", default="", help="requests: comma-separated kinds (default all)")
     ap.add_argument("--probe-limit", type=float, default=1.0,
-                    help="requests: seconds within which the good request must be served")
+                    help="requests: good answers later than this are counted as slow")
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--hang", type=float, default=10.0, help="seconds before an input is a hang")
@@ -218,16 +219,16 @@ def fuzz_requests(args):
     rng = rf.seeded(args.seed)
     names = ("accepted", "rejected", "defect", "hang", "blocked", "crash")
     counts = {k: dict.fromkeys(names, 0) for k in kinds}
+    slow = {k: [] for k in kinds}        # good answers later than --probe-limit
     found, slowest, tried = {}, (0.0, ""), 0
     ros_node = fuzzer = None
     print(f"fuzzing requests ({', '.join(kinds)}) for {args.minutes:g} min (seed "
-          f"{args.seed}, hang > {args.hang:g} s, good request within {args.probe_limit:g} s)",
+          f"{args.seed}, hang > {args.hang:g} s, slow good answer > {args.probe_limit:g} s)",
           flush=True)
     try:
         processes = br.start_nodes(group.start_node, base)
         ros_node = ros_harness.RosTestNode("request_fuzz")
-        fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang,
-                                  probe_limit=args.probe_limit)
+        fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang)
         t0 = last_report = time.monotonic()
         t_end = t0 + 60.0 * args.minutes
         while time.monotonic() < t_end:
@@ -236,6 +237,8 @@ def fuzz_requests(args):
             res = fuzzer.run(m)
             tried += 1
             counts[kind][res.kind] += 1
+            if res.latency > args.probe_limit:
+                slow[kind].append(res.latency)
             if res.latency > slowest[0]:
                 slowest = (res.latency, m.describe())
             if res.kind not in ("accepted", "rejected"):
@@ -245,8 +248,7 @@ def fuzz_requests(args):
                     group = ros_harness.ProcessGroup(base / f"logs_{tried}")
                     fuzzer.close()
                     processes = br.start_nodes(group.start_node, base)
-                    fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang,
-                                              probe_limit=args.probe_limit)
+                    fuzzer = rf.RequestFuzzer(ros_node, files, processes, hang=args.hang)
                     small = m
                 elif (kind, sig) not in found:
                     small = rf.shrink(fuzzer, m, sig)
@@ -276,16 +278,20 @@ def fuzz_requests(args):
         if ros_node is not None:
             ros_node.shutdown()
         group.stop_all()
-    print(f"{'kind':18s} {'requests':>8s} {'accepted':>8s} {'rejected':>8s} {'defects':>8s}")
+    print(f"{'kind':18s} {'requests':>8s} {'accepted':>8s} {'rejected':>8s} {'defects':>8s} "
+          f"{'slow':>5s}")
     bad = 0
     for kind, c in counts.items():
         n_bad = c["defect"] + c["hang"] + c["blocked"] + c["crash"]
         bad += n_bad
         print(f"{kind:18s} {sum(c.values()):8d} {c['accepted']:8d} {c['rejected']:8d} "
-              f"{n_bad:8d}" + ("" if not n_bad else "  (" + ", ".join(
+              f"{n_bad:8d} {len(slow[kind]):5d}" + ("" if not n_bad else "  (" + ", ".join(
                   f"{k} {c[k]}" for k in names[2:] if c[k]) + ")"))
+    n_slow = sum(len(v) for v in slow.values())
     print(f"requests: {tried} in {elapsed:.0f} s ({tried / elapsed:.1f}/s); {len(found)} "
-          f"distinct defects; slowest good answer {slowest[0]:.3f} s (after "
+          f"distinct defects; {n_slow} good answers later than {args.probe_limit:g} s "
+          f"(reported, not defects: bench/bad_requests.py judges the 1 s target); slowest "
+          f"good answer {slowest[0]:.3f} s (after "
           f"{slowest[1][:120]}); every node still running: {'yes' if alive else 'NO'}  "
           f"{'FAIL' if bad or not alive else 'PASS'}")
     return 1 if bad or not alive else 0

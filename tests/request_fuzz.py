@@ -21,7 +21,7 @@ then classifies the exchange:
   rejection without a message;
 - ``hang``: no answer within the hang limit (``SLOW_KINDS``: longer for the requests whose
   work is long by design);
-- ``blocked``: the probe was not served correctly, or not within ``probe_limit`` s;
+- ``blocked``: the probe was not served correctly (or not within the hang limit);
 - ``crash``: the node's process ended.
 
 Accepted playbacks are stopped and accepted goals still running after ``goal_grace`` s
@@ -184,16 +184,16 @@ class Outcome:
 
 
 class RequestFuzzer:
-    """Sends mutants to the live nodes (see the module docstring)."""
+    """Sends mutants to the live nodes (see the module docstring). Each Outcome carries the
+    probe's answer time; how fast is fast enough is the caller's judgement."""
 
-    def __init__(self, ros_node, files, processes, hang=10.0, probe_limit=1.0,
-                 goal_grace=5.0):
+    def __init__(self, ros_node, files, processes, hang=10.0, goal_grace=5.0):
         from rclpy.action import ActionClient
         from std_srvs.srv import Trigger
 
         from arm_interfaces.action import OptimizeMotion
         self.ros, self.files, self.processes = ros_node, files, processes
-        self.hang, self.probe_limit, self.goal_grace = hang, probe_limit, goal_grace
+        self.hang, self.goal_grace = hang, goal_grace
         node = ros_node.node
         self.clients = {}
         for kind in br.KINDS[:-1]:
@@ -259,9 +259,9 @@ class RequestFuzzer:
             return Outcome("crash", f"{', '.join(dead)} stopped running", latency)
         if any(mark in message for mark in INTERNAL):
             return Outcome("defect", f"internal error: {message[:300]}", latency)
-        if not probe_ok or latency > self.probe_limit:
-            return Outcome("blocked", f"good request {'served' if probe_ok else 'not served'}"
-                           f" in {latency:.2f} s (limit {self.probe_limit:g} s)", latency)
+        if not probe_ok:
+            return Outcome("blocked", f"good request not served (waited {latency:.2f} s)",
+                           latency)
         if success:
             return Outcome("accepted", message[:200], latency)
         if not message:

@@ -50,8 +50,7 @@ def test_mutated_requests_of_every_kind_are_answered_and_the_nodes_keep_serving(
     error), the good request sent while it is in flight is served, and no node stops. The
     limits here only keep a hung node from stalling the run; bench/fuzz.py judges 1 s."""
     import request_fuzz as rf
-    fuzzer = rf.RequestFuzzer(ros_node, files, nodes, hang=120.0, probe_limit=120.0,
-                              goal_grace=5.0)
+    fuzzer = rf.RequestFuzzer(ros_node, files, nodes, hang=120.0, goal_grace=5.0)
     rng = rf.seeded(7)
     seen = {}
     try:

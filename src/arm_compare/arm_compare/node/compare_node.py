@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 import traceback
+from collections import deque
 from datetime import datetime
 from pathlib import Path
 
@@ -76,22 +77,38 @@ def to_msg(fields, stamp=None, frame_id="motion_plane"):
 
 
 class _Received:
-    """What topic mode has collected: raw messages with their receive times."""
+    """What topic mode has collected: raw messages with their receive times.
+
+    Bounded, so that a player looping for hours does not exhaust memory: the newest
+    ``MAX_MESSAGES`` raw messages (and per predicted topic), the newest ``MAX_SEGMENTS``
+    observed trials of at most ``MAX_MESSAGES`` frames each; older ones are dropped
+    (found by bench/fuzz.py --target requests: 330 MB after 3 minutes of fast replays).
+    ``~/reset_topics`` clears everything."""
+
+    MAX_MESSAGES = 200_000
+    MAX_SEGMENTS = 1000
 
     def __init__(self):
         self.lock = threading.Lock()
         self.clear()
 
     def clear(self):
-        self.raw = []            # (topic, msgtype, t_ns, bytes) for the inputs bag
-        self.pred = {}           # topic -> [(t_ns, bytes)]
-        self.segments = []       # observed trials: dicts
+        self.raw = deque(maxlen=self.MAX_MESSAGES)   # (topic, msgtype, t_ns, bytes): inputs bag
+        self.pred = {}           # topic -> deque of (t_ns, bytes)
+        self.segments = deque(maxlen=self.MAX_SEGMENTS)   # observed trials: dicts
         self._new_segment = True
         self.closed_by_done = False   # a done message may overtake the pass's last frames
 
+    def predicted(self, topic):
+        if topic not in self.pred:
+            self.pred[topic] = deque(maxlen=self.MAX_MESSAGES)
+        return self.pred[topic]
+
     def segment(self):
         if self._new_segment or not self.segments:
-            self.segments.append({"angles": [], "emg": [], "session": None, "label": None})
+            self.segments.append({"angles": deque(maxlen=self.MAX_MESSAGES),
+                                  "emg": deque(maxlen=self.MAX_MESSAGES),
+                                  "session": None, "label": None})
             self._new_segment = False
         return self.segments[-1]
 
@@ -167,7 +184,7 @@ class CompareNode(Node):
     def _on_pred(self, topic, typ, raw):
         with self._rx.lock:
             t = self._keep(topic, typ, raw)
-            self._rx.pred.setdefault(topic, []).append((t, bytes(raw)))
+            self._rx.predicted(topic).append((t, bytes(raw)))
 
     def _on_angles(self, topic, typ, raw):
         with self._rx.lock:

@@ -41,8 +41,8 @@ ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_gene
 # basin), the finish converges there and carries the best onto the 16-step grid warm (a few
 # iterations) and, beside it on the second worker, the runner-up cold (fine_restart: cold:
 # IPOPT's barrier restarted, so the iterate settles in whichever basin of the fine NLP it
-# reaches; on relaxed bio_reach this finds the best optimum known, 0.5040, which neither
-# the lives nor the warm finishes reach). The thesis's penalised single-shooting method
+# reaches; on relaxed bio_reach this finds the best optima known, 0.50397 and 0.50402,
+# which neither the lives nor the warm finishes reach: bench/README.md). The thesis's penalised single-shooting method
 # stays available: --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
 # grid refined while it drifts (to 32 RK4 steps per interval at most); a solution that
 # still drifts is reported as a failure.
