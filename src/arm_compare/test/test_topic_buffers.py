@@ -21,7 +21,16 @@ def test_buffers_keep_the_newest_and_drop_the_oldest():
         seg["label"] = trial
         for frame in range(9):
             seg["angles"].append((frame, None, float(frame)))
-    assert [s["label"] for s in rx.segments] == [2, 3, 4]
+    # each trial's 9 frames cut to the newest 5; when a trial starts, the older ones keep
+    # at most 5 frames in all: one full trial besides the one being received
+    assert [s["label"] for s in rx.segments] == [3, 4]
     assert all([f for f, _, _ in s["angles"]] == [4, 5, 6, 7, 8] for s in rx.segments)
+    for trial in range(4):                # 2 frames each: the newest trials within 5
+        rx._new_segment = True
+        seg = rx.segment()
+        seg["label"] = 10 + trial
+        seg["angles"].extend([(0, None, 0.0), (1, None, 1.0)])
+    assert [s["label"] for s in rx.segments] == [11, 12, 13]
+    assert len(rx.segments) <= _Small.MAX_SEGMENTS
     rx.clear()
     assert not rx.raw and not rx.pred and not rx.segments

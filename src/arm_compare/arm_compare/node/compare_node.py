@@ -80,9 +80,11 @@ class _Received:
     """What topic mode has collected: raw messages with their receive times.
 
     Bounded, so that a player looping for hours does not exhaust memory: the newest
-    ``MAX_MESSAGES`` raw messages (and per predicted topic), the newest ``MAX_SEGMENTS``
-    observed trials of at most ``MAX_MESSAGES`` frames each; older ones are dropped
-    (found by bench/fuzz.py --target requests: 330 MB after 3 minutes of fast replays).
+    ``MAX_MESSAGES`` raw messages (and per predicted topic), and the newest observed trials
+    (at most ``MAX_SEGMENTS``): when a trial starts, the oldest are dropped until the others
+    hold at most ``MAX_MESSAGES`` frames in all; one trial keeps its newest
+    ``MAX_MESSAGES`` frames.
+    Found by bench/fuzz.py --target requests: 330 MB after 3 minutes of fast replays.
     ``~/reset_topics`` clears everything."""
 
     MAX_MESSAGES = 200_000
@@ -106,6 +108,10 @@ class _Received:
 
     def segment(self):
         if self._new_segment or not self.segments:
+            frames = sum(len(s["angles"]) + len(s["emg"]) for s in self.segments)
+            while self.segments and frames > self.MAX_MESSAGES:
+                old = self.segments.popleft()
+                frames -= len(old["angles"]) + len(old["emg"])
             self.segments.append({"angles": deque(maxlen=self.MAX_MESSAGES),
                                   "emg": deque(maxlen=self.MAX_MESSAGES),
                                   "session": None, "label": None})
