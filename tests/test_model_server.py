@@ -140,7 +140,7 @@ def test_model_server_rejects_bad_requests_and_keeps_serving(server, ros_node):
     r = ros_node.call(Simulate, _srv("simulate"), Simulate.Request(
         name="planar_manipulator", x0=[0.0] * 4, final_time=-1.0, nodes=2,
         controls=[0.0] * 4), timeout=30)
-    assert not r.success and "final_time must be a finite positive" in r.message
+    assert not r.success and "final_time must be a finite time of at least" in r.message
 
     # still serving, and correctly
     ok = ros_node.call(EvaluateDynamics, _srv("evaluate_dynamics"), EvaluateDynamics.Request(
