@@ -32,6 +32,7 @@ from __future__ import annotations
 import random
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import bad_requests as br
 import fuzz_targets as ft
@@ -123,10 +124,15 @@ class Mutant:
         return f"{self.kind}: " + ", ".join(parts)
 
 
+@lru_cache(maxsize=1)
+def _graph_text():
+    return (br.MODELS / "planar_manipulator.graph").read_text()
+
+
 def good_request(kind, files):
     """A constructor of the good request of ``kind`` that mutants start from."""
     from arm_interfaces.srv import CompareMotion, DescribeModel, LoadGraph, PlayBag
-    graph = (br.MODELS / "planar_manipulator.graph").read_text()
+    graph = _graph_text()
     return {
         "evaluate_dynamics": br._dyn_request,
         "simulate": br._sim_request,

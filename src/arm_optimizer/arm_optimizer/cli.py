@@ -25,9 +25,12 @@ from arm_model.errors import GraphError, ModelError
 
 from .definitions import BUILTIN_PROBLEMS, load_definition
 from .problem import OptimalControlProblem, ProblemError
+from .problem_schema import SCHEMA
 
 
-WORD_SETTINGS = {"life", "finish", "method", "initial_states", "fine_restart"}
+# the settings whose values are words (the schema's string fields), not numbers
+WORD_SETTINGS = {k for k, check in SCHEMA.fields["sqp"].fields.items()
+                 if hasattr(check, "choices")}
 
 
 def _pairs(items, what):

@@ -133,11 +133,12 @@ def _map_chunks(executor, task, problem, rows, settings):
 def _finish_task(problem, payload):
     rows, iterations, spi, compiled, from_spi = payload
     ms, ls = transcription_for(problem, spi, compiled)
+    # starts on the lives' grid are interpolated onto this one
+    coarse = transcription_for(problem, from_spi, compiled)[0] if from_spi != spi else None
     out = []
     for row in rows:          # (start, warm) pairs
         w0, warm = row[:-1], bool(row[-1])
-        if from_spi != spi:      # starts on the lives' grid: interpolated onto this one
-            coarse, _ = transcription_for(problem, from_spi, compiled)
+        if coarse is not None:
             w0 = ms.from_coarser(coarse, w0)
         out.append(ls.solve(w0, max_iter=iterations, warm=warm))
     return out

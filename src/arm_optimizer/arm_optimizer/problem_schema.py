@@ -54,6 +54,7 @@ def string(*choices):
         if choices and v not in choices:
             raise _Bad(f"must be one of {', '.join(choices)}, got {v!r}")
         return v
+    check.choices = choices      # a word-valued field (arm-optimize --set NAME=WORD)
     return check
 
 
