@@ -26,6 +26,7 @@ from arm_optimizer.cli import _pairs
 from arm_optimizer.definitions import load_definition
 from arm_optimizer.direct_hybrid import run_multistart
 from arm_optimizer.executors import make_executor
+from arm_optimizer.local_ipopt import IpoptSettings
 from arm_optimizer.solver import TOL_GRID, solve
 
 THESIS_TF = {"bio_reach": 0.328, "bio_lift": 0.715}
@@ -82,7 +83,7 @@ def main(argv=None):
                 try:
                     ref, runs = run_multistart(
                         ref_d.problem, 777, budget_s=budget,
-                        compiled=bool(ref_d.sqp.get("compiled", False)),
+                        ipopt=IpoptSettings.from_sqp(ref_d.sqp),
                         initial_states=str(ref_d.sqp.get("initial_states", "simulate")),
                         executor=ex)
                 finally:

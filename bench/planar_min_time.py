@@ -190,6 +190,7 @@ def main(argv=None):
     from arm_optimizer.cli import _pairs
     from arm_optimizer.direct_hybrid import run_multistart
     from arm_optimizer.executors import make_executor
+    from arm_optimizer.local_ipopt import IpoptSettings
 
     settings = _pairs(args.set, "--set")
     rows, walls = [], []
@@ -228,10 +229,10 @@ def main(argv=None):
     for name in refs:
         rng = np.random.default_rng(12345)
         if name == "multistart":
-            compiled = bool(load_definition("planar_min_time", settings=settings)
-                            .sqp.get("compiled", False))
+            ipopt = IpoptSettings.from_sqp(load_definition("planar_min_time",
+                                                           settings=settings).sqp)
             t0 = time.perf_counter()
-            _, results = run_multistart(problem, 12345, budget_s=budget, compiled=compiled)
+            _, results = run_multistart(problem, 12345, budget_s=budget, ipopt=ipopt)
             hit = [r.violation <= 1e-6 and r.w[-1] <= OPTIMUM_TF for r in results]
             first = hit.index(True) if any(hit) else None
             res = {"runs": len(results), "hits": sum(hit),

@@ -119,6 +119,20 @@ class CasadiModel:
     """CasADi functions of one :class:`arm_model.model.ArmModel` (inputs x (2n,), u (m,),
     p (the model's parameter vector, ``model.parameter_names`` order))."""
 
+    def __getstate__(self):
+        """Pickled as CasADi's own serialisation of its functions: a worker process that
+        receives the model gets them without re-parsing the expressions (0.2 s for the
+        planar arm in every worker of every solve)."""
+        return {k: (v.serialize() if isinstance(v, ca.Function) else v)
+                for k, v in self.__dict__.items()}
+
+    def __setstate__(self, state):
+        self.__dict__.update({k: (ca.Function.deserialize(v)
+                                  if k in self._FUNCTIONS and v is not None else v)
+                              for k, v in state.items()})
+
+    _FUNCTIONS = ("dynamics", "reactions", "end_effector")
+
     def __init__(self, model):
         ex = model._art.get("expressions")
         if ex is None:

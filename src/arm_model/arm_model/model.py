@@ -134,10 +134,15 @@ class ArmModel:
 
     # ---- construction helpers -------------------------------------------------------
     def __getstate__(self):
-        return {"spec": self.spec, "artefacts": self._art}
+        state = {"spec": self.spec, "artefacts": self._art}
+        if getattr(self, "_casadi", None) is not None:     # casadi_backend.casadi_model
+            state["casadi"] = self._casadi
+        return state
 
     def __setstate__(self, state):
         self.__init__(state["spec"], state["artefacts"])
+        if state.get("casadi") is not None:
+            self._casadi = state["casadi"]
 
     def _fn(self, key):
         if key not in self._functions:

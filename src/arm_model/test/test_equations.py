@@ -195,6 +195,27 @@ def test_model_survives_pickling_for_worker_processes(planar):
     np.testing.assert_array_equal(clone.state_derivative(x, u), planar.state_derivative(x, u))
 
 
+def test_casadi_functions_travel_with_the_pickled_model():
+    """A model whose CasADi functions were built ships them (CasADi's serialisation) to a
+    worker process instead of the worker re-parsing the expressions; the functions that
+    arrive give the numbers of the numpy code."""
+    from arm_model.casadi_backend import casadi_model
+    model = load_builtin("planar_manipulator", cache=False)
+    built = casadi_model(model)
+    clone = pickle.loads(pickle.dumps(model))
+    assert clone._casadi is not built and clone._casadi.n_x == 4
+    x, u = np.array([0.3, -1.1, 0.7, 2.0]), np.array([4.0, -1.5])
+    p = np.array([model.parameter_values()[k] for k in model.parameter_names])
+    got = np.asarray(casadi_model(clone).dynamics(x, u, p)).ravel()
+    np.testing.assert_allclose(got, model.state_derivative(x[None], u[None])[0], rtol=1e-12)
+    pos, _ = casadi_model(clone).end_effector(x, p)
+    np.testing.assert_allclose(np.asarray(pos).ravel(),
+                               np.asarray(built.end_effector(x, p)[0]).ravel(), rtol=1e-15)
+    # a model never used with CasADi pickles without it and builds its own when asked
+    fresh = pickle.loads(pickle.dumps(load_builtin("planar_manipulator", cache=False)))
+    assert getattr(fresh, "_casadi", None) is None
+
+
 def test_cli_eval_reads_json_and_reports_errors():
     req = {"x": [[0.1, 0.2, 0.3, 0.4], [0.0, 1.0, 0.0, 0.0]], "u": [[1.0, 2.0], [0.0, 0.0]]}
     out = subprocess.run([installed("arm-model"), "eval", "planar_manipulator"],

@@ -29,20 +29,23 @@ import time
 import numpy as np
 
 from .ga.engine import EvaluationBatch, GeneticAlgorithm
-from .local_ipopt import LocalSolver
+from .local_ipopt import IpoptSettings, LocalSolver
 from .transcription import MultipleShooting
 
 
-def transcription_for(problem, steps_per_interval=None, compiled=False):
-    """The transcription and local solver of ``problem``, cached on the problem itself (in
-    each process; never pickled, see OptimalControlProblem.__getstate__): they live as long
-    as the problem, so a long-running server does not accumulate NLPs."""
+def transcription_for(problem, steps_per_interval=None, ipopt=IpoptSettings()):
+    """The transcription and local solver (run as ``ipopt`` says) of ``problem``, cached on
+    the problem itself (in each process; never pickled, see
+    OptimalControlProblem.__getstate__): they live as long as the problem, so a
+    long-running server does not accumulate NLPs."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     per_problem = problem.__dict__.setdefault("_transcriptions", {})
-    key = (spi, bool(compiled))
+    key = (spi, ipopt)
     if key not in per_problem:
-        ms = MultipleShooting(problem, spi)
-        per_problem[key] = (ms, LocalSolver(ms, compiled=compiled))
+        same_grid = [ms for (k, _), (ms, _) in per_problem.items() if k == spi]
+        ms = same_grid[0] if same_grid else MultipleShooting(problem, spi)
+        per_problem[key] = (ms, LocalSolver(ms, compiled=ipopt.compiled,
+                                            barrier=ipopt.barrier))
     return per_problem[key]
 
 
@@ -59,8 +62,8 @@ def penalised_fitness(ms, problem, w, objective):
 
 def _lives_task(problem, payload):
     """Worker task: the lives of one chunk of chromosomes."""
-    Y0, iterations, spi, compiled, states = payload
-    ms, ls = transcription_for(problem, spi, compiled)
+    Y0, iterations, spi, ipopt, states = payload
+    ms, ls = transcription_for(problem, spi, ipopt)
     W0 = ms.from_designs(Y0, states)
     out = []
     for w0 in W0:
@@ -73,22 +76,27 @@ class IpoptLives:
     """The hybrid's evaluator (``evaluator(Y0) -> EvaluationBatch``) for the GA engine."""
 
     def __init__(self, problem, iterations, executor=None, steps_per_interval=None,
-                 compiled=False, initial_states="simulate"):
+                 ipopt=IpoptSettings(), initial_states="simulate"):
         self.problem, self.iterations = problem, int(iterations)
-        self.compiled = bool(compiled)
+        self.ipopt = ipopt
         self.initial_states = str(initial_states)
         self.executor = executor
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         self.memory = []          # (fitness, y, w) of every mature individual
         self.local_solves = 0
+        # the transcription here before the workers start: the pickled problem then carries
+        # the model's CasADi functions (casadi_backend.CasadiModel.__getstate__), and a
+        # compiled NLP is compiled once, here, instead of by every worker at once
+        _, solver = transcription_for(problem, self.spi, self.ipopt)
+        solver.prepare(self.iterations)
 
     def __call__(self, Y0):
         Y0 = np.asarray(Y0, dtype=float)
         if len(Y0) == 0:
             return EvaluationBatch(np.zeros((0, self.problem.n_vars)), np.zeros(0))
         rows = _map_chunks(self.executor, _lives_task, self.problem, Y0,
-                           (self.iterations, self.spi, self.compiled, self.initial_states))
-        ms, _ = transcription_for(self.problem, self.spi, self.compiled)
+                           (self.iterations, self.spi, self.ipopt, self.initial_states))
+        ms, _ = transcription_for(self.problem, self.spi, self.ipopt)
         lo, hi = self.problem.lower, self.problem.upper
         Y = np.array([np.clip(ms.to_design(w), lo, hi) for w, _, _ in rows])
         cost = np.array([c for _, c, _ in rows])
@@ -115,13 +123,19 @@ class IpoptLives:
         return out
 
 
+CHUNKS_PER_WORKER = 4    # tasks per worker and batch: a worker that finishes early takes more
+
+
 def _map_chunks(executor, task, problem, rows, settings):
-    """``task(problem, (chunk, *settings))`` over one contiguous chunk of ``rows`` per worker
-    of ``executor`` (in process when it runs one task at a time); the results in row order.
-    Every row's local solve is independent of the others', so the result is the serial
-    one."""
+    """``task(problem, (chunk, *settings))`` over contiguous chunks of ``rows``, up to
+    ``CHUNKS_PER_WORKER`` per worker of ``executor`` (in process when it runs one task at a
+    time); the results in row order. Lives differ in length (20-60 IPOPT iterations), so
+    one chunk per worker left one worker idle for up to a second of a 3 s batch; the pool
+    hands the next chunk to whichever worker is free. Every row's local solve is
+    independent of the others', so the result is the serial one."""
     workers = max(int(getattr(executor, "parallelism", 1) or 1), 1)
-    chunks = [c for c in np.array_split(rows, min(workers, len(rows))) if len(c)]
+    count = min(workers * CHUNKS_PER_WORKER if workers > 1 else 1, len(rows))
+    chunks = [c for c in np.array_split(rows, max(count, 1)) if len(c)]
     payloads = [(c, *settings) for c in chunks]
     if workers > 1 and len(payloads) > 1:
         parts = executor.map(task, payloads, context=problem)
@@ -131,10 +145,10 @@ def _map_chunks(executor, task, problem, rows, settings):
 
 
 def _finish_task(problem, payload):
-    rows, iterations, spi, compiled, from_spi = payload
-    ms, ls = transcription_for(problem, spi, compiled)
+    rows, iterations, spi, ipopt, from_spi = payload
+    ms, ls = transcription_for(problem, spi, ipopt)
     # starts on the lives' grid are interpolated onto this one
-    coarse = transcription_for(problem, from_spi, compiled)[0] if from_spi != spi else None
+    coarse = transcription_for(problem, from_spi, ipopt)[0] if from_spi != spi else None
     out = []
     for row in rows:          # (start, warm) pairs
         w0, warm = row[:-1], bool(row[-1])
@@ -145,7 +159,8 @@ def _finish_task(problem, payload):
 
 
 def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
-           tolerance=1e-6, compiled=False, starts_steps_per_interval=None, warm=False):
+           tolerance=1e-6, ipopt=IpoptSettings(), starts_steps_per_interval=None,
+           warm=False):
     """IPOPT to convergence from every start; the best feasible (violation <= tolerance),
     else the least infeasible. Returns (best LocalResult, all results). Starts that are
     points of another grid (``starts_steps_per_interval``, the lives') are interpolated
@@ -157,7 +172,7 @@ def finish(problem, starts, iterations, executor=None, steps_per_interval=None,
     flags = np.broadcast_to(np.asarray(warm, dtype=float), (len(starts),))
     rows = np.column_stack([starts, flags])     # the flag travels with its start
     results = _map_chunks(executor, _finish_task, problem, rows,
-                          (int(iterations), spi, compiled, from_spi))
+                          (int(iterations), spi, ipopt, from_spi))
     best = best_feasible(results, tolerance)
     return (best or min(results, key=lambda r: r.violation)), results
 
@@ -170,7 +185,7 @@ def best_feasible(results, tolerance=1e-6):
 
 
 def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_candidates,
-               executor=None, callback=None, steps_per_interval=None, compiled=False,
+               executor=None, callback=None, steps_per_interval=None, ipopt=IpoptSettings(),
                initial_states="simulate", life_steps_per_interval=None,
                fine_restart="warm"):
     """GA with IPOPT lives, then the finish. Returns (GAResult, best LocalResult, lives).
@@ -189,13 +204,13 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
     restart that explores; the warm solve of the best point keeps what was found."""
     spi = int(steps_per_interval or problem.steps_per_interval)
     life_spi = int(life_steps_per_interval or spi)
-    lives = IpoptLives(problem, life_iterations, executor, life_spi, compiled,
+    lives = IpoptLives(problem, life_iterations, executor, life_spi, ipopt,
                        initial_states)
     ga = GeneticAlgorithm(problem, ga_options, lives, lamarckian=True, callback=callback)
     res = ga.run()
     if res.cancelled:     # stop within a generation: the best life as it is, no finish
         starts = lives.best(1)
-        best, _ = finish(problem, starts, 0, None, spi, compiled=compiled,
+        best, _ = finish(problem, starts, 0, None, spi, ipopt=ipopt,
                          starts_steps_per_interval=life_spi)
     else:
         starts = lives.best(int(final_candidates))
@@ -203,7 +218,7 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
             # converge on the lives' grid first (cheap), then carry the best few onto the
             # fine grid, where they need few iterations
             _, coarse = finish(problem, starts, final_iterations, executor, life_spi,
-                               compiled=compiled)
+                               ipopt=ipopt)
             lives.local_solves += len(starts)
             ranked = [r.w for r in _ranked(coarse)]
             if fine_restart == "cold":
@@ -216,7 +231,7 @@ def run_hybrid(problem, ga_options, life_iterations, final_iterations, final_can
         else:
             warm = False
         best, _ = finish(problem, starts, final_iterations, executor, spi,
-                         compiled=compiled, starts_steps_per_interval=life_spi, warm=warm)
+                         ipopt=ipopt, starts_steps_per_interval=life_spi, warm=warm)
     lives.local_solves += len(starts)
     return res, best, lives
 
@@ -243,7 +258,7 @@ def _ranked(results, tolerance=1e-6):
 
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
-                   steps_per_interval=None, tolerance=1e-6, compiled=False,
+                   steps_per_interval=None, tolerance=1e-6, ipopt=IpoptSettings(),
                    initial_states="simulate", callback=None, executor=None):
     """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
     or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results).
@@ -258,7 +273,7 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
         workers = min(workers, max(int(starts), 1))
     if workers > 1:
         payloads = [(seed, budget_s, starts, iterations, steps_per_interval, tolerance,
-                     compiled, initial_states, None, (k, workers)) for k in range(workers)]
+                     ipopt, initial_states, None, (k, workers)) for k in range(workers)]
         parts = executor.map(_multistart_task, payloads, context=problem)
         results = [r for part in parts for r in part]
         if callback is not None:
@@ -268,7 +283,7 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
                       "evaluations": len(results)})
         return best_feasible(results, tolerance), results
     return _multistart_stream(problem, seed, budget_s, starts, iterations,
-                              steps_per_interval, tolerance, compiled, initial_states,
+                              steps_per_interval, tolerance, ipopt, initial_states,
                               callback)
 
 
@@ -278,10 +293,10 @@ def _multistart_task(problem, payload):
 
 
 def _multistart_stream(problem, seed, budget_s, starts, iterations, steps_per_interval,
-                       tolerance, compiled, initial_states, callback=None, share=(0, 1)):
+                       tolerance, ipopt, initial_states, callback=None, share=(0, 1)):
     """Starts ``share[0]``, ``share[0] + share[1]``, ... of the seeded sequence (of
     ``starts`` in all, if given)."""
-    ms, ls = transcription_for(problem, steps_per_interval, compiled)
+    ms, ls = transcription_for(problem, steps_per_interval, ipopt)
     rng = np.random.default_rng(seed)
     offset, stride = share
     t0 = time.perf_counter()

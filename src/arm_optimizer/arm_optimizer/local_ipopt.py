@@ -19,6 +19,35 @@ import casadi as ca
 import numpy as np
 
 
+@dataclass(frozen=True)
+class IpoptSettings:
+    """How a :class:`LocalSolver` runs IPOPT, from a problem file's ``sqp`` section.
+
+    ``compiled``: the NLP's functions from compiled C (:func:`compiled_nlp`).
+    ``barrier``: IPOPT's ``mu_strategy`` for cold starts: 'monotone' (IPOPT's default,
+    Fiacco-McCormick) or 'adaptive' (the barrier parameter chosen anew every iteration by
+    the quality-function rule). Measured on planar_min_time's lives (3 x 64 random
+    chromosomes, 60 iterations each): adaptive takes 18 % fewer iterations (6750 against
+    8268) and brings 21 of the 192 into the best basin against 18. Warm starts
+    (``solve(warm=True)``) stay monotone from ``WARM_MU_INIT``."""
+
+    compiled: bool = False
+    barrier: str = "monotone"
+
+    BARRIERS = ("monotone", "adaptive")
+
+    def __post_init__(self):
+        if self.barrier not in self.BARRIERS:
+            raise ValueError(f"barrier must be one of {', '.join(self.BARRIERS)}, "
+                             f"got {self.barrier!r}")
+
+    @classmethod
+    def from_sqp(cls, sqp):
+        """From a definition's ``sqp`` mapping (``compiled``, ``barrier``)."""
+        return cls(compiled=bool(sqp.get("compiled", False)),
+                   barrier=str(sqp.get("barrier", "monotone")))
+
+
 @dataclass
 class LocalResult:
     w: np.ndarray
@@ -82,13 +111,15 @@ class LocalSolver:
     """IPOPT on ``transcription.nlp``; options: tolerance ``tol`` (IPOPT's), the
     constraint-violation tolerance ``constr_viol_tol``; ``compiled``: evaluate the NLP's
     functions from compiled C (:func:`compiled_nlp`) instead of CasADi's virtual machine
-    (the same functions, the same iterates up to rounding)."""
+    (the same functions, the same iterates up to rounding); ``barrier``: see
+    :class:`IpoptSettings`."""
 
     def __init__(self, transcription, tol=1e-8, constr_viol_tol=1e-9, hessian="exact",
-                 compiled=False):
+                 compiled=False, barrier="monotone"):
         self.t = transcription
         self.tol, self.constr_viol_tol, self.hessian = tol, constr_viol_tol, hessian
         self.compiled = bool(compiled)
+        self.barrier = IpoptSettings(self.compiled, barrier).barrier
         self._solvers = {}
         self._library = None
 
@@ -101,6 +132,8 @@ class LocalSolver:
                     "ipopt.acceptable_iter": 0}
             if warm:
                 opts["ipopt.mu_init"] = WARM_MU_INIT
+            else:
+                opts["ipopt.mu_strategy"] = self.barrier
             if self.hessian != "exact":
                 opts["ipopt.hessian_approximation"] = "limited-memory"
             if self.compiled:
@@ -110,6 +143,11 @@ class LocalSolver:
             else:
                 self._solvers[key] = ca.nlpsol("ipopt", "ipopt", self.t.nlp, opts)
         return self._solvers[key]
+
+    def prepare(self, max_iter=500, warm=False):
+        """Build (and with ``compiled``, compile or find in the cache) the solver that
+        ``solve(..., max_iter, warm)`` uses, without solving."""
+        self._solver(int(max_iter), warm)
 
     def solve(self, w0, max_iter=500, warm=False):
         """IPOPT from ``w0``. ``warm``: ``w0`` is a converged solution of a neighbouring NLP

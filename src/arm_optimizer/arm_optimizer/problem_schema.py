@@ -189,6 +189,7 @@ SCHEMA = Mapping({
         "method": string("hybrid", "multistart", "ga-sqp"),
         "initial_states": string("simulate", "interpolate"),
         "fine_restart": string("warm", "cold"),
+        "barrier": string("monotone", "adaptive"),
         "life": string("constrained", "penalised"),
         "finish": string("constrained", "slsqp"),
         "hybrid": boolean, "compiled": boolean,

@@ -370,7 +370,10 @@ def solve(definition, executor=None, callback=None, method=None):
 
 
 def _solve_direct(definition, method, executor, callback):
+    from dataclasses import replace
+
     from .direct_hybrid import run_hybrid, run_multistart, transcription_for
+    from .local_ipopt import IpoptSettings
     from .resimulate import resimulate
 
     problem = definition.problem
@@ -380,27 +383,27 @@ def _solve_direct(definition, method, executor, callback):
 
     spi = int(problem.steps_per_interval)
     final_iterations = int(s.get("final_iterations", 500))
-    compiled = bool(s.get("compiled", False))
+    ipopt = IpoptSettings.from_sqp(s)
     states = str(s.get("initial_states", "simulate"))
     res = None
     if method == "hybrid":
         res, best, lives = run_hybrid(problem, ga_options(definition),
                                       int(s.get("n_sqp", 10)), final_iterations,
                                       int(s.get("final_candidates", 4)), executor=executor,
-                                      callback=cb, compiled=compiled, initial_states=states,
+                                      callback=cb, ipopt=ipopt, initial_states=states,
                                       life_steps_per_interval=s.get("life_steps_per_interval"),
                                       fine_restart=str(s.get("fine_restart", "warm")))
         sqp_steps = int(res.sqp_steps) + best.iterations
         local_solves = lives.local_solves
     else:
         best, runs = run_multistart(problem, definition.seed, starts=int(s.get("starts", 8)),
-                                    iterations=final_iterations, compiled=compiled,
+                                    iterations=final_iterations, ipopt=ipopt,
                                     initial_states=states, callback=cb)
         if best is None:
             best = min(runs, key=lambda r: r.violation)
         sqp_steps = sum(r.iterations for r in runs)
         local_solves = len(runs)
-    ms, _ = transcription_for(problem, spi, compiled)
+    ms, _ = transcription_for(problem, spi, ipopt)
     w, refinements, tried = best.w, [], []
     while True:
         _, U, p = ms.split(w)
@@ -419,7 +422,7 @@ def _solve_direct(definition, method, executor, callback):
             "evaluations": cb.last.get("evaluations", 0) + local_solves})
         # refined grids are solved on CasADi's virtual machine: a warm start needs few
         # iterations, compiling a finer NLP would take longer than solving it
-        fine, fine_ls = transcription_for(problem, spi, False)
+        fine, fine_ls = transcription_for(problem, spi, replace(ipopt, compiled=False))
         r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=min(final_iterations,
                                                                  REFINE_ITERATIONS),
                           warm=True)

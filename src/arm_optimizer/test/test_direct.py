@@ -9,6 +9,7 @@ from arm_model.casadi_backend import casadi_model
 from arm_model.model import load_builtin
 from arm_optimizer.definitions import load_definition
 from arm_optimizer.direct_hybrid import transcription_for
+from arm_optimizer.local_ipopt import IpoptSettings
 from arm_optimizer.resimulate import resimulate
 from arm_optimizer.solver import TOL_GRID, TOL_RESIM, solve
 from arm_optimizer.transcription import MultipleShooting
@@ -217,7 +218,7 @@ def test_multistart_on_two_workers_runs_the_serial_starts():
     from arm_optimizer.executors import make_executor
 
     problem = load_definition("planar_min_time", nodes=11).problem
-    kw = dict(starts=3, iterations=40, compiled=False)
+    kw = dict(starts=3, iterations=40, ipopt=IpoptSettings(compiled=False))
     _, serial = run_multistart(problem, 5, **kw)
     with make_executor("processes:2") as ex:
         _, parallel = run_multistart(problem, 5, executor=ex, **kw)

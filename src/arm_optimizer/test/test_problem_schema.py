@@ -53,6 +53,7 @@ BAD = [
     ("sqp.method", "simplex", r"sqp.method \(line \d+\): must be one of hybrid"),
     ("sqp.life_steps_per_interval", 0, r"sqp.life_steps_per_interval \(line \d+\): must be"),
     ("sqp.compiled", "yes please", r"sqp.compiled \(line \d+\): must be true or false"),
+    ("sqp.barrier", "fast", r"sqp.barrier \(line \d+\): must be one of monotone, adaptive"),
     ("steps", 4, r"steps \(line \d+\): unknown key; known: .*steps_per_interval"),
     # found by bench/fuzz.py --target problem (a numpy broadcasting error before)
     ("controls.upper", [], r"controls.upper must be one number or 5 \(one per control"),
