@@ -36,32 +36,22 @@ from arm_mocap.bags import path_state as _path_state
 from .errors import CompareError
 from .tasks import parse_task, problem_task, task_name
 
-PRED_TRAJECTORY = "/optimizer/trajectory"
-PRED_CONTROLS = "/optimizer/controls"
-PRED_FEEDBACK = "/optimizer/feedback"
-PRED_RESULT = "/optimizer/result"
-OBS_ANGLES = "/mocap/planar_angles"
-OBS_ENVELOPE = "/mocap/emg/envelope"
-OBS_SESSION = "/mocap/session"
+from arm_records import topics as T_
+from arm_records.layout import names_of
+from arm_records.stamps import seconds_to_ns, stamp_seconds
+from arm_records.typestore import time_msg, typestore  # noqa: F401 (typestore: the bags')
 
-JS = "sensor_msgs/msg/JointState"
-F64 = "std_msgs/msg/Float64MultiArray"
-STR = "std_msgs/msg/String"
+PRED_TRAJECTORY = T_.OPTIMIZER_TRAJECTORY
+PRED_CONTROLS = T_.OPTIMIZER_CONTROLS
+PRED_FEEDBACK = T_.OPTIMIZER_FEEDBACK
+PRED_RESULT = T_.OPTIMIZER_RESULT
+OBS_ANGLES = T_.MOCAP_PLANAR
+OBS_ENVELOPE = T_.MOCAP_EMG_ENVELOPE
+OBS_SESSION = T_.MOCAP_SESSION
 
-_TS = None
-
-
-def typestore():
-    """The rosbags type store of ROS 2 Jazzy, with arm_interfaces/msg/MotionComparison."""
-    global _TS
-    if _TS is None:
-        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-        from .interfaces import MOTION_COMPARISON_MSG, MOTION_COMPARISON_TYPE
-        ts = get_typestore(Stores.ROS2_JAZZY)
-        ts.register(get_types_from_msg(MOTION_COMPARISON_MSG, MOTION_COMPARISON_TYPE))
-        _TS = ts
-    return _TS
+JS = T_.JOINT_STATE
+F64 = T_.FLOAT64_ARRAY
+STR = T_.STRING
 
 
 # ----------------------------------------------------------------------------- data
@@ -169,7 +159,7 @@ def _require(topics, topic, msgtype, path, kind, hint=""):
 
 
 def _stamp_s(msg):
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return stamp_seconds(msg.header.stamp)
 
 
 def joint_series(msgs, path, topic):
@@ -202,8 +192,7 @@ def joint_series(msgs, path, topic):
 
 
 def _labels(dim):
-    label = dim.label or ""
-    return [s for s in label.split(":", 1)[1].split(",")] if ":" in label else []
+    return names_of(dim.label)
 
 
 def read_predicted(path, trajectory_topic=PRED_TRAJECTORY, controls_topic=PRED_CONTROLS,
@@ -414,7 +403,7 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS
     hint = ""
     if angles_topic not in topics and PRED_TRAJECTORY in topics:
         hint = "(this looks like an optimizer result bag, not an observed trial)"
-    elif angles_topic not in topics and "/mocap/markers" in topics:
+    elif angles_topic not in topics and T_.MOCAP_MARKERS in topics:
         hint = "(a standalone recording without reconstruction has no planar angles)"
     msgs = _require(topics, angles_topic, JS, p, kind, hint)
     session_msgs = _require(topics, session_topic, STR, p, kind,
@@ -502,9 +491,8 @@ def find_bags(path):
 
 # ----------------------------------------------------------------------------- writing
 def _time(ts, t):
-    sec = int(math.floor(t))
-    return ts.types["builtin_interfaces/msg/Time"](
-        sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    """builtin_interfaces/Time of ``t`` seconds (``ts``: the type store, kept for callers)."""
+    return time_msg(seconds_to_ns(t))
 
 
 def _quat_z(angle):
@@ -558,7 +546,7 @@ class _BagWriter:
         return self.conns[topic]
 
     def write(self, topic, typ, t, msg, latched=False):
-        self.w.write(self.conn(topic, typ, latched), int(round(t * 1e9)),
+        self.w.write(self.conn(topic, typ, latched), seconds_to_ns(t),
                      self.ts.serialize_cdr(msg, typ))
 
     def write_raw(self, topic, typ, t_ns, raw):
@@ -611,7 +599,7 @@ def _arm_markers(ts, stamp, who, pts, path_pts, colour):
     lab = mk(3, Marker.TEXT_VIEW_FACING, 0.05, [], colour, text=who)
     lab.pose.position.x, lab.pose.position.y = float(pts[2][0]), float(pts[2][1]) + 0.06
     markers.append(lab)
-    return T["visualization_msgs/msg/MarkerArray"](markers=markers)
+    return T[T_.MARKER_ARRAY](markers=markers)
 
 
 def _tf(ts, stamp, parent, child, x, y, angle):
@@ -661,8 +649,8 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
             transform=T["geometry_msgs/msg/Transform"](
                 translation=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=1.5),
                 rotation=T["geometry_msgs/msg/Quaternion"](x=s, y=0.0, z=0.0, w=s)))
-        bw.write("/tf_static", "tf2_msgs/msg/TFMessage", t0,
-                 T["tf2_msgs/msg/TFMessage"](transforms=[tf_static]), latched=True)
+        bw.write(T_.TF_STATIC, T_.TF_MESSAGE, t0,
+                 T[T_.TF_MESSAGE](transforms=[tf_static]), latched=True)
         paths = {who: [] for who in series}
         for k in range(n):
             t = t0 + grid[k] * duration
@@ -675,25 +663,24 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
                 tfs += [_tf(ts, stamp, FRAME_PLANE, f"{who}/humerus", 0.0, 0.0, q[0]),
                         _tf(ts, stamp, f"{who}/humerus", f"{who}/forearm", l1, 0.0, q[1]),
                         _tf(ts, stamp, f"{who}/forearm", f"{who}/hand", l2, 0.0, 0.0)]
-                bw.write(f"/compare/{who}/arm", "visualization_msgs/msg/MarkerArray", t,
+                bw.write(T_.compare_arm(who), T_.MARKER_ARRAY, t,
                          _arm_markers(ts, stamp, who, pts, paths[who],
                                       ARM_COLOURS.get(who, (0.2, 0.2, 0.2, 1.0))))
                 hdr = Header(stamp=stamp, frame_id=FRAME_PLANE)
-                bw.write(f"/compare/{who}/joint_states", JS, t, T[JS](
+                bw.write(T_.compare_joint_states(who), JS, t, T[JS](
                     header=hdr, name=list(joint_names), position=q.copy(),
                     velocity=np.zeros(0), effort=np.zeros(0)))
                 if sd is not None:
-                    bw.write(f"/compare/{who}/joint_states_sd", JS, t, T[JS](
+                    bw.write(T_.compare_joint_states(who, sd=True), JS, t, T[JS](
                         header=hdr, name=list(joint_names), position=sd[k].copy(),
                         velocity=np.zeros(0), effort=np.zeros(0)))
-            bw.write("/tf", "tf2_msgs/msg/TFMessage", t, T["tf2_msgs/msg/TFMessage"](
+            bw.write(T_.TF, T_.TF_MESSAGE, t, T[T_.TF_MESSAGE](
                 transforms=tfs))
         t_end = t0 + duration
         if result_msg is not None:
-            from .interfaces import MOTION_COMPARISON_TYPE
-            bw.write("/compare/result", MOTION_COMPARISON_TYPE, t_end, result_msg)
+            bw.write(T_.COMPARE_RESULT, T_.MOTION_COMPARISON, t_end, result_msg)
         if report_text is not None:
-            bw.write("/compare/report", STR, t_end, T[STR](data=report_text))
+            bw.write(T_.COMPARE_REPORT, STR, t_end, T[STR](data=report_text))
     return Path(path)
 
 

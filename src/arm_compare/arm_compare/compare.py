@@ -16,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from arm_records import topics
+from arm_records.typestore import time_msg
+
 from . import bags as bagio
 from .counter_movement import (DEFAULT_MIN_AMPLITUDE, compare_counter_movements,
                                detect_counter_movement)
@@ -246,8 +249,8 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
     result.metrics_path.write_text(to_json(metrics, indent=2) + "\n")
     if write_bag:
         ts = bagio.typestore()
-        msg = ts.types[bagio_type()](
-            header=ts.types["std_msgs/msg/Header"](stamp=bagio._time(ts, 0.0),
+        msg = ts.types[topics.MOTION_COMPARISON](
+            header=ts.types["std_msgs/msg/Header"](stamp=time_msg(0),
                                                    frame_id=bagio.FRAME_PLANE),
             **result.message_fields())
         bagio.write_comparison_bag(
@@ -257,10 +260,6 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
             report_text=result.report_path.read_text())
     return result
 
-
-def bagio_type():
-    from .interfaces import MOTION_COMPARISON_TYPE
-    return MOTION_COMPARISON_TYPE
 
 
 MAX_OBSERVED = 1000     # observed bags per comparison (a session of the thesis has 45 trials)

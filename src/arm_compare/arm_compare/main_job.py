@@ -28,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+from arm_records import topics as names
+
 TASKS = {"reach": ("bio_reach", 1), "lift": ("bio_lift", 7)}
 # population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
 PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
@@ -146,7 +148,7 @@ def optimize(client, problem, settings, out_dir, seed, strict_bounds=True):
                                strict_bounds=bool(strict_bounds))
     goal.setting_names = list(settings["settings"])
     goal.setting_values = [float(v) for v in settings["settings"].values()]
-    ac = ActionClient(client.node, OptimizeMotion, "/optimizer_server/optimize")
+    ac = ActionClient(client.node, OptimizeMotion, names.OPTIMIZE_ACTION)
     if not ac.wait_for_server(timeout_sec=60):
         raise TimeoutError("optimizer action server not available")
 
@@ -186,12 +188,12 @@ def replay(client, bags, rate=4.0):
     from arm_interfaces.srv import PlayBag
 
     done = []
-    sub = client.node.create_subscription(String, "/mocap_player/done",
+    sub = client.node.create_subscription(String, names.PLAYER_DONE,
                                           lambda m: done.append(m.data), 10)
     try:
         for bag in bags:
             n = len(done)
-            r = client.call(PlayBag, "/mocap_player/play",
+            r = client.call(PlayBag, names.PLAYER_PLAY,
                             PlayBag.Request(bag_path=str(bag), rate=rate))
             if not r.success:
                 raise RuntimeError(f"mocap_player: {r.message}")
@@ -269,7 +271,7 @@ def main(argv=None):
         client = Client()
         from arm_interfaces.srv import CompareMotion, DescribeModel
 
-        d = client.call(DescribeModel, "/model_server/describe_model",
+        d = client.call(DescribeModel, names.model_service("describe_model"),
                         DescribeModel.Request(name="bio_arm"))
         if not d.success:
             raise RuntimeError(f"model_server: {d.message}")
@@ -294,7 +296,7 @@ def main(argv=None):
         print("== replaying the observed trials (mocap_player, 4x)", flush=True)
         replay(client, observed)
         print("== comparing (compare_node)", flush=True)
-        c = client.call(CompareMotion, "/compare_node/compare", CompareMotion.Request(
+        c = client.call(CompareMotion, names.COMPARE_SERVICE, CompareMotion.Request(
             predicted_bag=res.bag_path, observed_bags=[str(b) for b in observed],
             output_dir=str(out / "compare")), timeout=600)
         if not c.success:

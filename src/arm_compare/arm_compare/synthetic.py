@@ -16,18 +16,20 @@ from types import SimpleNamespace
 import numpy as np
 import yaml
 
+from arm_mocap.protocol import EMG_CHANNELS, EMG_PER_FRAME as PER_FRAME, MARKER_RATE
+from arm_records import topics
+from arm_records.layout import multiarray, named
+from arm_records.stamps import seconds_to_ns
+from arm_records.typestore import time_msg
+
 from .bags import OBS_ANGLES, OBS_ENVELOPE, OBS_SESSION, _BagWriter, typestore
 from .tasks import task_name
 
-EMG_CHANNELS = ["teres_major", "deltoid_anterior", "deltoid_middle", "deltoid_posterior",
-                "pectoralis_major", "biceps_brachii", "triceps_brachii", "brachioradialis"]
 # (centre, width, amplitude) of each channel's burst in normalised time
 EMG_BURSTS = {"biceps_brachii": (0.12, 0.12, 1.0), "brachioradialis": (0.18, 0.12, 0.7),
               "deltoid_anterior": (0.62, 0.16, 0.9), "deltoid_middle": (0.68, 0.16, 0.6),
               "deltoid_posterior": (0.08, 0.08, 0.3), "triceps_brachii": (0.82, 0.10, 0.8),
               "teres_major": (0.45, 0.2, 0.25), "pectoralis_major": (0.5, 0.25, 0.2)}
-MARKER_RATE = 80.0
-PER_FRAME = 30
 
 
 def min_jerk(s):
@@ -58,8 +60,7 @@ def envelope(tau, channel, scale=2e-4, baseline=1e-5):
 
 
 def _time(t):
-    from .bags import _time as tm
-    return tm(typestore(), t)
+    return time_msg(seconds_to_ns(t))
 
 
 def session_yaml(trials, segment_lengths=(0.3257, 0.2845)):
@@ -113,18 +114,13 @@ def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, po
         bw.w.set_custom_data("arm_mocap.task", str(task))
         if with_session:
             trials = session_trials if session_trials is not None else [entry]
-            bw.write(OBS_SESSION, "std_msgs/msg/String", t[0] - 0.001,
-                     T["std_msgs/msg/String"](data=session_yaml(trials)))
-        Dim = T["std_msgs/msg/MultiArrayDimension"]
-        lay = T["std_msgs/msg/MultiArrayLayout"](
-            dim=[Dim(label="sample", size=PER_FRAME, stride=PER_FRAME * len(channels)),
-                 Dim(label="channel:" + ",".join(channels), size=len(channels),
-                     stride=len(channels))], data_offset=0)
+            bw.write(OBS_SESSION, topics.STRING, t[0] - 0.001,
+                     T[topics.STRING](data=session_yaml(trials)))
         for k in range(n):
             hdr = T["std_msgs/msg/Header"](stamp=_time(t[k]), frame_id="best_plane")
             if with_angles:
-                bw.write(OBS_ANGLES, "sensor_msgs/msg/JointState", t[k],
-                         T["sensor_msgs/msg/JointState"](
+                bw.write(OBS_ANGLES, topics.JOINT_STATE, t[k],
+                         T[topics.JOINT_STATE](
                              header=hdr, name=list(joint_names), position=q[k].copy(),
                              velocity=qd[k].copy(), effort=np.zeros(0)))
             if emg:
@@ -132,9 +128,8 @@ def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, po
                 tau_k = (ts_k - start) / performance_time - emg_shift
                 block = np.column_stack([envelope(tau_k, c) for c in channels])
                 block *= 1.0 + 0.05 * rng.standard_normal(block.shape) if noise else 1.0
-                bw.write(OBS_ENVELOPE, "std_msgs/msg/Float64MultiArray", t[k],
-                         T["std_msgs/msg/Float64MultiArray"](layout=lay,
-                                                             data=block.ravel().copy()))
+                bw.write(OBS_ENVELOPE, topics.FLOAT64_ARRAY, t[k],
+                         multiarray(T, block, ["sample", named("channel", channels)]))
     return path
 
 

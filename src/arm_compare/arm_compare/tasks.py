@@ -3,17 +3,9 @@ that predict them (section 4.2.4: the vertical reach without and with a 5 kg loa
 1 and 7, section 5.8)."""
 from __future__ import annotations
 
-TASK_NAMES = {
-    1: "vertical_reach",
-    2: "horizontal_reach",
-    3: "diagonal_reach",
-    4: "diagonal_reach_fast",
-    5: "horizontal_pass",
-    6: "body_avoidance",
-    7: "vertical_lift",
-    8: "load_placement",
-    9: "load_removal",
-}
+from arm_mocap.protocol import TASKS
+
+TASK_NAMES = {number: task.name for number, task in TASKS.items()}    # the one task table
 TASK_BY_NAME = {v: k for k, v in TASK_NAMES.items()}
 
 # optimizer problem name -> thesis task number

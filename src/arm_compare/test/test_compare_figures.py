@@ -94,12 +94,6 @@ def test_report_ties_figures_and_numbers(demo):
     assert "Counter-movement" in text
 
 
-def test_interface_definition_matches_arm_interfaces():
-    from arm_compare.interfaces import MOTION_COMPARISON_MSG
-    src = Path(__file__).resolve().parents[2] / "arm_interfaces" / "msg" / "MotionComparison.msg"
-    assert src.read_text() == MOTION_COMPARISON_MSG
-
-
 def test_stick_figure_kinematics_is_bio_arms():
     from arm_model.model import load_builtin
     model = load_builtin("bio_arm")

@@ -35,51 +35,37 @@ from pathlib import Path
 
 import numpy as np
 
+from arm_records import topics
+from arm_records.layout import dimensions
+from arm_records.layout import named as _labels
+from arm_records.stamps import frame_times_ns as _frame_times_ns
+from arm_records.typestore import time_msg as _stamp
+from arm_records.typestore import typestore
+
 from .errors import MocapError
 
-SESSION_TOPIC = "/mocap/session"
-MARKERS_TOPIC = "/mocap/markers"
-PLANAR_TOPIC = "/mocap/planar_angles"
-ANGLES_TOPIC = "/mocap/joint_angles"
-EMG_RAW_TOPIC = "/mocap/emg/raw"
-EMG_ENV_TOPIC = "/mocap/emg/envelope"
+SESSION_TOPIC = topics.MOCAP_SESSION
+MARKERS_TOPIC = topics.MOCAP_MARKERS
+PLANAR_TOPIC = topics.MOCAP_PLANAR
+ANGLES_TOPIC = topics.MOCAP_ANGLES
+EMG_RAW_TOPIC = topics.MOCAP_EMG_RAW
+EMG_ENV_TOPIC = topics.MOCAP_EMG_ENVELOPE
 STAMP_OFFSET = 1.0           # s: the stamp of a trial's first frame
 SESSION_LEAD_NS = 1_000_000  # /mocap/session precedes the first frame by 1 ms
-
-_TS = None
-
-
-def typestore():
-    global _TS
-    if _TS is None:
-        from rosbags.typesys import Stores, get_typestore
-        _TS = get_typestore(Stores.ROS2_JAZZY)
-    return _TS
-
-
-def _stamp(ns):
-    T = typestore().types
-    return T["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000),
-                                            nanosec=int(ns % 1_000_000_000))
 
 
 def _layout(dims):
     T = typestore().types
     Dim = T["std_msgs/msg/MultiArrayDimension"]
-    sizes = [s for _, s in dims]
-    strides = [int(np.prod(sizes[i:])) for i in range(len(sizes))]
     return T["std_msgs/msg/MultiArrayLayout"](
-        dim=[Dim(label=lab, size=int(s), stride=st) for (lab, s), st in zip(dims, strides)],
+        dim=[Dim(label=lab, size=s, stride=st)
+             for lab, s, st in dimensions([s for _, s in dims], [lab for lab, _ in dims])],
         data_offset=0)
 
 
-def _labels(prefix, labels):
-    return prefix + ":" + ",".join(str(x).replace(",", "_") for x in labels)
-
-
 def frame_times_ns(n_frames, rate, stamp_offset=STAMP_OFFSET):
-    k = np.arange(n_frames, dtype=np.int64)
-    return np.int64(round(stamp_offset * 1e9)) + np.round(k * (1e9 / rate)).astype(np.int64)
+    """The trial's frame stamps (arm_records.stamps.frame_times_ns from ``stamp_offset``)."""
+    return _frame_times_ns(n_frames, rate, stamp_offset)
 
 
 def clean_partials(out_dir):
@@ -125,8 +111,7 @@ def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fa
             writer.set_custom_data("arm_mocap.task", str(trial.task) if trial.task else "")
             writer.set_custom_data("arm_mocap.source", str(trial.source))
             writer.set_custom_data("arm_mocap.stamp_offset", repr(float(stamp_offset)))
-            S, F64, JS = ("std_msgs/msg/String", "std_msgs/msg/Float64MultiArray",
-                          "sensor_msgs/msg/JointState")
+            S, F64, JS = topics.STRING, topics.FLOAT64_ARRAY, topics.JOINT_STATE
             c_sess = writer.add_connection(SESSION_TOPIC, S, typestore=ts)
             c_mk = writer.add_connection(MARKERS_TOPIC, F64, typestore=ts)
             kin = trial.kin

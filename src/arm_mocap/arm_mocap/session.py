@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arm_records import topics
+
 from . import emg as emg_mod
 from .errors import MocapError, MocapFormatError
 from .io import parse_name, read_c3d, read_ndi, sniff
@@ -390,14 +392,7 @@ def summary_dict(result=None, recordings=(), stamp_offset=1.0, sequences="thesis
                       "(s since the trial's first frame plus the offset); /mocap/session is "
                       "at stamp_offset - 0.001",
         "marker_rate": float(first.rate) if first else None,
-        "topics": {
-            "/mocap/session": "std_msgs/msg/String",
-            "/mocap/markers": "std_msgs/msg/Float64MultiArray",
-            "/mocap/planar_angles": "sensor_msgs/msg/JointState",
-            "/mocap/joint_angles": "sensor_msgs/msg/JointState",
-            "/mocap/emg/raw": "std_msgs/msg/Float64MultiArray",
-            "/mocap/emg/envelope": "std_msgs/msg/Float64MultiArray",
-        },
+        "topics": dict(topics.MOCAP_TOPICS),
     }
     if result is not None and result.model is not None:
         m = result.model

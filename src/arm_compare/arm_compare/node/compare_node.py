@@ -52,13 +52,16 @@ from std_srvs.srv import Trigger
 from arm_interfaces.msg import MotionComparison
 from arm_interfaces.srv import CompareMotion
 
+from arm_records import topics as names
+from arm_records.stamps import stamp_ns
+from arm_records.typestore import time_msg
+
 from .. import bags as bagio
 from ..compare import compare_bags, compare_motions
 from ..errors import CompareError
 
-TYPES = {"sensor_msgs/msg/JointState": JointState,
-         "std_msgs/msg/Float64MultiArray": Float64MultiArray,
-         "std_msgs/msg/String": String}
+TYPES = {names.JOINT_STATE: JointState, names.FLOAT64_ARRAY: Float64MultiArray,
+         names.STRING: String}
 
 
 def to_msg(fields, stamp=None, frame_id="motion_plane"):
@@ -121,7 +124,7 @@ class _Received:
 
 class CompareNode(Node):
     def __init__(self):
-        super().__init__("compare_node")
+        super().__init__(names.COMPARE_NODE)
         d = self.declare_parameter
         d("output_dir", "compare_results")
         d("predicted_topic", bagio.PRED_TRAJECTORY)
@@ -131,7 +134,7 @@ class CompareNode(Node):
         d("observed_topic", bagio.OBS_ANGLES)
         d("emg_topic", bagio.OBS_ENVELOPE)
         d("session_topic", bagio.OBS_SESSION)
-        d("done_topic", "/mocap_player/done")
+        d("done_topic", names.PLAYER_DONE)
         d("mapping", "")
         d("grid_points", 101)
         d("onset_fraction", 0.25)
@@ -140,15 +143,16 @@ class CompareNode(Node):
         self._work = threading.Lock()
         self._count = 0
         self._rx = _Received()
-        self._pub = self.create_publisher(MotionComparison, "~/result", 10)
+        own = lambda name: names.relative(name, names.COMPARE_NODE)  # noqa: E731
+        self._pub = self.create_publisher(MotionComparison, own(names.COMPARE_NODE_RESULT), 10)
         srv_group = ReentrantCallbackGroup()
-        self.create_service(CompareMotion, "~/compare", self._on_compare,
+        self.create_service(CompareMotion, own(names.COMPARE_SERVICE), self._on_compare,
                             callback_group=srv_group)
-        self.create_service(Trigger, "~/compare_topics", self._on_compare_topics,
+        self.create_service(Trigger, own(names.COMPARE_TOPICS_SERVICE), self._on_compare_topics,
                             callback_group=srv_group)
-        self.create_service(Trigger, "~/reset_topics", self._on_reset,
+        self.create_service(Trigger, own(names.COMPARE_RESET_SERVICE), self._on_reset,
                             callback_group=srv_group)
-        self.create_service(Trigger, "~/topics_status", self._on_status,
+        self.create_service(Trigger, own(names.COMPARE_STATUS_SERVICE), self._on_status,
                             callback_group=srv_group)
         sub_group = MutuallyExclusiveCallbackGroup()
         stream = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -281,10 +285,10 @@ class CompareNode(Node):
                         for s in self._rx.segments if s["angles"]]
             raw = list(self._rx.raw)
         tp = self._topics
-        types = {tp["predicted_topic"]: "sensor_msgs/msg/JointState",
-                 tp["controls_topic"]: "std_msgs/msg/Float64MultiArray",
-                 tp["feedback_topic"]: "std_msgs/msg/Float64MultiArray",
-                 tp["result_topic"]: "std_msgs/msg/String"}
+        types = {tp["predicted_topic"]: names.JOINT_STATE,
+                 tp["controls_topic"]: names.FLOAT64_ARRAY,
+                 tp["feedback_topic"]: names.FLOAT64_ARRAY,
+                 tp["result_topic"]: names.STRING}
         topics = {}
         traj = pred.get(tp["predicted_topic"], [])
         # the last pass only: stamps going back start a new pass
@@ -317,9 +321,9 @@ class CompareNode(Node):
         trials = []
         for i, seg in enumerate(segments):
             ang = [(t, m) for t, m, _ in seg["angles"]]
-            o = {tp["observed_topic"]: ("sensor_msgs/msg/JointState", ang)}
+            o = {tp["observed_topic"]: (names.JOINT_STATE, ang)}
             if seg["session"] is not None:
-                o[tp["session_topic"]] = ("std_msgs/msg/String",
+                o[tp["session_topic"]] = (names.STRING,
                                           [(ang[0][0], String(data=seg["session"]))])
             if seg["emg"]:
                 if len(seg["emg"]) == len(seg["angles"]):
@@ -329,7 +333,7 @@ class CompareNode(Node):
                     # receive times -> the angles' stamp time base
                     off = np.median([s - t * 1e-9 for t, _, s in seg["angles"]])
                     times = [int(round((t * 1e-9 + off) * 1e9)) for t, _ in seg["emg"]]
-                o[tp["emg_topic"]] = ("std_msgs/msg/Float64MultiArray",
+                o[tp["emg_topic"]] = (names.FLOAT64_ARRAY,
                                       [(tt, m) for tt, (_, m) in zip(times, seg["emg"])])
             label = Path(seg["label"]).name if seg["label"] else None
             name = label or f"received trial {i + 1}"
@@ -400,15 +404,13 @@ class CompareNode(Node):
                 msg = self._publish(result)
                 ts = bagio.typestore()
                 fields = result.message_fields()
-                from ..interfaces import MOTION_COMPARISON_TYPE
-                rb = ts.types[MOTION_COMPARISON_TYPE](
+                rb = ts.types[names.MOTION_COMPARISON](
                     header=ts.types["std_msgs/msg/Header"](
-                        stamp=ts.types["builtin_interfaces/msg/Time"](
-                            sec=msg.header.stamp.sec, nanosec=msg.header.stamp.nanosec),
+                        stamp=time_msg(stamp_ns(msg.header.stamp)),
                         frame_id=msg.header.frame_id), **fields)
                 bagio.write_raw_bag(out / "inputs_bag", raw + [
-                    ("~/result".replace("~", self.get_fully_qualified_name()),
-                     MOTION_COMPARISON_TYPE, time.time_ns(), rb)])
+                    (self.get_fully_qualified_name() + "/result",
+                     names.MOTION_COMPARISON, time.time_ns(), rb)])
             except CompareError as exc:
                 self.get_logger().warn(f"compare_topics failed: {exc}")
                 response.success, response.message = False, str(exc)

@@ -54,6 +54,8 @@ from std_srvs.srv import Trigger
 
 from arm_interfaces.srv import PlayBag
 
+from arm_records import topics as names
+
 from ..bags import SESSION_TOPIC, open_bag_messages
 from ..errors import MocapError
 
@@ -85,7 +87,7 @@ class MocapPlayer(Node):
     """Replays bags (see the module docstring)."""
 
     def __init__(self):
-        super().__init__("mocap_player")
+        super().__init__(names.PLAYER_NODE)
         self.declare_parameter("bag", "")
         self.declare_parameter("rate", 1.0)
         self.declare_parameter("loop", False)
@@ -96,10 +98,11 @@ class MocapPlayer(Node):
         self._bag_publishers = {}
         self._play_lock = threading.Lock()
         self._playback = None
-        self._done_pub = self.create_publisher(String, "~/done", 10)
-        self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self.create_service(PlayBag, "~/play", self._play_srv)
-        self.create_service(Trigger, "~/stop", self._stop_srv)
+        own = lambda name: names.relative(name, names.PLAYER_NODE)  # noqa: E731
+        self._done_pub = self.create_publisher(String, own(names.PLAYER_DONE), 10)
+        self._clock_pub = self.create_publisher(Clock, names.CLOCK, 10)
+        self.create_service(PlayBag, own(names.PLAYER_PLAY), self._play_srv)
+        self.create_service(Trigger, own(names.PLAYER_STOP), self._stop_srv)
         self.get_logger().info("mocap player ready")
         bag = self.get_parameter("bag").value
         if bag:

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
+from arm_records.layout import dimensions, named  # noqa: F401 (named: the labels)
+from arm_records.stamps import split_seconds
 from builtin_interfaces.msg import Duration
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -11,18 +13,16 @@ def multiarray(data, labels):
     """std_msgs/Float64MultiArray of an n-D array with labelled dimensions."""
     data = np.asarray(data, dtype=float)
     msg = Float64MultiArray()
-    stride = int(np.prod(data.shape)) if data.size else 0
-    for size, label in zip(data.shape, labels):
-        msg.layout.dim.append(MultiArrayDimension(label=label, size=int(size), stride=stride))
-        stride = stride // size if size else 0
+    msg.layout.dim = [MultiArrayDimension(label=lab, size=size, stride=stride)
+                      for lab, size, stride in dimensions(data.shape, labels)]
     msg.data = data.ravel().tolist()
     return msg
 
 
 def duration(t):
     """builtin_interfaces/Duration of ``t`` seconds."""
-    sec = int(np.floor(t))
-    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    sec, nanosec = split_seconds(t)
+    return Duration(sec=sec, nanosec=nanosec)
 
 
 def joint_trajectory(names, t, x, qdd=None, stamp=None, frame_id="datum"):

@@ -36,14 +36,16 @@ from ..model import BUILTIN
 from ..requests import checked_params, dynamics_inputs, finite_array, finite_result
 from ..simulate import simulate
 from .derivations import DerivationWorker
-from .messages import joint_trajectory, multiarray
+from arm_records import topics as names
+
+from .messages import joint_trajectory, multiarray, named
 
 
 class ModelServer(Node):
     """Serves built-in and loaded models (see module docstring)."""
 
     def __init__(self):
-        super().__init__("model_server")
+        super().__init__(names.MODEL_NODE)
         self.declare_parameter("preload", [""])
         self.declare_parameter("max_batch", 1_000_000)
         self.declare_parameter("max_samples", 100_000)
@@ -57,7 +59,8 @@ class ModelServer(Node):
                               (DescribeModel, "describe_model", self._describe),
                               (EvaluateDynamics, "evaluate_dynamics", self._evaluate),
                               (Simulate, "simulate", self._simulate)):
-            self.create_service(srv, f"~/{name}", cb, callback_group=group)
+            self.create_service(srv, names.relative(names.model_service(name), names.MODEL_NODE),
+                                cb, callback_group=group)
         for name in self.get_parameter("preload").value:
             if name:
                 self._model(name)
@@ -207,15 +210,15 @@ class ModelServer(Node):
             jt = joint_trajectory(model.coordinates, traj.t, traj.x, traj.qdd,
                                   stamp=self.get_clock().now().to_msg())
             response.trajectory = jt
-            response.controls = multiarray(traj.u, ["sample", "control:" + ",".join(
-                model.controls)])
+            response.controls = multiarray(traj.u, ["sample",
+                                                    named("control", model.controls)])
             response.muscle_forces = multiarray(traj.muscle_forces, [
-                "sample", "muscle:" + ",".join(model.muscles)])
+                "sample", named("muscle", model.muscles)])
             S = traj.joint_reactions.shape[0]
             response.joint_reactions = multiarray(
                 traj.joint_reactions.reshape(S, -1),
-                ["sample", "joint_xyz:" + ",".join(f"{j}.{c}" for j in model.joints
-                                                   for c in "xyz")])
+                ["sample", named("joint_xyz",
+                                 [f"{j}.{c}" for j in model.joints for c in "xyz"])])
             response.success = True
             response.message = f"simulated {len(traj.t)} samples over {request.final_time} s"
         except Exception as exc:  # noqa: BLE001

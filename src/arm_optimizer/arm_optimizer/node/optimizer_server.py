@@ -29,7 +29,8 @@ from rclpy.node import Node
 
 from arm_interfaces.action import OptimizeMotion
 from arm_model.errors import GraphError, ModelError
-from arm_model.node.messages import joint_trajectory, multiarray
+from arm_model.node.messages import joint_trajectory, multiarray, named
+from arm_records import topics as names
 
 from ..cli import feedback_info
 from ..definitions import load_definition
@@ -38,14 +39,15 @@ from ..problem import OptimalControlProblem, ProblemError
 
 class OptimizerServer(Node):
     def __init__(self):
-        super().__init__("optimizer_server")
+        super().__init__(names.OPTIMIZER_NODE)
         self.declare_parameter("output_dir", "optimizer_results")
         self.declare_parameter("executor", "serial")
         self.declare_parameter("record", True)
         self._lock = threading.Lock()      # held by the goal that is running
         self._running = ""
         self._server = ActionServer(
-            self, OptimizeMotion, "~/optimize", execute_callback=self._execute,
+            self, OptimizeMotion, names.relative(names.OPTIMIZE_ACTION, names.OPTIMIZER_NODE),
+            execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
             callback_group=ReentrantCallbackGroup())
         self.get_logger().info("optimizer server ready (action ~/optimize)")
@@ -172,8 +174,8 @@ class OptimizerServer(Node):
             result.trajectory = joint_trajectory(
                 model.coordinates, ev.tau * ev.final_time, ev.x,
                 stamp=self.get_clock().now().to_msg())
-            result.controls = multiarray(ev.u, ["sample", "control:" + ",".join(
-                model.controls)])
+            result.controls = multiarray(ev.u, ["sample",
+                                                named("control", model.controls)])
 
     def _record(self, goal, definition, res, problem):
         from ..recording import write_result_bag

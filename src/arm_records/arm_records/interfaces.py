@@ -1,7 +1,8 @@
 """The definition of arm_interfaces/msg/MotionComparison, for rosbags (no ROS needed to write
-it into a bag). tests/test_compare_interfaces.py checks it equals src/arm_interfaces/msg."""
+it into a bag). arm_records/test/test_records.py checks it equals
+src/arm_interfaces/msg/MotionComparison.msg (the definition the ROS nodes are built from)."""
 
-MOTION_COMPARISON_TYPE = "arm_interfaces/msg/MotionComparison"
+from .topics import MOTION_COMPARISON as MOTION_COMPARISON_TYPE  # noqa: F401
 
 MOTION_COMPARISON_MSG = """\
 # A predicted motion compared with observed trials of the same task (thesis section 5.8).
