@@ -87,6 +87,9 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     from mcap_ros2.decoder import DecoderFactory
 
     files = list(bag.glob("*.mcap"))
+    # the finished bag carries no temporary name, and nothing temporary is left beside it
+    assert files == [bag / f"{bag.name}.mcap"]
+    assert not [p for p in bag.parent.iterdir() if p.name.startswith(".partial")]
     with open(files[0], "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         n = sum(1 for _ in reader.iter_decoded_messages(topics=["/optimizer/trajectory"]))

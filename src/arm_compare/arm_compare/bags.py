@@ -23,8 +23,6 @@ visualization_msgs/MarkerArray and /tf, for Foxglove Studio (see README).
 from __future__ import annotations
 
 import math
-import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +35,7 @@ from .errors import CompareError
 from .tasks import parse_task, problem_task, task_name
 
 from arm_records import topics as T_
+from arm_records.bagio import BagWriter, integrity
 from arm_records.layout import names_of
 from arm_records.stamps import seconds_to_ns, stamp_seconds
 from arm_records.typestore import time_msg, typestore  # noqa: F401 (typestore: the bags')
@@ -116,6 +115,9 @@ def _read_bag(path, kind):
     if state == "dir":
         raise CompareError(f"not a rosbag2 bag directory (no metadata.yaml); a {kind} bag "
                            "is a folder with metadata.yaml and an .mcap file", source=p)
+    check = integrity(p)
+    if check["crc"] == "invalid":
+        raise CompareError(f"the {kind} bag is corrupt: {check['error']}", source=p)
     ts = typestore()
     out = {}
     try:
@@ -490,11 +492,6 @@ def find_bags(path):
 
 
 # ----------------------------------------------------------------------------- writing
-def _time(ts, t):
-    """builtin_interfaces/Time of ``t`` seconds (``ts``: the type store, kept for callers)."""
-    return time_msg(seconds_to_ns(t))
-
-
 def _quat_z(angle):
     return (0.0, 0.0, math.sin(angle / 2.0), math.cos(angle / 2.0))
 
@@ -508,60 +505,9 @@ def planar_points(q, l1, l2):
     return np.vstack([[0.0, 0.0], elbow, wrist])
 
 
-class _BagWriter:
-    def __init__(self, path):
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
-        self.path = Path(path)
-        # written as <parent>/.partial-<pid>-<name>/<name> (so the .mcap inside has its final
-        # name) and moved into place when complete: never a half bag under the final name
-        self.tmp_parent = self.path.parent / f".partial-{os.getpid()}-{self.path.name}"
-        if self.tmp_parent.exists():
-            shutil.rmtree(self.tmp_parent)
-        self.tmp_parent.mkdir(parents=True)
-        self.tmp = self.tmp_parent / self.path.name
-        self.ts = typestore()
-        self.w = Writer(self.tmp, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.conns = {}
-
-    def __enter__(self):
-        self.w.open()
-        return self
-
-    def conn(self, topic, typ, latched=False):
-        if topic not in self.conns:
-            qos = ()
-            if latched:
-                from rosbags.rosbag2.metadata import (Qos, QosDurability, QosHistory,
-                                                      QosLiveliness, QosReliability, QosTime)
-                inf = QosTime(2147483647, 4294967295)
-                qos = [Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE,
-                           QosDurability.TRANSIENT_LOCAL, inf, inf, QosLiveliness.AUTOMATIC,
-                           inf, False)]
-            try:
-                self.conns[topic] = self.w.add_connection(topic, typ, typestore=self.ts,
-                                                          offered_qos_profiles=qos)
-            except Exception:  # noqa: BLE001 - older QoS API: write without profiles
-                self.conns[topic] = self.w.add_connection(topic, typ, typestore=self.ts)
-        return self.conns[topic]
-
-    def write(self, topic, typ, t, msg, latched=False):
-        self.w.write(self.conn(topic, typ, latched), seconds_to_ns(t),
-                     self.ts.serialize_cdr(msg, typ))
-
-    def write_raw(self, topic, typ, t_ns, raw):
-        self.w.write(self.conn(topic, typ), int(t_ns), bytes(raw))
-
-    def __exit__(self, exc_type, exc, tb):
-        try:
-            self.w.close()
-            if exc_type is None:
-                if self.path.exists():
-                    shutil.rmtree(self.path)
-                os.replace(self.tmp, self.path)
-        finally:
-            shutil.rmtree(self.tmp_parent, ignore_errors=True)
-        return False
+def _BagWriter(path):
+    """The comparison's bags: arm_records' writer, replacing an earlier comparison's."""
+    return BagWriter(path, existing="replace")
 
 
 ARM_COLOURS = {"predicted": (0.85, 0.2, 0.15, 1.0), "observed": (0.15, 0.35, 0.85, 1.0)}
@@ -641,7 +587,8 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
             sd = np.column_stack([np.interp(grid, tau, sdv[:, j]) for j in range(sdv.shape[1])])
         series[who] = (qi, spec[1], sd)
     with _BagWriter(path) as bw:
-        st0 = _time(ts, t0)
+        ns0 = seconds_to_ns(t0)
+        st0 = time_msg(ns0)
         # the plane (x anterior, y up) upright in a z-up viewer: +90 deg about world x
         s = math.sin(math.pi / 4)
         tf_static = T["geometry_msgs/msg/TransformStamped"](
@@ -649,12 +596,12 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
             transform=T["geometry_msgs/msg/Transform"](
                 translation=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=1.5),
                 rotation=T["geometry_msgs/msg/Quaternion"](x=s, y=0.0, z=0.0, w=s)))
-        bw.write(T_.TF_STATIC, T_.TF_MESSAGE, t0,
+        bw.write(T_.TF_STATIC, T_.TF_MESSAGE, ns0,
                  T[T_.TF_MESSAGE](transforms=[tf_static]), latched=True)
         paths = {who: [] for who in series}
         for k in range(n):
-            t = t0 + grid[k] * duration
-            stamp = _time(ts, t)
+            t = ns0 + seconds_to_ns(grid[k] * duration)      # integer ns
+            stamp = time_msg(t)
             tfs = []
             for who, (qi, (l1, l2), sd) in series.items():
                 q = qi[k]
@@ -676,7 +623,7 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
                         velocity=np.zeros(0), effort=np.zeros(0)))
             bw.write(T_.TF, T_.TF_MESSAGE, t, T[T_.TF_MESSAGE](
                 transforms=tfs))
-        t_end = t0 + duration
+        t_end = ns0 + seconds_to_ns(duration)
         if result_msg is not None:
             bw.write(T_.COMPARE_RESULT, T_.MOTION_COMPARISON, t_end, result_msg)
         if report_text is not None:
@@ -692,5 +639,5 @@ def write_raw_bag(path, messages):
             if isinstance(payload, (bytes, bytearray, memoryview)):
                 bw.write_raw(topic, typ, t_ns, payload)
             else:
-                bw.write(topic, typ, t_ns * 1e-9, payload)
+                bw.write(topic, typ, t_ns, payload)
     return Path(path)

@@ -137,6 +137,21 @@ def test_bad_input_missing_topics(exact, bagdir, tmp_path):
         compare_bags(exact["equal"], exact["observed"], tmp_path / "a_file")
 
 
+def test_bad_input_corrupt_bags_are_refused_by_their_crcs(exact, bagdir, tmp_path):
+    import shutil
+    for kind, bag in (("observed", exact["observed"][0]), ("predicted", exact["equal"])):
+        copy = bagdir / "corrupt" / f"{kind}_{bag.name}"
+        shutil.copytree(bag, copy)
+        mcap = copy / f"{bag.name}.mcap"
+        (copy / f"{copy.name}.mcap").unlink(missing_ok=True)
+        data = bytearray(mcap.read_bytes())
+        data[len(data) // 2] ^= 0x01                     # one bit, inside a chunk
+        mcap.write_bytes(bytes(data))
+        args = ([exact["equal"], [copy]] if kind == "observed" else [copy, exact["observed"]])
+        with pytest.raises(CompareError, match=f"the {kind} bag is corrupt: .*CRC"):
+            compare_bags(*args, tmp_path / f"o_{kind}")
+
+
 def test_bad_input_calibration_trial_and_output_onto_a_file(exact, bagdir, tmp_path):
     """A calibration trial has no task and no movement: refused (it used to be compared,
     with a warning); an output path that is a file is refused before anything is

@@ -2,7 +2,6 @@
 its unit, each figure a title and a legend; the report links the figures and gives numbers.
 Also: the embedded MotionComparison definition is the one in arm_interfaces, and the stick
 figure's kinematics is bio_arm's."""
-from pathlib import Path
 
 import numpy as np
 import pytest

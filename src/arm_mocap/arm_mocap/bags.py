@@ -23,19 +23,21 @@ for JointState, as ``header.stamp``):
 
 Standalone recordings (no reconstruction) have only the session, marker and EMG topics.
 
-A bag is written into ``OUT/.partial-<pid>-<name>/<name>`` and renamed to ``OUT/<name>``
-only when complete, so an interrupted conversion never leaves a half bag under the final
-name (a stale ``.partial-*`` directory is removed by the next conversion into ``OUT``).
+Bags are written by arm_records.bagio.BagWriter: into ``OUT/.partial-<pid>-<name>/<name>``
+and renamed to ``OUT/<name>`` only when complete (a re-conversion replaces the earlier bag
+once the new one is whole), with MCAP chunk CRCs; an interrupted conversion never leaves a
+half bag under the final name (a stale ``.partial-*`` directory is removed by the next
+conversion into ``OUT``).
 """
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 
 from arm_records import topics
+from arm_records.bagio import BagWriter, integrity
 from arm_records.layout import dimensions
 from arm_records.layout import named as _labels
 from arm_records.stamps import frame_times_ns as _frame_times_ns
@@ -81,91 +83,73 @@ def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fa
 
     Returns the bag's path. ``_fail_after`` (tests): raise after that many messages.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
     ts = typestore()
     T = ts.types
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     final = out / trial.name
-    tmp_parent = out / f".partial-{os.getpid()}-{trial.name}"
-    if tmp_parent.exists():
-        shutil.rmtree(tmp_parent)
-    tmp_parent.mkdir()
-    tmp = tmp_parent / trial.name
-    ser = ts.serialize_cdr
     count = [0]
 
-    def write(conn, t, msg, typename):
-        writer.write(conn, int(t), ser(msg, typename))
-        count[0] += 1
-        if _fail_after is not None and count[0] >= _fail_after:
-            raise RuntimeError(f"simulated failure after {count[0]} messages")
+    with BagWriter(final, existing="replace") as writer:     # a re-conversion replaces
+        def write(topic, typename, t, msg):
+            writer.write(topic, typename, int(t), msg)
+            count[0] += 1
+            if _fail_after is not None and count[0] >= _fail_after:
+                raise RuntimeError(f"simulated failure after {count[0]} messages")
 
-    try:
-        writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
-        try:
-            writer.set_custom_data("arm_mocap.trial", trial.name)
-            writer.set_custom_data("arm_mocap.kind", trial.kind)
-            writer.set_custom_data("arm_mocap.task", str(trial.task) if trial.task else "")
-            writer.set_custom_data("arm_mocap.source", str(trial.source))
-            writer.set_custom_data("arm_mocap.stamp_offset", repr(float(stamp_offset)))
-            S, F64, JS = topics.STRING, topics.FLOAT64_ARRAY, topics.JOINT_STATE
-            c_sess = writer.add_connection(SESSION_TOPIC, S, typestore=ts)
-            c_mk = writer.add_connection(MARKERS_TOPIC, F64, typestore=ts)
-            kin = trial.kin
-            c_pl = writer.add_connection(PLANAR_TOPIC, JS, typestore=ts) if kin else None
-            c_ang = writer.add_connection(ANGLES_TOPIC, JS, typestore=ts) if kin else None
-            has_emg = trial.emg_raw is not None
-            has_env = has_emg and trial.emg_envelope is not None and trial.emg_envelope.size
-            c_raw = writer.add_connection(EMG_RAW_TOPIC, F64, typestore=ts) if has_emg else None
-            c_env = writer.add_connection(EMG_ENV_TOPIC, F64, typestore=ts) if has_env else None
+        writer.set_custom_data("arm_mocap.trial", trial.name)
+        writer.set_custom_data("arm_mocap.kind", trial.kind)
+        writer.set_custom_data("arm_mocap.task", str(trial.task) if trial.task else "")
+        writer.set_custom_data("arm_mocap.source", str(trial.source))
+        writer.set_custom_data("arm_mocap.stamp_offset", repr(float(stamp_offset)))
+        S, F64, JS = topics.STRING, topics.FLOAT64_ARRAY, topics.JOINT_STATE
+        kin = trial.kin
+        has_emg = trial.emg_raw is not None
+        has_env = has_emg and trial.emg_envelope is not None and trial.emg_envelope.size
+        # the connections in the order the layout documents, whatever the messages' order
+        for topic, typename, present in ((SESSION_TOPIC, S, True), (MARKERS_TOPIC, F64, True),
+                                         (PLANAR_TOPIC, JS, kin is not None),
+                                         (ANGLES_TOPIC, JS, kin is not None),
+                                         (EMG_RAW_TOPIC, F64, has_emg),
+                                         (EMG_ENV_TOPIC, F64, has_env)):
+            if present:
+                writer.connection(topic, typename)
 
-            times = frame_times_ns(trial.n_frames, trial.rate, stamp_offset)
-            write(c_sess, times[0] - SESSION_LEAD_NS, T[S](data=summary_yaml), S)
-            N = trial.markers.shape[1]
-            mk_layout = _layout([(_labels("marker", trial.labels), N), ("xyz", 3)])
-            mk = np.ascontiguousarray(trial.markers * 1e-3)
-            empty = np.zeros(0)
+        times = frame_times_ns(trial.n_frames, trial.rate, stamp_offset)
+        write(SESSION_TOPIC, S, times[0] - SESSION_LEAD_NS, T[S](data=summary_yaml))
+        N = trial.markers.shape[1]
+        mk_layout = _layout([(_labels("marker", trial.labels), N), ("xyz", 3)])
+        mk = np.ascontiguousarray(trial.markers * 1e-3)
+        empty = np.zeros(0)
+        if kin is not None:
+            q, qd, ang = kin.planar, kin.planar_velocity, kin.angles
+            pnames, anames = ["q1", "q2"], list(kin.angle_names)
+        if has_emg:
+            per = trial.per_frame
+            C = trial.emg_raw.shape[1]
+            raw_layout = _layout([("sample", per), (_labels("channel", trial.emg_labels), C)])
+            raw = trial.emg_raw.reshape(trial.n_frames, per * C)
+            if has_env:
+                Ce = trial.emg_envelope.shape[1]
+                env_layout = _layout([("sample", per),
+                                      (_labels("channel", trial.envelope_labels), Ce)])
+                env = trial.emg_envelope.reshape(trial.n_frames, per * Ce)
+        Header = T["std_msgs/msg/Header"]
+        for k, t in enumerate(times):
+            write(MARKERS_TOPIC, F64, t, T[F64](layout=mk_layout, data=mk[k].ravel()))
             if kin is not None:
-                q, qd, ang = kin.planar, kin.planar_velocity, kin.angles
-                pnames, anames = ["q1", "q2"], list(kin.angle_names)
+                h = Header(stamp=_stamp(t), frame_id="best_plane")
+                write(PLANAR_TOPIC, JS, t, T[JS](header=h, name=pnames, position=q[k].copy(),
+                                                 velocity=qd[k].copy(), effort=empty))
+                h = Header(stamp=_stamp(t), frame_id=f"{trial.name}:relative_rotations")
+                write(ANGLES_TOPIC, JS, t, T[JS](header=h, name=anames,
+                                                 position=ang[k].copy(), velocity=empty,
+                                                 effort=empty))
             if has_emg:
-                per = trial.per_frame
-                C = trial.emg_raw.shape[1]
-                raw_layout = _layout([("sample", per), (_labels("channel", trial.emg_labels), C)])
-                raw = trial.emg_raw.reshape(trial.n_frames, per * C)
+                write(EMG_RAW_TOPIC, F64, t, T[F64](layout=raw_layout, data=raw[k].copy()))
                 if has_env:
-                    Ce = trial.emg_envelope.shape[1]
-                    env_layout = _layout([("sample", per),
-                                          (_labels("channel", trial.envelope_labels), Ce)])
-                    env = trial.emg_envelope.reshape(trial.n_frames, per * Ce)
-            Header = T["std_msgs/msg/Header"]
-            for k, t in enumerate(times):
-                write(c_mk, t, T[F64](layout=mk_layout, data=mk[k].ravel()), F64)
-                if kin is not None:
-                    h = Header(stamp=_stamp(t), frame_id="best_plane")
-                    write(c_pl, t, T[JS](header=h, name=pnames, position=q[k].copy(),
-                                         velocity=qd[k].copy(), effort=empty), JS)
-                    h = Header(stamp=_stamp(t), frame_id=f"{trial.name}:relative_rotations")
-                    write(c_ang, t, T[JS](header=h, name=anames, position=ang[k].copy(),
-                                          velocity=empty, effort=empty), JS)
-                if has_emg:
-                    write(c_raw, t, T[F64](layout=raw_layout, data=raw[k].copy()), F64)
-                    if has_env:
-                        write(c_env, t, T[F64](layout=env_layout, data=env[k].copy()), F64)
-        finally:
-            writer.close()
-        if final.exists():
-            old = out / f".partial-{os.getpid()}-old-{trial.name}"
-            os.rename(final, old)
-            os.rename(tmp, final)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, final)
-    finally:
-        shutil.rmtree(tmp_parent, ignore_errors=True)
+                    write(EMG_ENV_TOPIC, F64, t,
+                          T[F64](layout=env_layout, data=env[k].copy()))
     return final
 
 
@@ -201,6 +185,9 @@ def open_bag_messages(path):
         raise MocapError("no such bag", source=str(p))
     if state == "dir":
         raise MocapError("not a rosbag2 bag (no metadata.yaml)", source=str(p))
+    check = integrity(p) if state == "bag" else {"crc": "absent"}
+    if check["crc"] == "invalid":
+        raise MocapError(f"the bag is corrupt: {check['error']}", source=str(p))
     try:
         with AnyReader([p]) as reader:
             conns = reader.connections
@@ -222,9 +209,9 @@ def bag_info(path):
 
     p = Path(path)
     msgs = open_bag_messages(p)
-    topics = {}
+    per_topic = {}
     for topic, typ, t, _ in msgs:
-        d = topics.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})
+        d = per_topic.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})
         d["count"] += 1
         d["last"] = t
     meta = {}
@@ -242,14 +229,22 @@ def bag_info(path):
         "end": msgs[-1][2] * 1e-9 if msgs else None,
         "duration": (msgs[-1][2] - msgs[0][2]) * 1e-9 if msgs else 0.0,
         "topics": {k: {"type": v["type"], "count": v["count"], "first": v["first"] * 1e-9,
-                       "last": v["last"] * 1e-9} for k, v in sorted(topics.items())},
+                       "last": v["last"] * 1e-9} for k, v in sorted(per_topic.items())},
         "custom_data": dict(meta.get("custom_data") or {}),
+        "integrity": integrity(p) if p.is_dir() else None,
     }
     sess = next((m for m in msgs if m[0] == SESSION_TOPIC), None)
     if sess is not None:
         ts = typestore()
-        text = ts.deserialize_cdr(sess[3], "std_msgs/msg/String").data
-        summary = yaml.safe_load(text)
+        text = ts.deserialize_cdr(sess[3], topics.STRING).data
+        try:
+            summary = yaml.safe_load(text)
+        except yaml.YAMLError:
+            summary = None
+        if not isinstance(summary, dict):     # not a session summary: say so, keep going
+            info["warnings"] = [f"{SESSION_TOPIC} holds no session summary (not a YAML "
+                                "mapping)"]
+            summary = {}
         name = info["custom_data"].get("arm_mocap.trial")
         trial = next((t for t in summary.get("trials", []) if t.get("name") == name), None)
         info["trial"] = trial
@@ -261,11 +256,11 @@ def bag_info(path):
     layouts = {}
     ts = typestore()
     for topic, typ, _, raw in msgs:
-        if typ == "std_msgs/msg/Float64MultiArray" and topic not in layouts:
+        if typ == topics.FLOAT64_ARRAY and topic not in layouts:
             m = ts.deserialize_cdr(raw, typ)
             layouts[topic] = [{"label": d.label, "size": int(d.size), "stride": int(d.stride)}
                               for d in m.layout.dim]
-        if typ == "sensor_msgs/msg/JointState" and topic not in layouts:
+        if typ == topics.JOINT_STATE and topic not in layouts:
             m = ts.deserialize_cdr(raw, typ)
             layouts[topic] = {"names": list(m.name)}
     info["layouts"] = layouts

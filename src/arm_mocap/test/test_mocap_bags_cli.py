@@ -15,9 +15,10 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 from arm_mocap.bags import (ANGLES_TOPIC, EMG_ENV_TOPIC, EMG_RAW_TOPIC, MARKERS_TOPIC,
-                            PLANAR_TOPIC, SESSION_TOPIC, bag_info, write_trial_bag)
+                            PLANAR_TOPIC, SESSION_TOPIC, bag_info, open_bag_messages,
+                            write_trial_bag)
 from arm_mocap.convert import convert
-from arm_mocap.errors import MocapFormatWarning
+from arm_mocap.errors import MocapError, MocapFormatWarning
 from arm_mocap.io import read_ndi
 from arm_mocap.protocol import EMG_CHANNELS, MARKER_LABELS
 
@@ -223,6 +224,15 @@ def test_mocap_failed_bag_write_leaves_no_half_bag(tmp_path):
     assert sorted((p.name, p.stat().st_size) for p in good.iterdir()) == before
     assert _read(good)[SESSION_TOPIC][0][1].data == "first"
     assert [p.name for p in tmp_path.iterdir()] == [tr.name]
+    # chunk CRCs written, checked by `arm-mocap info` and by the reader of the player
+    assert bag_info(good)["integrity"]["crc"] == "valid"
+    mcap = good / f"{tr.name}.mcap"
+    data = bytearray(mcap.read_bytes())
+    data[data.find(b"first") + 2] ^= 0x10
+    mcap.write_bytes(bytes(data))
+    for read in (open_bag_messages, bag_info):
+        with pytest.raises(MocapError, match="the bag is corrupt: .*fails its CRC"):
+            read(good)
 
 
 def test_mocap_killed_conversion_never_leaves_a_half_bag_under_the_final_name(tmp_path):

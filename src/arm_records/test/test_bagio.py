@@ -1,0 +1,81 @@
+"""arm_records.bagio: the one atomic bag writer, its CRCs and the integrity check."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from arm_records import topics
+from arm_records.bagio import BagWriter, integrity, verify_crcs
+from arm_records.typestore import types, typestore
+
+
+def _write(path, text, count=50, existing="refuse", fail_at=None):
+    T = types()
+    with BagWriter(path, existing=existing) as bag:
+        bag.set_custom_data("arm_records.test", text)
+        for k in range(count):
+            if fail_at is not None and k == fail_at:
+                raise RuntimeError("simulated failure")
+            bag.write(topics.MOCAP_SESSION, topics.STRING, 1_000_000 * k,
+                      T[topics.STRING](data=f"{text} {k}"))
+    return path
+
+
+def _texts(path):
+    with AnyReader([path]) as reader:
+        return [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+
+
+def test_finished_bag_has_its_own_names_and_valid_crcs(tmp_path):
+    bag = _write(tmp_path / "trial", "a")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trial"]
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "trial.mcap"]
+    assert _texts(bag) == [f"a {k}" for k in range(50)]
+    assert verify_crcs(bag / "trial.mcap") >= 1
+    assert integrity(bag) == {"crc": "valid", "files": {"trial.mcap": 1}, "error": None}
+    with open(bag / "trial.mcap", "rb") as fh:       # the mcap library reads it, CRCs checked
+        reader = make_reader(fh, validate_crcs=True)
+        assert sum(1 for _ in reader.iter_messages()) == 50
+        assert reader.get_header().profile == "ros2"
+
+
+def test_existing_target_refused_or_replaced_only_when_complete(tmp_path):
+    bag = _write(tmp_path / "b", "first")
+    with pytest.raises(FileExistsError, match="exists"):
+        _write(tmp_path / "b", "second")
+    assert _texts(bag)[0] == "first 0"
+    with pytest.raises(RuntimeError, match="simulated"):
+        _write(tmp_path / "b", "second", existing="replace", fail_at=20)
+    assert _texts(bag)[0] == "first 0"                      # the old bag untouched
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b"]      # nothing temporary left
+    _write(tmp_path / "b", "second", existing="replace")
+    assert _texts(bag)[0] == "second 0" and sorted(p.name for p in tmp_path.iterdir()) == ["b"]
+    with pytest.raises(ValueError, match="existing must be one of refuse, replace"):
+        BagWriter(tmp_path / "c", existing="overwrite")
+
+
+def test_integrity_finds_a_flipped_byte_and_tells_absent_crcs(tmp_path):
+    rng = np.random.default_rng(5)
+    bag = _write(tmp_path / "b", "payload", count=400)
+    data = (bag / "b.mcap").read_bytes()
+    start = data.find(b"payload 0")
+    for trial in range(5):
+        corrupt = bytearray(data)
+        i = int(rng.integers(start, data.find(b"payload 399") + 8))
+        corrupt[i] ^= 1 << int(rng.integers(0, 8))
+        copy = tmp_path / f"copy{trial}"
+        copy.mkdir()
+        (copy / "metadata.yaml").write_bytes((bag / "metadata.yaml").read_bytes())
+        (copy / "b.mcap").write_bytes(bytes(corrupt))
+        state = integrity(copy)
+        assert state["crc"] == "invalid" and "fails its CRC" in state["error"], (i, state)
+    # a bag of rosbags alone (CRC 0 in every chunk) reads as "absent", not as corrupt
+    plain = tmp_path / "plain"
+    with Writer(plain, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection(topics.MOCAP_SESSION, topics.STRING, typestore=typestore())
+        w.write(c, 0, typestore().serialize_cdr(types()[topics.STRING](data="x"),
+                                                topics.STRING))
+    assert integrity(plain)["crc"] == "absent"
