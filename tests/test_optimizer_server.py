@@ -47,8 +47,28 @@ def _send(ros_node, goal, feedback=None, timeout=240):
     return client, handle
 
 
+def _subscribe_to_the_prediction(ros_node):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, String
+
+    from arm_records import topics as names
+    stream = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    got = {names.OPTIMIZER_TRAJECTORY: ros_node.subscribe(JointState,
+                                                          names.OPTIMIZER_TRAJECTORY, stream),
+           names.OPTIMIZER_CONTROLS: ros_node.subscribe(Float64MultiArray,
+                                                        names.OPTIMIZER_CONTROLS, stream),
+           names.OPTIMIZER_FEEDBACK: ros_node.subscribe(Float64MultiArray,
+                                                        names.OPTIMIZER_FEEDBACK, stream),
+           names.OPTIMIZER_RESULT: ros_node.subscribe(String, names.OPTIMIZER_RESULT, latched)}
+    return got
+
+
 def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     feedback = []
+    live = _subscribe_to_the_prediction(ros_node)
     # lives and a finish long enough to converge: success means the motion meets its
     # terminal conditions on the grid and re-simulated
     client, handle = _send(ros_node, _goal(settings={"max_generations": 2, "n_sqp": 30,
@@ -94,6 +114,24 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         n = sum(1 for _ in reader.iter_decoded_messages(topics=["/optimizer/trajectory"]))
     assert n == len(traj.points)
+    # the prediction went out on the topics too, with the bag's stamps and layouts
+    from arm_records import topics as names
+    from arm_records.stamps import stamp_ns
+    wait_for(lambda: len(live[names.OPTIMIZER_TRAJECTORY]) == len(traj.points)
+             and len(live[names.OPTIMIZER_CONTROLS]) == len(traj.points)
+             and live[names.OPTIMIZER_RESULT], timeout=30, message="the prediction's topics")
+    with AnyReader([bag]) as reader:
+        conn = [c for c in reader.connections if c.topic == names.OPTIMIZER_TRAJECTORY]
+        bag_stamps = [stamp_ns(reader.deserialize(raw, c.msgtype).header.stamp)
+                      for c, _, raw in reader.messages(connections=conn)]
+    live_traj = live[names.OPTIMIZER_TRAJECTORY]
+    assert [stamp_ns(m.header.stamp) for m in live_traj] == bag_stamps
+    np.testing.assert_allclose(live_traj[-1].position, traj.points[-1].positions, rtol=1e-12)
+    assert live[names.OPTIMIZER_CONTROLS][0].layout.dim[1].label == "control:T1,T2"
+    assert "final_time" in live[names.OPTIMIZER_RESULT][0].data
+    fb = live[names.OPTIMIZER_FEEDBACK]
+    assert len(fb) >= len(feedback) >= 1 and fb[0].layout.dim[1].label.startswith(
+        "field:generation,best_cost")
 
 
 def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):

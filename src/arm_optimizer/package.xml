@@ -11,6 +11,7 @@
   <exec_depend>arm_interfaces</exec_depend>
   <exec_depend>arm_model</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>arm_records</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

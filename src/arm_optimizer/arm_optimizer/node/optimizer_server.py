@@ -8,6 +8,11 @@ run within one generation and returns the best so far. The result carries the op
 trajectory, the controls, final time, cost, violation and run statistics, and is recorded to an
 MCAP bag. Goals it cannot run are aborted with the reason; the server keeps serving.
 
+Topics (the layouts and stamps of the bag, arm_optimizer.recording.result_records):
+``/optimizer/feedback`` one row per generation during the run; when a goal finishes,
+``/optimizer/result`` (the summary, latched) and every sample on ``/optimizer/trajectory``
+and ``/optimizer/controls``, so a viewer or another node sees the prediction live.
+
 One goal at a time: a goal sent while another runs is aborted at once ("busy: ..."), so
 that waiting goals never hold the executor's threads (concurrency: a MultiThreadedExecutor
 of 4 threads, one reentrant group for the action's callbacks; the run itself under one lock).
@@ -26,6 +31,10 @@ import rclpy.executors
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
 
 from arm_interfaces.action import OptimizeMotion
 from arm_model.errors import GraphError, ModelError
@@ -35,6 +44,7 @@ from arm_records import topics as names
 from ..cli import feedback_info
 from ..definitions import load_definition
 from ..problem import OptimalControlProblem, ProblemError
+from ..recording import FEEDBACK_LABELS, feedback_row
 
 
 class OptimizerServer(Node):
@@ -50,6 +60,21 @@ class OptimizerServer(Node):
             execute_callback=self._execute,
             goal_callback=self._on_goal, cancel_callback=self._on_cancel,
             callback_group=ReentrantCallbackGroup())
+        # the prediction on topics (the layouts of its bag, recording.result_records): the
+        # result and the trajectory when a goal finishes, feedback every generation
+        stream = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._publishers = {
+            names.OPTIMIZER_TRAJECTORY: self.create_publisher(
+                JointState, names.OPTIMIZER_TRAJECTORY, stream),
+            names.OPTIMIZER_CONTROLS: self.create_publisher(
+                Float64MultiArray, names.OPTIMIZER_CONTROLS, stream),
+            names.OPTIMIZER_FEEDBACK: self.create_publisher(
+                Float64MultiArray, names.OPTIMIZER_FEEDBACK, stream),
+            names.OPTIMIZER_RESULT: self.create_publisher(
+                String, names.OPTIMIZER_RESULT, latched),
+        }
         self.get_logger().info("optimizer server ready (action ~/optimize)")
 
     def _on_goal(self, goal):
@@ -116,6 +141,8 @@ class OptimizerServer(Node):
             fb.evaluations = int(info.get("evaluations", 0))
             fb.elapsed = time.monotonic() - started
             goal_handle.publish_feedback(fb)
+            self._publishers[names.OPTIMIZER_FEEDBACK].publish(multiarray(
+                feedback_row({**info, "elapsed": fb.elapsed})[None, :], FEEDBACK_LABELS))
             return None
 
         from ..executors import make_executor
@@ -131,12 +158,15 @@ class OptimizerServer(Node):
             self.get_logger().error(traceback.format_exc())
             return self._abort(goal_handle, result, f"optimisation failed: {exc}")
         self._fill(result, res, problem)
+        t_start_ns = self.get_clock().now().nanoseconds     # the bag's and the topics' origin
         if self.get_parameter("record").value and res.evaluation is not None:
             try:
-                result.bag_path = str(self._record(goal, definition, res, problem))
+                result.bag_path = str(self._record(goal, definition, res, problem, t_start_ns))
             except Exception as exc:  # noqa: BLE001 - the result is still returned
                 self.get_logger().error(f"recording failed: {exc}")
                 result.message += f"; recording failed: {exc}"
+        if isinstance(problem, OptimalControlProblem) and res.evaluation is not None:
+            self._publish(res, problem, t_start_ns)
         if res.cancelled or goal_handle.is_cancel_requested:
             result.message = "cancelled; best so far. " + result.message
             goal_handle.canceled()
@@ -177,7 +207,28 @@ class OptimizerServer(Node):
             result.controls = multiarray(ev.u, ["sample",
                                                 named("control", model.controls)])
 
-    def _record(self, goal, definition, res, problem):
+    def _publish(self, res, problem, t_start_ns):
+        """The prediction on its topics: the summary, then every sample (trajectory and
+        controls, stamped as in the bag); the feedback went out during the run."""
+        from ..recording import result_records
+
+        for topic, ns, payload in result_records(res, problem.model.coordinates,
+                                                 problem.model.controls, t_start_ns):
+            if topic == names.OPTIMIZER_FEEDBACK:
+                continue
+            if topic == names.OPTIMIZER_RESULT:
+                msg = String(data=payload["data"])
+            elif topic == names.OPTIMIZER_TRAJECTORY:
+                msg = JointState(name=payload["name"],
+                                 position=payload["position"].tolist(),
+                                 velocity=payload["velocity"].tolist())
+                msg.header.stamp = Time(nanoseconds=ns).to_msg()
+                msg.header.frame_id = payload["frame_id"]
+            else:
+                msg = multiarray(payload["data"], payload["labels"])
+            self._publishers[topic].publish(msg)
+
+    def _record(self, goal, definition, res, problem, t_start_ns):
         from ..recording import write_result_bag
 
         out = Path(goal.bag_path or self.get_parameter("output_dir").value)
@@ -189,7 +240,7 @@ class OptimizerServer(Node):
             path = out / f"{definition.name}_seed{definition.seed}_{stamp}_{k}"
             k += 1
         return write_result_bag(path, res, problem.model.coordinates, problem.model.controls,
-                                t_start_ns=self.get_clock().now().nanoseconds)
+                                t_start_ns=t_start_ns)
 
 
 def main(args=None):
