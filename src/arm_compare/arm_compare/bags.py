@@ -32,7 +32,7 @@ import yaml
 from arm_mocap.bags import find_bags as _mocap_find_bags
 from arm_mocap.bags import path_state as _path_state
 from .errors import CompareError
-from .tasks import parse_task, problem_task, task_name
+from .tasks import parse_task, task_name
 
 from arm_records import topics as T_
 from arm_records.bagio import BagWriter, integrity
@@ -270,7 +270,8 @@ def predicted_from_topics(path, topics, trajectory_topic=PRED_TRAJECTORY,
     t = t - t[0]
     return PredictedMotion(source=str(path), t=t, q=q, qd=qd, joint_names=names,
                            controls=controls, control_names=cnames, feedback=feedback,
-                           summary=summary, problem=problem, task=problem_task(problem),
+                           summary=summary, problem=problem,
+                           task=parse_task(summary.get("task")),    # stated by the optimizer
                            warnings=warnings)
 
 

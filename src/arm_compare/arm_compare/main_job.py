@@ -30,7 +30,7 @@ from pathlib import Path
 
 from arm_records import topics as names
 
-TASKS = {"reach": ("bio_reach", 1), "lift": ("bio_lift", 7)}
+TASKS = {"reach": "bio_reach", "lift": "bio_lift"}    # --task -> the problem predicting it
 # population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
 PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
 FULL = {"population": 120, "nodes": 51,
@@ -236,7 +236,9 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 101))
-    problem, task = TASKS[args.task]
+    from arm_optimizer.definitions import problem_task
+    problem = TASKS[args.task]
+    task = problem_task(problem)            # the thesis task the problem file states
     t0 = time.monotonic()
     procs = Processes(out / "logs")
     client = None

@@ -8,8 +8,6 @@ from arm_mocap.protocol import TASKS
 TASK_NAMES = {number: task.name for number, task in TASKS.items()}    # the one task table
 TASK_BY_NAME = {v: k for k, v in TASK_NAMES.items()}
 
-# optimizer problem name -> thesis task number
-PROBLEM_TASKS = {"bio_reach": 1, "bio_lift": 7}
 # optimizer problem name -> arm_model model
 PROBLEM_MODELS = {"bio_reach": "bio_arm", "bio_lift": "bio_arm"}
 
@@ -32,10 +30,3 @@ def parse_task(value):
     if text.isdigit():
         return int(text) or None
     return TASK_BY_NAME.get(text.replace(" ", "_"))
-
-
-def problem_task(problem):
-    """Task predicted by an optimizer problem (bio_reach -> 1, bio_lift -> 7), else None."""
-    if not problem:
-        return None
-    return PROBLEM_TASKS.get(str(problem).strip())

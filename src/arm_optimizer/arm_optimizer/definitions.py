@@ -41,6 +41,7 @@ class Definition:
     seed: int = 0
     description: str = ""
     source: dict = field(default_factory=dict)
+    task: int | None = None        # the thesis task it predicts (section 5.2.4), if stated
 
 
 def _get(d, key, kind, where):
@@ -175,6 +176,18 @@ def parse_yaml(text):
     return spec
 
 
+def problem_task(problem):
+    """The thesis task (section 5.2.4) a built-in problem states that it predicts (its
+    ``task`` field), without building the problem; None when it states none."""
+    if problem not in YAML_PROBLEMS:
+        raise ProblemError(f"unknown problem {problem!r}; built-in problems: "
+                           f"{', '.join(BUILTIN_PROBLEMS)}")
+    spec = parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+    if "task" in spec:
+        check_section("task", spec["task"], _where(spec, problem))
+    return int(spec["task"]) if spec.get("task") is not None else None
+
+
 def _where(spec, problem):
     """How messages name the problem: by the file's name, else the built-in's."""
     return f"problem {spec.get('name', problem or 'problem')}"
@@ -227,4 +240,5 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     check_section("sqp", sqp, _where(spec, problem))
     return Definition(name=str(spec.get("name", "problem")), problem=prob, ga=ga, sqp=sqp,
                       seed=int(seed), description=str(spec.get("description", "")),
+                      task=int(spec["task"]) if spec.get("task") is not None else None,
                       source=spec)

@@ -144,6 +144,8 @@ _NON_NEGATIVE = number(lo=0.0)
 SCHEMA = Mapping({
     "name": string(),
     "description": string(),
+    # the thesis task (section 5.2.4) the problem predicts, for the comparison with trials
+    "task": number(lo=1, hi=9, integer=True),
     "model": string(),
     "muscle_law": string("hill", "hill_smooth"),
     "params": Mapping({}, other=number()),          # names are the model's (checked there)

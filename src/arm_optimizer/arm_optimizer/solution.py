@@ -50,6 +50,7 @@ class Solution:
     cancelled: bool = False
     history: list = field(default_factory=list)
     evaluation: Trajectory | None = None
+    task: int | None = None             # the thesis task predicted (the problem's ``task``)
 
     def summary(self):
         def clean(v):
@@ -63,7 +64,8 @@ class Solution:
             return v
 
         return clean({
-            "problem": self.name, "method": self.method, "final_time": self.final_time,
+            "problem": self.name, "task": self.task, "method": self.method,
+            "final_time": self.final_time,
             "cost": self.cost, "terminal_violation": self.terminal_violation,
             "success": self.success, "reason": self.reason,
             "objective_terms": self.objective_terms,

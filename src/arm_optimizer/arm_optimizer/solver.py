@@ -276,8 +276,8 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
         cost = float(problem.penalised_cost(y[None])[0])
         tf, viol = float("nan"), 0.0
     if ev is None:
-        return Solution(name=definition.name, method="ga-sqp", y=y, cost=cost,
-                        final_time=tf, terminal_violation=viol, wall_time=wall,
+        return Solution(name=definition.name, task=definition.task, method="ga-sqp", y=y,
+                        cost=cost, final_time=tf, terminal_violation=viol, wall_time=wall,
                         seed=definition.seed, success=True, reason=str(res.reason),
                         generations=int(res.generations), objective_evaluations=evals,
                         gradient_evaluations=grads, sqp_steps=sqp_steps,
@@ -327,7 +327,8 @@ def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, s
         reason = "constraints met on the grid and re-simulated"
     if extra_reason:
         reason += f"; {extra_reason}"
-    return Solution(name=definition.name, method=method, y=np.asarray(y, dtype=float),
+    return Solution(name=definition.name, task=definition.task, method=method,
+                    y=np.asarray(y, dtype=float),
                     cost=float(cost), final_time=float(traj.final_time),
                     terminal_violation=float(grid["terminal"]), wall_time=float(wall),
                     seed=definition.seed, success=bool(ok_grid and ok_resim and not cancelled),

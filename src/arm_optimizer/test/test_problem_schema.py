@@ -53,6 +53,7 @@ BAD = [
     ("sqp.method", "simplex", r"sqp.method \(line \d+\): must be one of hybrid"),
     ("sqp.life_steps_per_interval", 0, r"sqp.life_steps_per_interval \(line \d+\): must be"),
     ("sqp.compiled", "yes please", r"sqp.compiled \(line \d+\): must be true or false"),
+    ("task", 12, r"task \(line \d+\): must be <= 9, got 12"),
     ("sqp.barrier", "fast", r"sqp.barrier \(line \d+\): must be one of monotone, adaptive"),
     ("steps", 4, r"steps \(line \d+\): unknown key; known: .*steps_per_interval"),
     # found by bench/fuzz.py --target problem (a numpy broadcasting error before)
@@ -134,3 +135,17 @@ def test_command_line_refuses_bad_files_and_executors_with_status_2(tmp_path, ca
     assert "not UTF-8 text (byte 9)" in capsys.readouterr().err
     assert main(["bio_reach", "--load", "nan"]) == 2
     assert "load must be a finite mass" in capsys.readouterr().err
+
+
+def test_problems_state_the_task_they_predict():
+    """The thesis task a problem predicts is the problem file's ``task`` (section 5.2.4),
+    carried into the solution's summary and its bag; no table of problem names."""
+    from arm_optimizer.definitions import problem_task
+    from arm_optimizer.solution import Solution
+    assert [problem_task(p) for p in ("bio_reach", "bio_lift", "planar_min_time")] == [1, 7, None]
+    d = load_definition("bio_lift")
+    assert d.task == 7
+    s = Solution(name=d.name, method="hybrid", y=[], cost=0.0, final_time=0.7,
+                 terminal_violation=0.0, wall_time=1.0, seed=0, success=True, reason="",
+                 task=d.task)
+    assert s.summary()["task"] == 7

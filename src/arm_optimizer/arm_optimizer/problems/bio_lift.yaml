@@ -6,6 +6,7 @@
 # Controls relaxed to [-1, 2] as the thesis had to (section 4.2.4); strict bounds [0, 1].
 name: bio_lift
 description: Vertical lift of a 5 kg load by the 5-muscle arm, minimum time + joint-reaction stress (thesis 4.2)
+task: 7                 # the thesis task it predicts (section 5.2.4), compared with its trials
 model: bio_arm
 # eq. 2.1's force-length term has an infinite slope at the rest length: RK4 converges slowly
 # across it and the solutions drift when re-simulated adaptively. hill_smooth is eq. 2.1 with
