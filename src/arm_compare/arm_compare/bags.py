@@ -29,12 +29,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from arm_mocap.bags import find_bags as _mocap_find_bags
-from arm_mocap.bags import path_state as _path_state
 from .errors import CompareError
 from .tasks import parse_task, task_name
 
 from arm_records import topics as T_
+from arm_records import bagio
 from arm_records.bagio import BagWriter, integrity
 from arm_records.layout import names_of
 from arm_records.stamps import seconds_to_ns, stamp_seconds
@@ -474,8 +473,8 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS
 
 
 def path_state(p):
-    """arm_mocap.bags.path_state with this package's error."""
-    return _path_state(p, CompareError)
+    """arm_records.bagio.path_state with this package's error."""
+    return bagio.path_state(p, CompareError)
 
 
 def find_bags(path):
@@ -485,7 +484,7 @@ def find_bags(path):
     if state == "bag":
         return [p]
     if state == "dir":
-        found = _mocap_find_bags(p, CompareError)
+        found = bagio.find_bags(p, CompareError)
         if found:
             return found
         raise CompareError("folder holds no bags (no */metadata.yaml)", source=p)

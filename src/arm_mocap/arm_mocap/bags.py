@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from arm_records import topics
+from arm_records import bagio
 from arm_records.bagio import BagWriter, integrity
 from arm_records.layout import dimensions
 from arm_records.layout import named as _labels
@@ -155,21 +156,8 @@ def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fa
 
 # ----------------------------------------------------------------------------- reading
 def path_state(p, error=MocapError):
-    """What ``p`` is: "bag" (a folder with metadata.yaml), "dir", "file", or None (missing).
-    A path the system cannot look at (a name too long, no permission) raises ``error``
-    naming it (shortened), not an OSError."""
-    p = Path(p)
-    try:
-        if (p / "metadata.yaml").is_file():
-            return "bag"
-        if p.is_dir():
-            return "dir"
-        return "file" if p.exists() else None
-    except OSError as exc:
-        text = str(p)
-        if len(text) > 200:
-            text = f"{text[:200]}... ({len(text)} characters)"
-        raise error(f"cannot look at the path: {exc.strerror or exc}", source=text) from None
+    """arm_records.bagio.path_state with this package's error."""
+    return bagio.path_state(p, error)
 
 
 def open_bag_messages(path):
@@ -269,18 +257,5 @@ def bag_info(path):
 
 
 def find_bags(path, error=MocapError):
-    """Bag directories at or directly under ``path`` (skipping ``.partial-*``); ``error``
-    as path_state's."""
-    p = Path(path)
-    state = path_state(p, error)
-    if state == "bag":
-        return [p]
-    if state == "dir":
-        try:
-            entries = list(p.iterdir())
-        except OSError as exc:
-            raise error(f"cannot list the folder: {exc.strerror or exc}",
-                        source=str(p)) from None
-        return sorted(q for q in entries if path_state(q, error) == "bag"
-                      and not q.name.startswith("."))
-    return []
+    """arm_records.bagio.find_bags with this package's error."""
+    return bagio.find_bags(path, error)

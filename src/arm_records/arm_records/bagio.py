@@ -31,6 +31,53 @@ from .typestore import typestore
 EXISTING = ("refuse", "replace")
 
 
+class RecordError(ValueError):
+    """A record or path that cannot be used; ``source`` names it. The packages pass their
+    own error class (``error(message, source=...)``) to the functions that raise."""
+
+    def __init__(self, message, source=None):
+        super().__init__(f"{source}: {message}" if source else message)
+        self.source = source
+
+
+# ---- finding bags -------------------------------------------------------------------------
+def path_state(p, error=RecordError):
+    """What ``p`` is: "bag" (a folder with metadata.yaml), "dir", "file", or None (missing).
+    A path the system cannot look at (a name too long, no permission) raises ``error``
+    naming it (shortened), not an OSError."""
+    p = Path(p)
+    try:
+        if (p / "metadata.yaml").is_file():
+            return "bag"
+        if p.is_dir():
+            return "dir"
+        return "file" if p.exists() else None
+    except OSError as exc:
+        text = str(p)
+        if len(text) > 200:
+            text = f"{text[:200]}... ({len(text)} characters)"
+        raise error(f"cannot look at the path: {exc.strerror or exc}", source=text) from None
+
+
+def find_bags(path, error=RecordError):
+    """Bag directories at or directly under ``path`` (sorted; hidden ones such as a
+    ``.partial-*`` write in progress skipped); [] for a file or a missing path. ``error``
+    as path_state's."""
+    p = Path(path)
+    state = path_state(p, error)
+    if state == "bag":
+        return [p]
+    if state == "dir":
+        try:
+            entries = list(p.iterdir())
+        except OSError as exc:
+            raise error(f"cannot list the folder: {exc.strerror or exc}",
+                        source=str(p)) from None
+        return sorted(q for q in entries if path_state(q, error) == "bag"
+                      and not q.name.startswith("."))
+    return []
+
+
 class BagWriter:
     """One atomic rosbag2 MCAP bag (see module docstring); a context manager."""
 

@@ -79,3 +79,21 @@ def test_integrity_finds_a_flipped_byte_and_tells_absent_crcs(tmp_path):
         w.write(c, 0, typestore().serialize_cdr(types()[topics.STRING](data="x"),
                                                 topics.STRING))
     assert integrity(plain)["crc"] == "absent"
+
+
+def test_find_bags_and_paths_the_system_cannot_look_at(tmp_path):
+    from arm_records.bagio import RecordError, find_bags, path_state
+    a = _write(tmp_path / "b_trial", "a", count=1)
+    _write(tmp_path / "a_trial", "a", count=1)
+    (tmp_path / ".partial-1-c").mkdir()
+    (tmp_path / ".partial-1-c" / "metadata.yaml").write_text("{}")
+    (tmp_path / "notes.txt").write_text("x")
+    assert find_bags(tmp_path) == [tmp_path / "a_trial", a]
+    assert find_bags(a) == [a] and find_bags(tmp_path / "notes.txt") == []
+    assert find_bags(tmp_path / "missing") == []
+    assert [path_state(p) for p in (a, tmp_path, tmp_path / "notes.txt", tmp_path / "x")] \
+        == ["bag", "dir", "file", None]
+    long = tmp_path / ("n" * 300)                       # longer than NAME_MAX
+    with pytest.raises(RecordError, match=r"cannot look at the path: File name too long") as e:
+        find_bags(long)
+    assert e.value.source.endswith("(%d characters)" % len(str(long)))
