@@ -163,4 +163,6 @@ def test_topic_mode(node, ros_node, bags, tmp_path):
     assert via_topics["performance_time"]["ratio"] == pytest.approx(
         direct["performance_time"]["ratio"], rel=1e-9)
     assert via_topics["emg"]["actuators"]["u2"]["correlation"] == pytest.approx(
-        direct["emg"]["actuators"]["u2"]["correlation"], abs=1e-6)
+        direct["emg"]["actuators"]["u2"]["correlation"], rel=1e-9, abs=1e-12)
+    assert "* path: received live on the ROS topics" in (out / "report.md").read_text()
+    assert "* path: read from the bags" in Path(res.report_path).read_text()

@@ -41,6 +41,10 @@ def test_main_job(tmp_path, ros_domain_id):
     q2_lo, q2_hi = headline["predicted_joint_range_deg"]["q2"]
     assert -1e-4 <= q2_lo and q2_hi <= 180.0 + 1e-4        # 0 <= q2 <= pi (eq. 4.22)
     assert headline["time_ratio"] > 0
+    # the live pipeline: the numbers compared on the topics are those of the bags
+    assert headline["comparison_inputs"] == "topics"
+    assert headline["bags_max_abs_difference"] <= 1e-9, headline
+    assert "* path: received live on the ROS topics" in Path(headline["report"]).read_text()
     report = Path(headline["report"])
     assert report.is_file() and report.stat().st_size > 500
     pngs = list((out / "compare").rglob("*.png"))

@@ -132,6 +132,9 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     fb = live[names.OPTIMIZER_FEEDBACK]
     assert len(fb) >= len(feedback) >= 1 and fb[0].layout.dim[1].label.startswith(
         "field:generation,best_cost")
+    # and the node shuts down cleanly (it once shadowed rclpy's own Node._publishers)
+    assert server.stop() == 0
+    assert "Traceback" not in server.read_log(), server.read_log()
 
 
 def test_cancel_stops_within_a_generation_and_returns_best(server, ros_node):

@@ -11,10 +11,14 @@ Steps (each node a separate process, as `ros2 run` would start it):
      goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
      settings of bench/bio_tasks.py) and strict activations [0, 1] (--relaxed: the thesis's
      [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback;
-     the result bag lands in OUT/optimizer;
-  4. replay every observed trial of the task with mocap_player (at 4x speed);
-  5. ask compare_node to compare the prediction with those trials: report, figures and the
-     Foxglove bag in OUT/compare;
+     the result bag lands in OUT/optimizer, and the prediction goes out on the optimizer's
+     topics (/optimizer/trajectory, controls, feedback, result), where compare_node takes it;
+  4. replay every observed trial of the task with mocap_player (at 4x speed): compare_node
+     takes them from /mocap/* and segments them into trials;
+  5. ask compare_node to compare what it received on the topics (~/compare_topics): report,
+     figures and the Foxglove bag in OUT/compare/comparison-*; then the same comparison
+     from the bags (~/compare, OUT/compare/from_bags), and the largest difference of the
+     two paths' numbers in the headline (bags_max_abs_difference);
   6. print where everything is and the headline numbers; stop every process (also on Ctrl-C).
 """
 from __future__ import annotations
@@ -206,6 +210,45 @@ def replay(client, bags, rate=4.0):
         client.node.destroy_subscription(sub)
 
 
+def compare_live(client, timeout=600):
+    """compare_node's comparison of what it received on the topics (the optimizer's
+    prediction, the replayed trials): its MotionComparison on /compare_node/result."""
+    from std_srvs.srv import Trigger
+
+    from arm_interfaces.msg import MotionComparison
+
+    got = []
+    sub = client.node.create_subscription(MotionComparison, names.COMPARE_NODE_RESULT,
+                                          got.append, 10)
+    try:
+        r = client.call(Trigger, names.COMPARE_TOPICS_SERVICE, Trigger.Request(),
+                        timeout=timeout)
+        if not r.success:
+            raise RuntimeError(f"compare_node (topics): {r.message}")
+        deadline = time.monotonic() + 30
+        while not got and time.monotonic() < deadline:
+            client.executor.spin_once(timeout_sec=0.1)
+        if not got:
+            raise RuntimeError("compare_node compared the topics but published no result")
+        return got[-1]
+    finally:
+        client.node.destroy_subscription(sub)
+
+
+def max_difference(a, b):
+    """The largest |a - b| over the numbers both metrics trees have at the same place."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return max((max_difference(a[k], b[k]) for k in a.keys() & b.keys()), default=0.0)
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return max((max_difference(x, y) for x, y in zip(a, b)), default=0.0)
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
+            and not isinstance(a, bool) and not isinstance(b, bool):
+        if a != a and b != b:         # NaN in both: the same
+            return 0.0
+        return abs(float(a) - float(b))
+    return 0.0
+
+
 def task_bags(bags_dir, task):
     import yaml
 
@@ -297,13 +340,18 @@ def main(argv=None):
               f"{res.bag_path}", flush=True)
         print("== replaying the observed trials (mocap_player, 4x)", flush=True)
         replay(client, observed)
-        print("== comparing (compare_node)", flush=True)
+        print("== comparing what arrived on the topics (compare_node)", flush=True)
+        cmp = compare_live(client)
+        print("== the same comparison from the bags (compare_node)", flush=True)
         c = client.call(CompareMotion, names.COMPARE_SERVICE, CompareMotion.Request(
             predicted_bag=res.bag_path, observed_bags=[str(b) for b in observed],
-            output_dir=str(out / "compare")), timeout=600)
+            output_dir=str(out / "compare" / "from_bags")), timeout=600)
         if not c.success:
             raise RuntimeError(f"compare_node: {c.message}")
-        cmp = c.comparison
+        difference = max_difference(json.loads(cmp.metrics_json),
+                                    json.loads(c.comparison.metrics_json))
+        print(f"   largest difference of the two paths' numbers: {difference:.3g}",
+              flush=True)
         headline = {
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
@@ -316,13 +364,16 @@ def main(argv=None):
             "rms_error_deg": {j: float(v) * 57.29577951308232
                               for j, v in zip(cmp.joint_names, cmp.rms_error)}
             if hasattr(cmp, "joint_names") else {},
-            "report": c.report_path, "optimizer_bag": res.bag_path,
+            "comparison_inputs": "topics",
+            "bags_max_abs_difference": difference,
+            "report": cmp.report_path, "report_from_bags": c.report_path,
+            "optimizer_bag": res.bag_path,
             "comparison_bag": cmp.bag_path, "wall_time_s": time.monotonic() - t0,
         }
         (out / "headline.json").write_text(json.dumps(headline, indent=1))
         print("\n== done in %.0f s" % headline["wall_time_s"])
         print(f"   output folder: {out}")
-        print(f"   report:        {c.report_path}")
+        print(f"   report:        {cmp.report_path}")
         print(f"   prediction:    final time {res.final_time:.3f} s vs observed "
               f"{cmp.observed_time_mean:.3f} s (ratio {cmp.time_ratio:.2f})")
         for j, v in headline["rms_error_deg"].items():

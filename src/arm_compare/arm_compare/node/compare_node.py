@@ -59,6 +59,7 @@ from arm_records.typestore import time_msg
 from .. import bags as bagio
 from ..compare import compare_bags, compare_motions
 from ..errors import CompareError
+from ..segmentation import TrialSegmenter
 
 TYPES = {names.JOINT_STATE: JointState, names.FLOAT64_ARRAY: Float64MultiArray,
          names.STRING: String}
@@ -80,15 +81,14 @@ def to_msg(fields, stamp=None, frame_id="motion_plane"):
 
 
 class _Received:
-    """What topic mode has collected: raw messages with their receive times.
+    """What topic mode has collected: raw messages with their receive times (the inputs
+    bag), the predicted topics, and the observed trials (segmentation.TrialSegmenter).
 
     Bounded, so that a player looping for hours does not exhaust memory: the newest
-    ``MAX_MESSAGES`` raw messages (and per predicted topic), and the newest observed trials
-    (at most ``MAX_SEGMENTS``): when a trial starts, the oldest are dropped until the others
-    hold at most ``MAX_MESSAGES`` frames in all; one trial keeps its newest
-    ``MAX_MESSAGES`` frames.
-    Found by bench/fuzz.py --target requests: 330 MB after 3 minutes of fast replays.
-    ``~/reset_topics`` clears everything."""
+    ``MAX_MESSAGES`` raw messages (and per predicted topic), at most ``MAX_SEGMENTS``
+    trials and ``MAX_MESSAGES`` frames (see TrialSegmenter). Found by bench/fuzz.py
+    --target requests: 330 MB after 3 minutes of fast replays. ``~/reset_topics`` clears
+    everything."""
 
     MAX_MESSAGES = 200_000
     MAX_SEGMENTS = 1000
@@ -100,26 +100,12 @@ class _Received:
     def clear(self):
         self.raw = deque(maxlen=self.MAX_MESSAGES)   # (topic, msgtype, t_ns, bytes): inputs bag
         self.pred = {}           # topic -> deque of (t_ns, bytes)
-        self.segments = deque(maxlen=self.MAX_SEGMENTS)   # observed trials: dicts
-        self._new_segment = True
-        self.closed_by_done = False   # a done message may overtake the pass's last frames
+        self.trials = TrialSegmenter(self.MAX_MESSAGES, self.MAX_SEGMENTS)
 
     def predicted(self, topic):
         if topic not in self.pred:
             self.pred[topic] = deque(maxlen=self.MAX_MESSAGES)
         return self.pred[topic]
-
-    def segment(self):
-        if self._new_segment or not self.segments:
-            frames = sum(len(s["angles"]) + len(s["emg"]) for s in self.segments)
-            while self.segments and frames > self.MAX_MESSAGES:
-                old = self.segments.popleft()
-                frames -= len(old["angles"]) + len(old["emg"])
-            self.segments.append({"angles": deque(maxlen=self.MAX_MESSAGES),
-                                  "emg": deque(maxlen=self.MAX_MESSAGES),
-                                  "session": None, "label": None})
-            self._new_segment = False
-        return self.segments[-1]
 
 
 class CompareNode(Node):
@@ -200,65 +186,27 @@ class CompareNode(Node):
         with self._rx.lock:
             t = self._keep(topic, typ, raw)
             msg = deserialize_message(bytes(raw), JointState)
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            rx = self._rx
-            if rx.closed_by_done and rx._new_segment and rx.segments and \
-                    rx.segments[-1]["angles"] and stamp > rx.segments[-1]["angles"][-1][2]:
-                rx.segments[-1]["angles"].append((t, msg, stamp))   # late frame of that pass
-                return
-            rx.closed_by_done = False
-            seg = self._rx.segment()
-            if seg["angles"] and stamp <= seg["angles"][-1][2]:
-                # header stamps went back: the next replay pass / trial
-                session = seg["session"]
-                self._rx._new_segment = True
-                seg = self._rx.segment()
-                seg["session"], seg["inherited"] = session, True
-            seg["angles"].append((t, msg, stamp))
+            self._rx.trials.frame(t, stamp_ns(msg.header.stamp), msg)
 
     def _on_emg(self, topic, typ, raw):
         with self._rx.lock:
             t = self._keep(topic, typ, raw)
-            msg = deserialize_message(bytes(raw), Float64MultiArray)
-            rx = self._rx
-            if rx.closed_by_done and rx._new_segment and rx.segments and \
-                    len(rx.segments[-1]["emg"]) < len(rx.segments[-1]["angles"]):
-                rx.segments[-1]["emg"].append((t, msg))
-                return
-            rx.segment()["emg"].append((t, msg))
+            self._rx.trials.envelope(t, deserialize_message(bytes(raw), Float64MultiArray))
 
     def _on_session(self, topic, typ, raw):
         with self._rx.lock:
-            self._keep(topic, typ, raw)
-            text = deserialize_message(bytes(raw), String).data
-            rx = self._rx
-            cur = rx.segments[-1] if rx.segments else None
-            if cur is not None and not rx._new_segment and (cur["session"] is None
-                                                            or cur.get("inherited")):
-                # a trial's frames may overtake its session message (other writer)
-                cur["session"], cur["inherited"] = text, False
-            elif cur is not None and not rx._new_segment and cur["session"] == text \
-                    and not cur["angles"]:
-                pass                    # the same summary again
-            else:
-                rx._new_segment = True
-                rx.segment()["session"] = text
-            rx.closed_by_done = False
+            t = self._keep(topic, typ, raw)
+            self._rx.trials.session(t, deserialize_message(bytes(raw), String).data)
 
     def _on_done(self, topic, typ, raw):
         with self._rx.lock:
-            self._keep(topic, typ, raw)
-            label = deserialize_message(bytes(raw), String).data
-            if self._rx.segments and self._rx.segments[-1]["angles"]:
-                self._rx.segments[-1]["label"] = label
-                self._rx._new_segment = True
-                self._rx.closed_by_done = True
+            t = self._keep(topic, typ, raw)
+            self._rx.trials.done(t, deserialize_message(bytes(raw), String).data)
 
     def _on_status(self, request, response):
         with self._rx.lock:
             pred = {k: len(v) for k, v in self._rx.pred.items()}
-            segs = [(len(g["angles"]), len(g["emg"]), g["session"] is not None, g["label"])
-                    for g in self._rx.segments]
+            segs = self._rx.trials.status()
         traj = pred.get(self._topics["predicted_topic"], 0)
         response.success = traj > 0 and any(n for n, _, _, _ in segs)
         response.message = (f"predicted: {traj} trajectory samples, "
@@ -281,8 +229,9 @@ class CompareNode(Node):
         """(PredictedMotion, [ObservedTrial], raw messages) from what was received."""
         with self._rx.lock:
             pred = {k: list(v) for k, v in self._rx.pred.items()}
-            segments = [dict(s, angles=list(s["angles"]), emg=list(s["emg"]))
-                        for s in self._rx.segments if s["angles"]]
+            segments = [{"angles": [(t, m, stamp * 1e-9) for t, m, stamp in tr.frames],
+                         "emg": tr.emg, "session": tr.session, "label": tr.label}
+                        for tr in self._rx.trials.trials()]
             raw = list(self._rx.raw)
         tp = self._topics
         types = {tp["predicted_topic"]: names.JOINT_STATE,
@@ -294,7 +243,7 @@ class CompareNode(Node):
         # the last pass only: stamps going back start a new pass
         if traj:
             msgs = [(t, deserialize_message(b, JointState)) for t, b in traj]
-            st = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in msgs]
+            st = [stamp_ns(m.header.stamp) for _, m in msgs]
             cut = 0
             for i in range(1, len(st)):
                 if st[i] <= st[i - 1]:
@@ -327,8 +276,9 @@ class CompareNode(Node):
                                           [(ang[0][0], String(data=seg["session"]))])
             if seg["emg"]:
                 if len(seg["emg"]) == len(seg["angles"]):
-                    # one envelope message per marker frame: frame k's stamp
-                    times = [int(round(s * 1e9)) for _, _, s in seg["angles"]]
+                    # one envelope message per marker frame: frame k's stamp (exact, as
+                    # the bag's log time of that envelope)
+                    times = [stamp_ns(m.header.stamp) for _, m, _ in seg["angles"]]
                 else:
                     # receive times -> the angles' stamp time base
                     off = np.median([s - t * 1e-9 for t, _, s in seg["angles"]])

@@ -30,14 +30,13 @@ from rclpy.node import Node
 
 from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, LoadGraph,
                                 Simulate)
+from arm_records import topics as names
 
 from ..errors import GraphError, ModelError
 from ..model import BUILTIN
 from ..requests import checked_params, dynamics_inputs, finite_array, finite_result
 from ..simulate import simulate
 from .derivations import DerivationWorker
-from arm_records import topics as names
-
 from .messages import joint_trajectory, multiarray, named
 
 

@@ -65,7 +65,7 @@ class OptimizerServer(Node):
         stream = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._publishers = {
+        self._prediction_pubs = {
             names.OPTIMIZER_TRAJECTORY: self.create_publisher(
                 JointState, names.OPTIMIZER_TRAJECTORY, stream),
             names.OPTIMIZER_CONTROLS: self.create_publisher(
@@ -141,7 +141,7 @@ class OptimizerServer(Node):
             fb.evaluations = int(info.get("evaluations", 0))
             fb.elapsed = time.monotonic() - started
             goal_handle.publish_feedback(fb)
-            self._publishers[names.OPTIMIZER_FEEDBACK].publish(multiarray(
+            self._prediction_pubs[names.OPTIMIZER_FEEDBACK].publish(multiarray(
                 feedback_row({**info, "elapsed": fb.elapsed})[None, :], FEEDBACK_LABELS))
             return None
 
@@ -226,7 +226,7 @@ class OptimizerServer(Node):
                 msg.header.frame_id = payload["frame_id"]
             else:
                 msg = multiarray(payload["data"], payload["labels"])
-            self._publishers[topic].publish(msg)
+            self._prediction_pubs[topic].publish(msg)
 
     def _record(self, goal, definition, res, problem, t_start_ns):
         from ..recording import write_result_bag
