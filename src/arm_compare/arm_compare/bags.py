@@ -39,14 +39,6 @@ from arm_records.layout import names_of
 from arm_records.stamps import seconds_to_ns, stamp_seconds
 from arm_records.typestore import time_msg, typestore  # noqa: F401 (typestore: the bags')
 
-PRED_TRAJECTORY = T_.OPTIMIZER_TRAJECTORY
-PRED_CONTROLS = T_.OPTIMIZER_CONTROLS
-PRED_FEEDBACK = T_.OPTIMIZER_FEEDBACK
-PRED_RESULT = T_.OPTIMIZER_RESULT
-OBS_ANGLES = T_.MOCAP_PLANAR
-OBS_ENVELOPE = T_.MOCAP_EMG_ENVELOPE
-OBS_SESSION = T_.MOCAP_SESSION
-
 JS = T_.JOINT_STATE
 F64 = T_.FLOAT64_ARRAY
 STR = T_.STRING
@@ -196,20 +188,22 @@ def _labels(dim):
     return names_of(dim.label)
 
 
-def read_predicted(path, trajectory_topic=PRED_TRAJECTORY, controls_topic=PRED_CONTROLS,
-                   feedback_topic=PRED_FEEDBACK, result_topic=PRED_RESULT):
+def read_predicted(path, trajectory_topic=T_.OPTIMIZER_TRAJECTORY,
+                   controls_topic=T_.OPTIMIZER_CONTROLS, feedback_topic=T_.OPTIMIZER_FEEDBACK,
+                   result_topic=T_.OPTIMIZER_RESULT):
     """Read an optimizer result bag into a :class:`PredictedMotion`."""
     return predicted_from_topics(path, _read_bag(path, "predicted"), trajectory_topic,
                                  controls_topic, feedback_topic, result_topic)
 
 
-def predicted_from_topics(path, topics, trajectory_topic=PRED_TRAJECTORY,
-                          controls_topic=PRED_CONTROLS, feedback_topic=PRED_FEEDBACK,
-                          result_topic=PRED_RESULT, kind="predicted"):
+def predicted_from_topics(path, topics, trajectory_topic=T_.OPTIMIZER_TRAJECTORY,
+                          controls_topic=T_.OPTIMIZER_CONTROLS,
+                          feedback_topic=T_.OPTIMIZER_FEEDBACK,
+                          result_topic=T_.OPTIMIZER_RESULT, kind="predicted"):
     """:class:`PredictedMotion` from ``{topic: (msgtype, [(log_ns, msg), ...])}`` (a bag's
     or, in the node, what was received; rosbags and rclpy messages alike)."""
     hint = ""
-    if trajectory_topic not in topics and OBS_ANGLES in topics:
+    if trajectory_topic not in topics and T_.MOCAP_PLANAR in topics:
         hint = "(this looks like an observed arm_mocap trial bag, not an optimizer result)"
     msgs = _require(topics, trajectory_topic, JS, path, kind, hint)
     t, q, qd, names = joint_series(msgs, path, trajectory_topic)
@@ -388,8 +382,8 @@ def envelope_series(msgs, path, topic, emg_rate=None):
     return times, env, channels
 
 
-def read_observed(path, angles_topic=OBS_ANGLES, envelope_topic=OBS_ENVELOPE,
-                  session_topic=OBS_SESSION):
+def read_observed(path, angles_topic=T_.MOCAP_PLANAR, envelope_topic=T_.MOCAP_EMG_ENVELOPE,
+                  session_topic=T_.MOCAP_SESSION):
     """Read an arm_mocap trial bag into an :class:`ObservedTrial` (movement start/end from
     the session summary; detected from the angles, with a warning, when it has none)."""
     p = Path(path)
@@ -397,13 +391,13 @@ def read_observed(path, angles_topic=OBS_ANGLES, envelope_topic=OBS_ENVELOPE,
                                 angles_topic, envelope_topic, session_topic)
 
 
-def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=OBS_ANGLES,
-                         envelope_topic=OBS_ENVELOPE, session_topic=OBS_SESSION,
+def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=T_.MOCAP_PLANAR,
+                         envelope_topic=T_.MOCAP_EMG_ENVELOPE, session_topic=T_.MOCAP_SESSION,
                          kind="observed"):
     """:class:`ObservedTrial` from ``{topic: (msgtype, [(log_ns, msg), ...])}``;
     ``custom``/``bag_name`` identify the trial in the session summary."""
     hint = ""
-    if angles_topic not in topics and PRED_TRAJECTORY in topics:
+    if angles_topic not in topics and T_.OPTIMIZER_TRAJECTORY in topics:
         hint = "(this looks like an optimizer result bag, not an observed trial)"
     elif angles_topic not in topics and T_.MOCAP_MARKERS in topics:
         hint = "(a standalone recording without reconstruction has no planar angles)"

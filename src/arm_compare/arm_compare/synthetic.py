@@ -22,7 +22,7 @@ from arm_records.layout import multiarray, named
 from arm_records.stamps import seconds_to_ns
 from arm_records.typestore import time_msg
 
-from .bags import OBS_ANGLES, OBS_ENVELOPE, OBS_SESSION, _BagWriter, typestore
+from .bags import _BagWriter, typestore
 from .tasks import task_name
 
 # (centre, width, amplitude) of each channel's burst in normalised time
@@ -114,12 +114,12 @@ def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, po
         bw.set_custom_data("arm_mocap.task", str(task))
         if with_session:
             trials = session_trials if session_trials is not None else [entry]
-            bw.write(OBS_SESSION, topics.STRING, seconds_to_ns(t[0] - 0.001),
+            bw.write(topics.MOCAP_SESSION, topics.STRING, seconds_to_ns(t[0] - 0.001),
                      T[topics.STRING](data=session_yaml(trials)))
         for k in range(n):
             hdr = T["std_msgs/msg/Header"](stamp=_time(t[k]), frame_id="best_plane")
             if with_angles:
-                bw.write(OBS_ANGLES, topics.JOINT_STATE, seconds_to_ns(t[k]),
+                bw.write(topics.MOCAP_PLANAR, topics.JOINT_STATE, seconds_to_ns(t[k]),
                          T[topics.JOINT_STATE](
                              header=hdr, name=list(joint_names), position=q[k].copy(),
                              velocity=qd[k].copy(), effort=np.zeros(0)))
@@ -128,7 +128,7 @@ def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, po
                 tau_k = (ts_k - start) / performance_time - emg_shift
                 block = np.column_stack([envelope(tau_k, c) for c in channels])
                 block *= 1.0 + 0.05 * rng.standard_normal(block.shape) if noise else 1.0
-                bw.write(OBS_ENVELOPE, topics.FLOAT64_ARRAY, seconds_to_ns(t[k]),
+                bw.write(topics.MOCAP_EMG_ENVELOPE, topics.FLOAT64_ARRAY, seconds_to_ns(t[k]),
                          multiarray(T, block, ["sample", named("channel", channels)]))
     return path
 
