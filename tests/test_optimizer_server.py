@@ -107,6 +107,13 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     from mcap_ros2.decoder import DecoderFactory
 
     files = list(bag.glob("*.mcap"))
+    # one time base with the trial bags: the motion from 1 s, the bag its length plus 1 ms
+    # per record before it (summary, feedback rows), not the solve's wall time
+    import yaml
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    lead = (topics["/optimizer/feedback"] + 1) * 1_000_000
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == 1_000_000_000 - lead
+    assert meta["duration"]["nanoseconds"] == lead + round(res.final_time * 1e9)
     # the finished bag carries no temporary name, and nothing temporary is left beside it
     assert files == [bag / f"{bag.name}.mcap"]
     assert not [p for p in bag.parent.iterdir() if p.name.startswith(".partial")]

@@ -175,8 +175,7 @@ def write_predicted_bag(path, coordinates=("q1", "q2"),
     from arm_optimizer.recording import write_result_bag
     res = predicted_result(**kw)
     n_u = res.evaluation.u.shape[1]
-    return write_result_bag(path, res, list(coordinates), list(control_names)[:n_u],
-                            t_start_ns=2_000_000_000)
+    return write_result_bag(path, res, list(coordinates), list(control_names)[:n_u])
 
 
 def write_demo(out_dir, task=1, trials=5, seed=1):

@@ -153,8 +153,8 @@ def main(argv=None):
             out = Path(args.bag)
             out.mkdir(parents=True, exist_ok=True)
             bag = out / f"{definition.name}_seed{args.seed}_{time.strftime('%Y%m%d_%H%M%S')}"
-            write_result_bag(bag, result, problem.model.coordinates, problem.model.controls,
-                             t_start_ns=time.time_ns())
+            write_result_bag(bag, result, problem.model.coordinates,
+                             problem.model.controls)     # the suite's time base
         summary = result.summary()
         if bag:
             summary["bag"] = str(bag)

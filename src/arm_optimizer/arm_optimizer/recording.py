@@ -7,9 +7,8 @@ Topics:
   /optimizer/result      std_msgs/String                the summary as YAML, once
 
 Written by arm_records.bagio.BagWriter (atomic, chunk CRCs; an existing target is
-refused). Stamps and log times are integer ns from ``t_start_ns``: the summary at the
-start, sample k at t_start + t_k, feedback at t_start + the solve's elapsed time at that
-generation.
+refused). Stamps and log times are integer ns on the suite's time base (the motion from
+1 s, as the trial bags; see :func:`result_records`).
 """
 from __future__ import annotations
 
@@ -20,7 +19,7 @@ import yaml
 from arm_records import topics
 from arm_records.bagio import BagWriter
 from arm_records.layout import multiarray, named
-from arm_records.stamps import seconds_to_ns
+from arm_records.stamps import MOTION_ORIGIN_NS, seconds_to_ns
 from arm_records.typestore import time_msg, typestore
 
 FEEDBACK_FIELDS = ("generation", "best_cost", "best_final_time", "terminal_violation",
@@ -37,44 +36,51 @@ def feedback_row(info):
 FEEDBACK_LABELS = ("generation", named("field", FEEDBACK_FIELDS))
 
 
-def result_records(result, coordinates, controls, t_start_ns=0):
+def result_records(result, coordinates, controls, t_start_ns=None):
     """The records of a result, in time order, as plain data (the one layout of the bag and
-    of the optimizer_server's topics): ``(topic, t_ns, payload)`` with payload
+    of the optimizer_server's topics): ``(topic, t_ns, payload)``.
 
-    - OPTIMIZER_RESULT: ``{"data": YAML summary}`` (with coordinates and controls), at the start;
-    - OPTIMIZER_TRAJECTORY: ``{"frame_id", "name", "position", "velocity"}`` per sample, its
-      header stamp being ``t_ns``;
-    - OPTIMIZER_CONTROLS: ``{"data": (1, m), "labels"}`` per sample, at the sample's ``t_ns``;
-    - OPTIMIZER_FEEDBACK: ``{"data": (1, 8), "labels"}`` per generation, at ``t_start_ns`` +
-      the solve's elapsed time then.
+    Time base (arm_records.stamps.MOTION_ORIGIN_NS, as the trial bags): the motion starts
+    at ``t_start_ns`` (default 1 s); what precedes it takes 1 ms a record, so the bag is
+    the motion's length plus (generations + 1) ms:
+
+    - OPTIMIZER_RESULT ``{"data": YAML summary}`` (with coordinates and controls), first;
+    - OPTIMIZER_FEEDBACK ``{"data": (1, 8), "labels"}``, one row per generation in order,
+      1 ms apart, the last 1 ms before the motion (the row's ``elapsed`` field holds the
+      solve's own clock);
+    - OPTIMIZER_TRAJECTORY ``{"frame_id", "name", "position", "velocity"}`` per sample at
+      ``t_start_ns`` + t (the header stamp too), OPTIMIZER_CONTROLS ``{"data": (1, m),
+      "labels"}`` at the same instants.
     """
-    origin = int(t_start_ns or 0)                 # integer ns throughout
-
-    def at(t):
-        return origin + seconds_to_ns(t)
+    origin = MOTION_ORIGIN_NS if t_start_ns is None else int(t_start_ns)
+    history = list(result.history)
+    step = min(LEAD_NS, origin // (len(history) + 2)) if origin > 0 else 0
 
     summary = yaml.safe_dump({**result.summary(), "coordinates": list(coordinates),
                               "controls": list(controls)}, sort_keys=False)
-    out = [(topics.OPTIMIZER_RESULT, at(0.0), {"data": summary})]
+    out = [(topics.OPTIMIZER_RESULT, origin - step * (len(history) + 1), {"data": summary})]
+    for k, info in enumerate(history):
+        out.append((topics.OPTIMIZER_FEEDBACK, origin - step * (len(history) - k),
+                    {"data": feedback_row(info)[None, :], "labels": FEEDBACK_LABELS}))
     ev = result.evaluation
     n = len(coordinates)
     if ev is not None:
+        if len(ev.x) != len(ev.tau) or len(ev.u) != len(ev.tau):
+            raise IndexError(f"the evaluation has {len(ev.tau)} samples but "
+                             f"{len(ev.x)} states and {len(ev.u)} controls")
         labels = ("sample", named("control", controls))
         for tk, x, u in zip(ev.tau * ev.final_time, ev.x, ev.u):
-            ns = at(tk)
+            ns = origin + seconds_to_ns(tk)
             out.append((topics.OPTIMIZER_TRAJECTORY, ns, {
                 "frame_id": "datum", "name": list(coordinates),
                 "position": np.asarray(x[:n], dtype=np.float64),
                 "velocity": np.asarray(x[n:], dtype=np.float64)}))
             out.append((topics.OPTIMIZER_CONTROLS, ns,
                         {"data": np.asarray(u, dtype=np.float64)[None, :], "labels": labels}))
-        if len(ev.x) != len(ev.tau) or len(ev.u) != len(ev.tau):
-            raise IndexError(f"the evaluation has {len(ev.tau)} samples but "
-                             f"{len(ev.x)} states and {len(ev.u)} controls")
-    for info in result.history:
-        out.append((topics.OPTIMIZER_FEEDBACK, at(float(info.get("elapsed", 0.0))),
-                    {"data": feedback_row(info)[None, :], "labels": FEEDBACK_LABELS}))
     return sorted(out, key=lambda r: r[1])
+
+
+LEAD_NS = 1_000_000     # the spacing of the records before the motion (1 ms)
 
 
 def write_result_bag(path, result, coordinates, controls, t_start_ns=None):

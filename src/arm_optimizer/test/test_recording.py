@@ -46,7 +46,10 @@ def test_result_bag_stamps_are_exact_integer_ns_on_a_wall_clock(tmp_path):
     assert [stamp_ns(m.header.stamp) for _, m in traj] == expect
     assert [t for t, _ in msgs[topics.OPTIMIZER_CONTROLS]] == expect
     fb = msgs[topics.OPTIMIZER_FEEDBACK]
-    assert [t for t, _ in fb] == [start + 250_000_000 * g for g in range(4)]
+    # before the motion, 1 ms apart (the bag is the motion plus 5 ms), elapsed in the row
+    assert [t for t, _ in fb] == [start - 1_000_000 * (4 - g) for g in range(4)]
+    assert [t for t, _ in msgs[topics.OPTIMIZER_RESULT]] == [start - 5_000_000]
+    assert [float(m.data[7]) for _, m in fb] == [0.0, 0.25, 0.5, 0.75]
     assert fb[0][1].layout.dim[1].label == "field:" + ",".join(FEEDBACK_FIELDS)
     assert msgs[topics.OPTIMIZER_CONTROLS][0][1].layout.dim[1].label == "control:u1,u2"
     np.testing.assert_array_equal(traj[-1][1].position, res.evaluation.x[-1, :2])
@@ -64,3 +67,18 @@ def test_existing_target_is_refused_and_a_failed_write_leaves_nothing(tmp_path):
     with pytest.raises(IndexError):
         write_result_bag(tmp_path / "b", broken, ["q1", "q2"], ["u1", "u2"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]
+
+
+def test_default_time_base_is_the_trial_bags():
+    from arm_records.stamps import MOTION_ORIGIN_NS
+    from arm_optimizer.recording import result_records
+    recs = result_records(_result(), ["q1", "q2"], ["u1", "u2"])
+    traj = [t for topic, t, _ in recs if topic == topics.OPTIMIZER_TRAJECTORY]
+    assert traj[0] == MOTION_ORIGIN_NS == 1_000_000_000
+    assert recs[0][1] == MOTION_ORIGIN_NS - 5_000_000 and all(t > 0 for _, t, _ in recs)
+    # many generations: the lead stays within the first second, in order
+    res = _result()
+    res.history = [{"generation": g, "elapsed": 0.1 * g} for g in range(5000)]
+    recs = result_records(res, ["q1", "q2"], ["u1", "u2"])
+    fb = [t for topic, t, _ in recs if topic == topics.OPTIMIZER_FEEDBACK]
+    assert fb == sorted(fb) and len(set(fb)) == 5000 and 0 < recs[0][1] < fb[0]

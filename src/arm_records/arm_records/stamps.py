@@ -13,6 +13,10 @@ import math
 import numpy as np
 
 NS = 1_000_000_000
+# The suite's time base for recorded motion: a record's first sample (a trial's first marker
+# frame, a prediction's start) at 1 s, so that no stamp is zero and every bag of one run
+# starts its motion at the same instant in a viewer.
+MOTION_ORIGIN_NS = NS
 
 
 def seconds_to_ns(t):

@@ -158,7 +158,7 @@ class OptimizerServer(Node):
             self.get_logger().error(traceback.format_exc())
             return self._abort(goal_handle, result, f"optimisation failed: {exc}")
         self._fill(result, res, problem)
-        t_start_ns = self.get_clock().now().nanoseconds     # the bag's and the topics' origin
+        t_start_ns = None     # the suite's time base (the motion from 1 s), bag and topics
         if self.get_parameter("record").value and res.evaluation is not None:
             try:
                 result.bag_path = str(self._record(goal, definition, res, problem, t_start_ns))
