@@ -205,8 +205,7 @@ def verify_crcs(mcap_file):
             for record in StreamReader(fh, skip_magic=False, emit_chunks=True,
                                        validate_crcs=True).records:
                 if isinstance(record, Chunk) and record.uncompressed_crc:
-                    checked += 1
-                    _check_chunk(record, mcap_file)
+                    checked += _check_chunk(record, mcap_file)
     except ValueError:
         raise
     except Exception as exc:  # noqa: BLE001 - the mcap library's errors are many kinds
@@ -215,12 +214,29 @@ def verify_crcs(mcap_file):
 
 
 def _check_chunk(chunk, mcap_file):
+    """1 when the chunk's CRC was checked (0: compressed by a codec not installed); raises
+    ValueError when it fails."""
     import zlib
-    if chunk.compression not in ("", None):
-        return        # compressed chunks: the stream reader checked them on decompression
-    if zlib.crc32(chunk.data) != chunk.uncompressed_crc:
+    data = chunk.data
+    try:
+        if chunk.compression == "zstd":
+            import zstandard
+            data = zstandard.ZstdDecompressor().decompress(
+                data, max_output_size=chunk.uncompressed_size)
+        elif chunk.compression == "lz4":
+            import lz4.frame
+            data = lz4.frame.decompress(data)
+        elif chunk.compression:
+            return 0
+    except ImportError:
+        return 0
+    except Exception as exc:  # noqa: BLE001 - the codecs' errors: a corrupt chunk
+        raise ValueError(f"{mcap_file}: chunk at log time {chunk.message_start_time} does "
+                         f"not decompress ({exc})") from None
+    if zlib.crc32(data) != chunk.uncompressed_crc:
         raise ValueError(f"{mcap_file}: chunk at log time {chunk.message_start_time} fails "
                          "its CRC (the file is corrupt)")
+    return 1
 
 
 def integrity(bag):

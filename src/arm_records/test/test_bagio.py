@@ -97,3 +97,29 @@ def test_find_bags_and_paths_the_system_cannot_look_at(tmp_path):
     with pytest.raises(RecordError, match=r"cannot look at the path: File name too long") as e:
         find_bags(long)
     assert e.value.source.endswith("(%d characters)" % len(str(long)))
+
+
+def test_crcs_of_compressed_chunks_written_by_other_tools(tmp_path):
+    from mcap.writer import CompressionType
+    from mcap.writer import Writer as McapWriter
+    for codec in (CompressionType.ZSTD, CompressionType.LZ4):
+        f = tmp_path / f"{codec.name}.mcap"
+        with open(f, "wb") as fh:
+            w = McapWriter(fh, compression=codec, enable_crcs=True)
+            w.start(profile="ros2", library="test")
+            ch = w.register_channel("/x", "cdr", w.register_schema("S", "ros2msg", b""))
+            for k in range(300):
+                w.add_message(ch, k, f"record {k} ".encode() * 8, k)
+            w.finish()
+        assert verify_crcs(f) >= 1, codec
+        from mcap.records import Chunk
+        from mcap.stream_reader import StreamReader
+        with open(f, "rb") as fh:
+            chunk = next(r for r in StreamReader(fh, emit_chunks=True).records
+                         if isinstance(r, Chunk))
+        data = bytearray(f.read_bytes())
+        at = data.find(chunk.data) + len(chunk.data) // 2      # inside the compressed chunk
+        data[at] ^= 0x04
+        f.write_bytes(bytes(data))
+        with pytest.raises(ValueError, match="CRC|decompress"):
+            verify_crcs(f)
