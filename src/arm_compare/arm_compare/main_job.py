@@ -210,6 +210,26 @@ def replay(client, bags, rate=4.0):
         client.node.destroy_subscription(sub)
 
 
+def wait_received(client, bags, timeout=300, quiet=1.0):
+    """Until compare_node has taken in every replayed trial: its ~/topics_status names each
+    bag (the player's done message) and stays the same for ``quiet`` s (the frames behind a
+    done message, which may overtake them, have arrived). A node under load works through
+    its queue after the player has finished."""
+    from std_srvs.srv import Trigger
+
+    deadline = time.monotonic() + timeout
+    last, since = None, time.monotonic()
+    while time.monotonic() < deadline:
+        status = client.call(Trigger, names.COMPARE_STATUS_SERVICE, Trigger.Request(),
+                             timeout=30).message
+        if status != last:
+            last, since = status, time.monotonic()
+        elif all(str(b) in status for b in bags) and time.monotonic() - since >= quiet:
+            return status
+        time.sleep(0.2)
+    raise TimeoutError(f"compare_node did not receive every replayed trial: {last}")
+
+
 def compare_live(client, timeout=600):
     """compare_node's comparison of what it received on the topics (the optimizer's
     prediction, the replayed trials): its MotionComparison on /compare_node/result."""
@@ -341,6 +361,7 @@ def main(argv=None):
         print("== replaying the observed trials (mocap_player, 4x)", flush=True)
         replay(client, observed)
         print("== comparing what arrived on the topics (compare_node)", flush=True)
+        wait_received(client, observed)
         cmp = compare_live(client)
         print("== the same comparison from the bags (compare_node)", flush=True)
         c = client.call(CompareMotion, names.COMPARE_SERVICE, CompareMotion.Request(

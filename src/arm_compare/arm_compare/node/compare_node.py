@@ -141,7 +141,7 @@ class CompareNode(Node):
         self.create_service(Trigger, own(names.COMPARE_STATUS_SERVICE), self._on_status,
                             callback_group=srv_group)
         sub_group = MutuallyExclusiveCallbackGroup()
-        stream = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        stream = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         p = lambda n: self.get_parameter(n).value  # noqa: E731

@@ -57,6 +57,8 @@ from arm_interfaces.srv import PlayBag
 from arm_records import topics as names
 
 from ..bags import SESSION_TOPIC, open_bag_messages
+
+STREAM_DEPTH = 10_000   # messages per topic a publisher keeps for its subscribers
 from ..errors import MocapError
 
 
@@ -122,7 +124,9 @@ class MocapPlayer(Node):
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             else:
-                qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+                # deep enough for a whole trial at any rate: a reliable writer overwrites
+                # samples a slow subscriber has not acknowledged once its history is full
+                qos = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
             pub = self.create_publisher(cls, topic, qos)
             self._bag_publishers[key] = pub
         return pub
