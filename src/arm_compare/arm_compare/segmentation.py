@@ -14,7 +14,9 @@ stream only and places the others by what cannot be reordered:
   the frame count in all), the envelope stream is split by the trials' frame counts (the
   k-th envelope of a trial is its frame k); otherwise each envelope goes to the trial whose
   frames were being received then (receive times);
-- a done message labels the latest trial that started before it arrived and has no label;
+- done messages label the trials in order (the k-th done message the k-th trial): a
+  player sends one after each bag, and receive times cannot place it, since a node with a
+  backlog takes its topics' messages in whatever order its executor picks;
 - a trial's session summary is the latest one received before its last frame (the first
   one when none came before).
 
@@ -51,6 +53,7 @@ class TrialSegmenter:
         self.clear()
 
     def clear(self):
+        self._owed = 0              # done messages still to come for trials dropped
         self._trials = deque()      # {"frames": deque, "label": str|None}
         self._emg = deque()         # (t_recv, msg)
         self._sessions = deque()    # (t_recv, text)
@@ -75,6 +78,9 @@ class TrialSegmenter:
             self._sessions.popleft()
 
     def done(self, t_recv, label):
+        if self._owed:                   # the done message of a trial already dropped
+            self._owed -= 1
+            return
         self._dones.append((int(t_recv), str(label)))
         while len(self._dones) > self.max_trials:
             self._dones.popleft()
@@ -87,6 +93,10 @@ class TrialSegmenter:
             frames -= len(old["frames"])
             for _ in range(min(len(old["frames"]), len(self._emg))):
                 self._emg.popleft()              # its envelopes: the oldest ones
+            if self._dones:
+                self._dones.popleft()            # its label
+            else:
+                self._owed += 1
         self._trials.append({"frames": deque(maxlen=self.max_frames)})
 
     # ---- output -----------------------------------------------------------------------
@@ -96,12 +106,8 @@ class TrialSegmenter:
         if not out:
             return out
         starts = [t.frames[0][0] for t in out]
-        for t_done, label in self._dones:              # the latest started, unlabelled
-            for trial, start in reversed(list(zip(out, starts))):
-                if start <= t_done:
-                    if trial.label is None:
-                        trial.label = label
-                    break
+        for trial, (_, label) in zip(out, self._dones):    # in order
+            trial.label = label
         for trial in out:
             end = trial.frames[-1][0]
             before = [text for t, text in self._sessions if t <= end]

@@ -106,3 +106,25 @@ def test_segmentation_without_done_messages_or_envelopes():
     # fewer envelopes than frames: placed by receive time
     seg.envelope(12, "late")
     assert [len(tr.emg) for tr in seg.trials()] == [0, 1, 0]
+
+
+def test_segmentation_of_a_node_working_through_a_backlog():
+    """Receive times are processing times: a node with a queue may take every done message
+    before the frames they follow (the CI failure of the live main job); labels still
+    follow the replay order."""
+    seg = TrialSegmenter()
+    t = 0
+    for k in range(5):
+        t += 1
+        seg.done(t, f"trial{k}")
+    for k in range(5):
+        seg.session(t, "s")
+        for j in range(20 + k):
+            t += 1
+            seg.frame(t, j, (k, j))
+            seg.envelope(t, (k, j))
+    got = seg.trials()
+    assert [tr.label for tr in got] == [f"trial{k}" for k in range(5)]
+    assert [len(tr.frames) for tr in got] == [20, 21, 22, 23, 24]
+    assert all([m for _, m in tr.emg] == [(k, j) for j in range(20 + k)]
+               for k, tr in enumerate(got))
