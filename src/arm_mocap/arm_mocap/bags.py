@@ -165,6 +165,11 @@ def open_bag_messages(path):
 
     Raises :class:`MocapError` naming the bag for a missing, incomplete or corrupt bag.
     """
+    return _read_checked(path)[0]
+
+
+def _read_checked(path):
+    """(open_bag_messages' list, the bag's CRC integrity) with one pass over the CRCs."""
     from rosbags.highlevel import AnyReader
 
     p = Path(path)
@@ -187,7 +192,7 @@ def open_bag_messages(path):
         raise MocapError(f"cannot read the bag ({exc.__class__.__name__}: {exc})",
                          source=str(p)) from None
     out.sort(key=lambda m: m[2])
-    return out
+    return out, (check if state == "bag" else None)
 
 
 def bag_info(path):
@@ -196,7 +201,7 @@ def bag_info(path):
     from rosbags.highlevel import AnyReader
 
     p = Path(path)
-    msgs = open_bag_messages(p)
+    msgs, checked = _read_checked(p)
     per_topic = {}
     for topic, typ, t, _ in msgs:
         d = per_topic.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})
@@ -219,7 +224,7 @@ def bag_info(path):
         "topics": {k: {"type": v["type"], "count": v["count"], "first": v["first"] * 1e-9,
                        "last": v["last"] * 1e-9} for k, v in sorted(per_topic.items())},
         "custom_data": dict(meta.get("custom_data") or {}),
-        "integrity": integrity(p) if p.is_dir() else None,
+        "integrity": checked,
     }
     sess = next((m for m in msgs if m[0] == SESSION_TOPIC), None)
     if sess is not None:
