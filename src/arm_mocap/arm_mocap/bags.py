@@ -39,7 +39,7 @@ import numpy as np
 from arm_records import topics
 from arm_records import bagio
 from arm_records.bagio import BagWriter, integrity
-from arm_records.layout import dimensions
+from arm_records.layout import layout_msg
 from arm_records.layout import named as _labels
 from arm_records.stamps import frame_times_ns as _frame_times_ns
 from arm_records.typestore import time_msg as _stamp
@@ -58,12 +58,7 @@ SESSION_LEAD_NS = 1_000_000  # /mocap/session precedes the first frame by 1 ms
 
 
 def _layout(dims):
-    T = typestore().types
-    Dim = T["std_msgs/msg/MultiArrayDimension"]
-    return T["std_msgs/msg/MultiArrayLayout"](
-        dim=[Dim(label=lab, size=s, stride=st)
-             for lab, s, st in dimensions([s for _, s in dims], [lab for lab, _ in dims])],
-        data_offset=0)
+    return layout_msg(typestore().types, [s for _, s in dims], [lab for lab, _ in dims])
 
 
 def frame_times_ns(n_frames, rate, stamp_offset=STAMP_OFFSET):

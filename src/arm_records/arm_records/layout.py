@@ -29,12 +29,17 @@ def dimensions(shape, labels):
     return [(str(lab), s, st) for lab, s, st in zip(labels, shape, strides)]
 
 
-def multiarray(types, data, labels):
-    """A Float64MultiArray of ``data`` (any shape, row-major) built from ``types``: a
-    rosbags type store's ``types`` or any mapping of type names to message classes."""
-    data = np.asarray(data, dtype=np.float64)
+def layout_msg(types, shape, labels):
+    """The MultiArrayLayout of an array of ``shape`` built from ``types``: a rosbags type
+    store's ``types`` or any mapping of type names to message classes."""
     Dim = types["std_msgs/msg/MultiArrayDimension"]
-    layout = types["std_msgs/msg/MultiArrayLayout"](
+    return types["std_msgs/msg/MultiArrayLayout"](
         dim=[Dim(label=lab, size=s, stride=st)
-             for lab, s, st in dimensions(data.shape, labels)], data_offset=0)
-    return types["std_msgs/msg/Float64MultiArray"](layout=layout, data=data.ravel())
+             for lab, s, st in dimensions(shape, labels)], data_offset=0)
+
+
+def multiarray(types, data, labels):
+    """A Float64MultiArray of ``data`` (any shape, row-major), types as :func:`layout_msg`."""
+    data = np.asarray(data, dtype=np.float64)
+    return types["std_msgs/msg/Float64MultiArray"](
+        layout=layout_msg(types, data.shape, labels), data=data.ravel())
