@@ -3,7 +3,8 @@
     python bench/fuzz.py --target T [--minutes 10] [--seed 1] [--hang 10] [--out DIR]
     python bench/fuzz.py --list
 
-Targets (tests/fuzz_targets.py): ndi, c3d, dynaflex, yaml_graph, problem, eval_json. The
+Targets (tests/fuzz_targets.py): ndi, c3d, dynaflex, yaml_graph, problem, eval_json,
+session_summary, result_summary (the YAML records a bag carries, issue 11). The
 inputs are seeded mutations of real inputs (the same generator as the normal test run's
 ``tests/test_fuzz.py``, which runs a few hundred per target). Every input runs in a worker
 process: an input that raises anything but the reader's own error, that kills the worker

@@ -267,6 +267,53 @@ def _eval_run(data):
     return evaluate_request(_planar_model(), data)
 
 
+def _record_errors():
+    from arm_records.bagio import RecordError
+    return (RecordError,)
+
+
+def _session_seeds():
+    from arm_compare import synthetic as syn
+    trials = [syn.trial_entry("trial_001_task1", 201), syn.trial_entry("t2", 150, task=7),
+              syn.trial_entry("calibration", 90, kind="calibration"),
+              syn.trial_entry("t3", 120, movement=False)]
+    return [syn.session_summary(trials).to_yaml().encode(),
+            syn.session_summary(trials[:1]).to_yaml().encode()]
+
+
+def _result_seeds():
+    from arm_compare import synthetic as syn
+    from arm_records.prediction import PredictionSummary
+    summary = syn.predicted_result().summary()
+    return [PredictionSummary.from_dict({**summary, "coordinates": ["q1", "q2"],
+                                         "controls": ["u1", "u2"]}).to_yaml().encode(),
+            PredictionSummary(problem="bio_lift", task=7).to_yaml().encode()]
+
+
+def _record_run(kind):
+    def run(data):
+        from arm_records.bagio import RecordError
+        from arm_records.prediction import PredictionSummary
+        from arm_records.session import SessionSummary
+
+        cls = {"session": SessionSummary, "result": PredictionSummary}[kind]
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as exc:   # a std_msgs/String carries UTF-8 text
+            raise RecordError(f"not UTF-8 text (byte {exc.start})") from None
+        rec = cls.from_yaml(text)
+        again = cls.from_yaml(rec.to_yaml())  # what is accepted writes and reads back
+        if again.to_yaml() != rec.to_yaml():
+            raise AssertionError("an accepted summary does not read back the same")
+        if kind == "session":
+            rec.trial(bag_name="trial_001_task1", frames=201)
+            for tr in rec.trials:
+                if tr.movement is not None:
+                    tr.movement.interval()
+        return rec
+    return run
+
+
 TARGETS = {t.name: t for t in (
     Target("ndi", _ndi_seeds, _ndi_run, _mocap_errors, hot=lambda data: (0, 64)),
     Target("c3d", _c3d_seeds, _c3d_run, _mocap_errors, hot=_c3d_hot,
@@ -275,6 +322,9 @@ TARGETS = {t.name: t for t in (
     Target("yaml_graph", _yaml_graph_seeds, _graph_run("yaml"), _graph_errors, text=True),
     Target("problem", _problem_seeds, _problem_run, _problem_errors, text=True),
     Target("eval_json", _eval_seeds, _eval_run, _graph_errors, text=True),
+    Target("session_summary", _session_seeds, _record_run("session"), _record_errors,
+           text=True),
+    Target("result_summary", _result_seeds, _record_run("result"), _record_errors, text=True),
 )}
 
 

@@ -14,6 +14,7 @@ from std_srvs.srv import Trigger
 from arm_compare import synthetic as syn
 from arm_interfaces.msg import MotionComparison
 from arm_interfaces.srv import CompareMotion
+from arm_records import topics as T
 from ros_harness import wait_for
 
 NODE = "/compare_node"
@@ -96,6 +97,12 @@ def _raw_messages(bag):
                 for c, _, raw in reader.messages(connections=reader.connections)]
 
 
+# what compare_node takes in (a trial bag also holds markers, joint angles and raw EMG,
+# which the comparison does not use: not replayed here)
+CONSUMED = (set(T.OPTIMIZER_TOPICS) |
+            {T.MOCAP_SESSION, T.MOCAP_PLANAR, T.MOCAP_EMG_ENVELOPE})
+
+
 def test_topic_mode(node, ros_node, bags, tmp_path):
     stream = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -114,7 +121,8 @@ def test_topic_mode(node, ros_node, bags, tmp_path):
     plan = [(bags["pred"], None)] + [(b, str(b)) for b in bags["trials"]]
     for bag, _ in plan:
         for topic, typ, _ in _raw_messages(bag):
-            pub(topic, typ)
+            if topic in CONSUMED:
+                pub(topic, typ)
     pub("/mocap_player/done", "std_msgs/msg/String")
     for topic in pubs:
         wait_for(lambda t=topic: pubs[t].get_subscription_count() > 0, 20,
@@ -126,7 +134,7 @@ def test_topic_mode(node, ros_node, bags, tmp_path):
         return ros_node.call(Trigger, f"{NODE}/topics_status", timeout=10).message
 
     for k, (bag, label) in enumerate(plan):
-        msgs = _raw_messages(bag)
+        msgs = [m for m in _raw_messages(bag) if m[0] in CONSUMED]
         for topic, typ, raw in msgs:
             pubs[topic].publish(raw)          # raw CDR, as mocap_player replays
             time.sleep(0.0005)

@@ -23,21 +23,23 @@ visualization_msgs/MarkerArray and /tf, for Foxglove Studio (see README).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from .errors import CompareError
-from .tasks import parse_task, task_name
+from arm_mocap.trials import fill_gaps as mocap_fill_gaps, movement_from_speed
 
+from arm_records import bagio, motion
 from arm_records import topics as T_
-from arm_records import bagio
-from arm_records.bagio import BagWriter, integrity
+from arm_records.bagio import BagWriter, RecordError
 from arm_records.layout import names_of
+from arm_records.prediction import PredictionSummary
+from arm_records.session import SessionSummary
 from arm_records.stamps import seconds_to_ns, stamp_seconds
 from arm_records.typestore import time_msg, typestore  # noqa: F401 (typestore: the bags')
+
+from .errors import CompareError
+from .tasks import task_name
 
 JS = T_.JOINT_STATE
 F64 = T_.FLOAT64_ARRAY
@@ -45,94 +47,17 @@ STR = T_.STRING
 
 
 # ----------------------------------------------------------------------------- data
-@dataclass
-class PredictedMotion:
-    """An optimizer result: t (s from the start), q (N, n) rad, controls (N, m)."""
-    source: str
-    t: np.ndarray
-    q: np.ndarray
-    joint_names: list
-    qd: np.ndarray = None
-    controls: np.ndarray = None
-    control_names: list = field(default_factory=list)
-    feedback: dict = None                 # field -> array over generations
-    summary: dict = field(default_factory=dict)
-    problem: str = None
-    task: int = None
-    warnings: list = field(default_factory=list)
-
-    @property
-    def final_time(self):
-        ft = self.summary.get("final_time") if self.summary else None
-        if isinstance(ft, (int, float)) and math.isfinite(ft) and ft > 0:
-            return float(ft)
-        return float(self.t[-1] - self.t[0])
-
-
-@dataclass
-class ObservedTrial:
-    """One observed trial: angles over the whole recording, movement start/end (bag time s),
-    EMG envelopes (K, C) at emg_t (bag time s)."""
-    source: str
-    name: str
-    t: np.ndarray
-    q: np.ndarray
-    joint_names: list
-    start: float
-    end: float
-    task: int = None
-    task_name: str = None
-    emg_t: np.ndarray = None
-    emg: np.ndarray = None
-    emg_channels: list = field(default_factory=list)
-    segment_lengths: dict = None          # humerus, forearm (m), when the session has them
-    movement_source: str = "session"      # "session" or "detected"
-    warnings: list = field(default_factory=list)
-
-    @property
-    def performance_time(self):
-        return float(self.end - self.start)
+# the records (arm_records.motion): what the readers below and the live node return
+PredictedMotion = motion.PredictedMotion
+ObservedTrial = motion.ObservedTrial
 
 
 # ----------------------------------------------------------------------------- reading
 def _read_bag(path, kind):
-    """{topic: (msgtype, [(log_ns, msg), ...])} of a bag; CompareError names the bag."""
-    from rosbags.highlevel import AnyReader
-
-    p = Path(path)
-    state = path_state(p)
-    if state is None:
-        raise CompareError(f"no such {kind} bag", source=p)
-    if state == "dir":
-        raise CompareError(f"not a rosbag2 bag directory (no metadata.yaml); a {kind} bag "
-                           "is a folder with metadata.yaml and an .mcap file", source=p)
-    check = integrity(p)
-    if check["crc"] == "invalid":
-        raise CompareError(f"the {kind} bag is corrupt: {check['error']}", source=p)
-    ts = typestore()
-    out = {}
-    try:
-        with AnyReader([p], default_typestore=ts) as reader:
-            for conn in reader.connections:
-                out.setdefault(conn.topic, (conn.msgtype, []))
-            for conn, t, raw in reader.messages(connections=reader.connections):
-                out[conn.topic][1].append((int(t), reader.deserialize(raw, conn.msgtype)))
-    except CompareError:
-        raise
-    except Exception as exc:  # rosbags raises its own errors for broken files
-        raise CompareError(f"cannot read the {kind} bag ({exc.__class__.__name__}: {exc})",
-                           source=p) from None
-    for _, msgs in out.values():
-        msgs.sort(key=lambda m: m[0])
-    return out
-
-
-def _custom_data(path):
-    try:
-        meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
-        return dict(meta["rosbag2_bagfile_information"].get("custom_data") or {})
-    except Exception:  # noqa: BLE001 - custom data is optional
-        return {}
+    """The bag at ``path`` (arm_records.bagio.read_bag, CRCs checked) with its messages by
+    topic, deserialised; CompareError names the bag."""
+    bag = bagio.read_bag(path, CompareError, what=f"{kind} bag")
+    return bag, bag.by_topic()
 
 
 def _topics_text(topics):
@@ -192,7 +117,7 @@ def read_predicted(path, trajectory_topic=T_.OPTIMIZER_TRAJECTORY,
                    controls_topic=T_.OPTIMIZER_CONTROLS, feedback_topic=T_.OPTIMIZER_FEEDBACK,
                    result_topic=T_.OPTIMIZER_RESULT):
     """Read an optimizer result bag into a :class:`PredictedMotion`."""
-    return predicted_from_topics(path, _read_bag(path, "predicted"), trajectory_topic,
+    return predicted_from_topics(path, _read_bag(path, "predicted")[1], trajectory_topic,
                                  controls_topic, feedback_topic, result_topic)
 
 
@@ -211,15 +136,13 @@ def predicted_from_topics(path, topics, trajectory_topic=T_.OPTIMIZER_TRAJECTORY
         raise CompareError(f"{trajectory_topic} has {len(t)} sample(s); a motion needs 2 or "
                            "more", source=path)
     warnings = []
-    summary = {}
+    summary = None
     if result_topic in topics and topics[result_topic][1]:
         try:
-            summary = yaml.safe_load(topics[result_topic][1][-1][1].data) or {}
-            if not isinstance(summary, dict):
-                raise ValueError("not a mapping")
-        except Exception as exc:  # noqa: BLE001
-            warnings.append(f"{result_topic}: summary is not YAML ({exc}); ignored")
-            summary = {}
+            summary = PredictionSummary.from_yaml(topics[result_topic][1][-1][1].data,
+                                                  source=result_topic)
+        except RecordError as exc:
+            warnings.append(f"{exc}; the summary is ignored")
     else:
         warnings.append(f"no {result_topic}: problem (so task) and final time from the "
                         "trajectory alone")
@@ -239,8 +162,8 @@ def predicted_from_topics(path, topics, trajectory_topic=T_.OPTIMIZER_TRAJECTORY
         else:
             controls = np.vstack(rows)
             if len(cnames) != controls.shape[1]:
-                cnames = summary.get("controls") or [f"u{i + 1}" for i in
-                                                     range(controls.shape[1])]
+                cnames = (summary.controls if summary is not None else None) or \
+                    [f"u{i + 1}" for i in range(controls.shape[1])]
                 cnames = [str(c) for c in cnames][:controls.shape[1]]
     else:
         warnings.append(f"no {controls_topic}: controls are not compared with EMG")
@@ -256,101 +179,46 @@ def predicted_from_topics(path, topics, trajectory_topic=T_.OPTIMIZER_TRAJECTORY
             feedback = {f: arr[:, i] for i, f in enumerate(fields)}
         else:
             warnings.append(f"{feedback_topic}: unlabelled or ragged rows; ignored")
-    problem = summary.get("problem")
-    if summary.get("coordinates") and list(summary["coordinates"]) != names:
-        warnings.append(f"summary coordinates {summary['coordinates']} differ from the "
+    if summary is not None and summary.coordinates and list(summary.coordinates) != names:
+        warnings.append(f"summary coordinates {summary.coordinates} differ from the "
                         f"trajectory's joint names {names}")
     t = t - t[0]
-    return PredictedMotion(source=str(path), t=t, q=q, qd=qd, joint_names=names,
-                           controls=controls, control_names=cnames, feedback=feedback,
-                           summary=summary, problem=problem,
-                           task=parse_task(summary.get("task")),    # stated by the optimizer
-                           warnings=warnings)
+    try:
+        return PredictedMotion(source=str(path), t=t, q=q, qd=qd, joint_names=names,
+                               controls=controls, control_names=cnames, feedback=feedback,
+                               summary=summary,
+                               problem=summary.problem if summary is not None else None,
+                               task=summary.task if summary is not None else None,  # stated
+                               warnings=warnings)
+    except RecordError as exc:
+        raise CompareError(f"{trajectory_topic}: {exc}", source=path) from None
 
 
-def session_trial(summary, bag_name, custom=None, frames=None):
-    """This trial's entry in a session summary: by the bag's custom data (arm_mocap.trial),
-    by name/bag = the bag folder's name, the only task trial, the only task trial of
-    ``frames`` frames (a replay on topics), or the summary itself when it is a single-trial
-    summary (top-level ``task``/``movement``)."""
-    custom = custom or {}
-    trials = summary.get("trials") if isinstance(summary, dict) else None
-    if isinstance(trials, list) and trials:
-        want = [custom.get("arm_mocap.trial"), bag_name]
-        for w in want:
-            if not w:
-                continue
-            for tr in trials:
-                if isinstance(tr, dict) and w in (tr.get("name"), tr.get("bag")):
-                    return tr
-        tasks = [tr for tr in trials if isinstance(tr, dict) and tr.get("kind", "task") == "task"]
-        if len(tasks) == 1:
-            return tasks[0]
-        if frames:
-            same = [tr for tr in tasks if tr.get("frames") == frames]
-            if len(same) == 1:
-                return same[0]
-        return None
-    if isinstance(summary, dict) and ("task" in summary or "movement" in summary):
-        return summary
-    return None
-
-
-def movement_from_entry(entry, first_stamp):
-    """(start, end) in bag time (s) from a trial entry's ``movement``, or None."""
-    mv = entry.get("movement") if isinstance(entry, dict) else None
-    if not isinstance(mv, dict):
-        return None
-    if mv.get("complete") is False:
-        return None
-    s, e = mv.get("start_stamp"), mv.get("end_stamp")
-    if s is None or e is None:
-        s0, e0 = mv.get("start_time"), mv.get("end_time")
-        if s0 is None or e0 is None:
-            return None
-        base = entry.get("first_stamp", first_stamp)
-        s, e = float(base) + float(s0), float(base) + float(e0)
-    s, e = float(s), float(e)
-    return (s, e) if e > s else None
-
-
-def detect_movement(t, q, fraction=0.05, frames=5):
-    """Movement start/end from the joint angular speed, as section 5.6.2 does with the hand:
-    the first instant the speed exceeds ``fraction`` of its peak and the last before it stays
-    below for ``frames`` or more frames. Returns (start, end) in the time base of ``t``."""
+def detect_movement(t, q, fraction=0.05):
+    """Movement start/end (in the time base of ``t``) from the joint angular speed |q'|, by
+    the rule of section 5.6.2 (arm_mocap.trials.movement_from_speed: ``fraction`` of the
+    peak, runs of more than five frames; a movement still going at the end of the recording
+    ends at its last frame); None when nothing moves."""
     if len(t) < 3:
         return None
     speed = np.linalg.norm(np.gradient(q, t, axis=0), axis=1)
-    speed = np.nan_to_num(speed)
-    thr = fraction * speed.max()
-    if thr <= 0:
+    rate = 1.0 / float(np.median(np.diff(t)))
+    mv = movement_from_speed(speed, rate, fraction=fraction)
+    if mv is None or mv.end <= mv.start:
         return None
-    above = speed > thr
-    idx = np.flatnonzero(above)
-    i0 = idx[0]
-    i1 = idx[-1]
-    # the end: first time after the peak the speed stays below for `frames` frames
-    ipk = int(np.argmax(speed))
-    run = 0
-    for i in range(ipk, len(speed)):
-        run = run + 1 if not above[i] else 0
-        if run >= frames:
-            i1 = i - frames + 1
-            break
-    return (float(t[i0]), float(t[i1])) if t[i1] > t[i0] else None
+    return float(t[mv.start]), float(t[mv.end])
 
 
 def fill_gaps(t, q, source, topic):
-    """Interpolate NaN angles (a hidden marker, section 5.6.1); too few valid is an error."""
-    q = np.array(q, dtype=float, copy=True)
+    """Interpolate NaN angles (a hidden marker, section 5.6.1; arm_mocap.trials.fill_gaps);
+    a joint undefined in more than half the frames is an error."""
+    q = np.asarray(q, dtype=float)
     for j in range(q.shape[1]):
         good = np.isfinite(q[:, j])
         if good.sum() < max(2, 0.5 * len(good)):
             raise CompareError(f"{topic}: joint {j + 1} is undefined (NaN) in "
                                f"{100 * (1 - good.mean()):.0f}% of the frames", source=source)
-        if not good.all():
-            q[:, j] = np.interp(t, t[good], q[good, j])
-    return q
+    return mocap_fill_gaps(q, t)
 
 
 def envelope_series(msgs, path, topic, emg_rate=None):
@@ -387,8 +255,9 @@ def read_observed(path, angles_topic=T_.MOCAP_PLANAR, envelope_topic=T_.MOCAP_EM
     """Read an arm_mocap trial bag into an :class:`ObservedTrial` (movement start/end from
     the session summary; detected from the angles, with a warning, when it has none)."""
     p = Path(path)
-    return observed_from_topics(p, _read_bag(p, "observed"), _custom_data(p), p.name,
-                                angles_topic, envelope_topic, session_topic)
+    bag, by_topic = _read_bag(p, "observed")
+    return observed_from_topics(p, by_topic, bag.custom_data, p.name, angles_topic,
+                                envelope_topic, session_topic)
 
 
 def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=T_.MOCAP_PLANAR,
@@ -408,26 +277,22 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=T_.
     q = fill_gaps(t, q, p, angles_topic)
     warnings = []
     try:
-        summary = yaml.safe_load(session_msgs[-1][1].data)
-    except Exception as exc:  # noqa: BLE001
-        raise CompareError(f"{session_topic}: the session summary is not YAML ({exc})",
-                           source=p) from None
-    if not isinstance(summary, dict):
-        raise CompareError(f"{session_topic}: the session summary is not a YAML mapping",
-                           source=p)
+        summary = SessionSummary.from_yaml(session_msgs[-1][1].data, source=session_topic)
+    except RecordError as exc:
+        raise CompareError(str(exc), source=p) from None
     custom = custom or {}
-    entry = session_trial(summary, bag_name, custom, frames=len(t))
+    entry = summary.trial(bag_name=bag_name, trial_name=custom.get("arm_mocap.trial"),
+                          frames=len(t))
     if entry is None:
         raise CompareError(f"{session_topic}: the session summary has no entry for this "
                            f"trial (looked for '{custom.get('arm_mocap.trial') or bag_name}' "
                            f"or a trial of {len(t)} frames in its trials)", source=p)
-    if entry.get("kind") == "calibration":
-        raise CompareError(f"{entry.get('name') or bag_name} is a calibration trial (for the "
-                           "joint-centre fit: no task, no movement); compare a prediction "
-                           "with the trials of its task", source=p)
-    task = parse_task(entry.get("task")) or parse_task(entry.get("task_name")) or \
-        parse_task(custom.get("arm_mocap.task"))
-    mv = movement_from_entry(entry, float(t[0]))
+    if entry.kind == "calibration":
+        raise CompareError(f"{entry.name} is a calibration trial (for the joint-centre fit: "
+                           "no task, no movement); compare a prediction with the trials of "
+                           "its task", source=p)
+    task = entry.task
+    mv = entry.movement.interval() if entry.movement is not None else None
     source = "session"
     if mv is None:
         mv = detect_movement(t, q)
@@ -445,25 +310,23 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=T_.
     channels = []
     if envelope_topic in topics and topics[envelope_topic][1]:
         emg_t, emg, channels = envelope_series(topics[envelope_topic][1], p, envelope_topic,
-                                               summary.get("emg_rate"))
-        labels = summary.get("emg_channels")
-        if channels[0].startswith("channel") and isinstance(labels, list) and \
-                len(labels) == len(channels):
-            channels = [str(c) for c in labels]
+                                               summary.emg_rate)
+        labels = summary.emg_channels
+        if channels[0].startswith("channel") and labels and len(labels) == len(channels):
+            channels = list(labels)
     else:
         warnings.append(f"{Path(str(p)).name}: no {envelope_topic}; no EMG from this trial")
-    lengths = summary.get("segment_lengths")
-    seg = None
-    if isinstance(lengths, dict) and "humerus" in lengths and "forearm" in lengths:
-        try:
-            seg = {"humerus": float(lengths["humerus"]), "forearm": float(lengths["forearm"])}
-        except (TypeError, ValueError):
-            seg = None
-    return ObservedTrial(source=str(p), name=str(entry.get("name") or bag_name or p), t=t, q=q,
-                         joint_names=names, start=start, end=end, task=task,
-                         task_name=entry.get("task_name") or task_name(task), emg_t=emg_t,
-                         emg=emg, emg_channels=channels, segment_lengths=seg,
-                         movement_source=source, warnings=warnings)
+    lengths = summary.segment_lengths or {}
+    seg = ({"humerus": float(lengths["humerus"]), "forearm": float(lengths["forearm"])}
+           if "humerus" in lengths and "forearm" in lengths else None)
+    try:
+        return ObservedTrial(source=str(p), name=entry.name, t=t, q=q, joint_names=names,
+                             start=start, end=end, task=task,
+                             task_name=entry.task_name or task_name(task), emg_t=emg_t,
+                             emg=emg, emg_channels=channels, segment_lengths=seg,
+                             movement_source=source, warnings=warnings)
+    except RecordError as exc:
+        raise CompareError(str(exc), source=p) from None
 
 
 def path_state(p):

@@ -26,7 +26,7 @@ from .emg import ONSET_FRACTION, compare_controls, model_muscles
 from .errors import CompareError
 from .metrics import (kinematic_metrics, mean_band, normalised_grid, performance_times,
                       resample_normalised)
-from .tasks import PROBLEM_MODELS, parse_task, task_name
+from .tasks import parse_task, task_name
 
 DEFAULT_LENGTHS = (0.33, 0.28)   # bio_arm: l1 = r3 - r2, l2 = r5 - r4 (m)
 
@@ -157,7 +157,7 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
         c["trial"] = tr.name
 
     # controls against EMG
-    model = model or PROBLEM_MODELS.get(predicted.problem or "", "bio_arm")
+    model = model or (predicted.summary.model if predicted.summary else None) or "bio_arm"
     muscles = model_muscles(model)
     emg = {"model": model, "mapping": {}, "actuators": {}, "onset_fraction": onset_fraction}
     bands = {}
@@ -198,7 +198,7 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
                       "task": predicted.task, "final_time": T,
                       "samples": int(len(predicted.t)),
                       "controls": list(predicted.control_names),
-                      "cost": predicted.summary.get("cost") if predicted.summary else None,
+                      "cost": predicted.summary.cost if predicted.summary else None,
                       "segment_lengths": list(pred_lengths)},
         "observed": {"trials": [{"name": tr.name, "source": tr.source, "task": tr.task,
                                  "start": tr.start, "end": tr.end,

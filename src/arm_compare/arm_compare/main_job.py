@@ -270,13 +270,13 @@ def max_difference(a, b):
 
 
 def task_bags(bags_dir, task):
-    import yaml
+    """The bags of ``task``'s trials, as the session summary (session.yaml) lists them."""
+    from arm_records.session import SessionSummary
 
     summary = Path(bags_dir) / "session.yaml"
     if summary.is_file():
-        s = yaml.safe_load(summary.read_text())
-        out = [Path(bags_dir) / t["bag"] if not os.path.isabs(t["bag"]) else Path(t["bag"])
-               for t in s.get("trials", []) if t.get("task") == task and t.get("bag")]
+        s = SessionSummary.from_yaml(summary.read_text(), source=summary)
+        out = [Path(bags_dir) / t.bag for t in s.trials if t.task == task and t.bag]
         if out:
             return out
     raise RuntimeError(f"no trial bags of task {task} found in {bags_dir} (session.yaml)")

@@ -4,8 +4,10 @@ for tests and demonstrations (``arm-compare demo``): a vertical reach with a cou
 follow the order described in section 5.8.3 (biceps and brachioradialis first, the deltoids
 as the elbow reaches maximum flexion, triceps at the end).
 
-Observed bags are written here with rosbags exactly as arm_mocap lays them out; predicted
-bags through ``arm_optimizer.recording.write_result_bag`` itself (duck-typed result).
+Observed bags are written by arm_mocap's own trial writer (``arm_mocap.bags.write_trial_bag``)
+with session summaries built from arm_records' records; predicted bags by
+``arm_optimizer.recording.write_result_bag`` itself (a duck-typed result whose summary is an
+arm_records PredictionSummary).
 """
 from __future__ import annotations
 
@@ -14,15 +16,13 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
-import yaml
 
 from arm_mocap.protocol import EMG_CHANNELS, EMG_PER_FRAME as PER_FRAME, MARKER_RATE
-from arm_records import topics
-from arm_records.layout import multiarray, named
-from arm_records.stamps import seconds_to_ns
-from arm_records.typestore import time_msg
+from arm_records import bagio, topics
+from arm_records.prediction import PredictionSummary
+from arm_records.session import Movement, SessionSummary, TrialEntry
+from arm_records.typestore import typestore
 
-from .bags import _BagWriter, typestore
 from .tasks import task_name
 
 # (centre, width, amplitude) of each channel's burst in normalised time
@@ -59,21 +59,48 @@ def envelope(tau, channel, scale=2e-4, baseline=1e-5):
     return baseline + scale * a * np.exp(-0.5 * ((np.asarray(tau) - c) / w) ** 2)
 
 
-def _time(t):
-    return time_msg(seconds_to_ns(t))
+def trial_entry(name, n_frames, task=1, kind="task", pre=0.4, performance_time=1.13,
+                movement=True, rate=MARKER_RATE, stamp_offset=1.0):
+    """The trial's session entry (arm_records.session.TrialEntry): ``n_frames`` frames from
+    ``stamp_offset`` and, with ``movement``, the movement from ``pre`` s for
+    ``performance_time`` s (the generator's truth)."""
+    mv = None
+    if movement and kind == "task":
+        start, end = stamp_offset + pre, stamp_offset + pre + performance_time
+        mv = Movement(start_frame=int(round(pre * rate)),
+                      end_frame=int(round((pre + performance_time) * rate)),
+                      start_time=pre, end_time=pre + performance_time, start_stamp=start,
+                      end_stamp=end, performance_time=performance_time, threshold=0.05,
+                      complete=True)
+    return TrialEntry(name=name, bag=name, kind=kind, number=1 if kind == "task" else 0,
+                      task=task if kind == "task" else None,
+                      task_name=task_name(task) if kind == "task" else None,
+                      frames=n_frames, rate=float(rate), duration=n_frames / rate,
+                      first_stamp=stamp_offset,
+                      last_stamp=stamp_offset + (n_frames - 1) / rate, movement=mv)
 
 
-def session_yaml(trials, segment_lengths=(0.3257, 0.2845)):
-    """A session summary in arm_mocap's form (``trials`` entries as from trial_summary)."""
-    return yaml.safe_dump({
-        "format": "arm_mocap.session/1", "created_by": "arm_compare.synthetic",
-        "units": {"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
-        "stamp_offset": 1.0, "marker_rate": MARKER_RATE, "emg_rate": MARKER_RATE * PER_FRAME,
-        "emg_per_frame": PER_FRAME, "emg_channels": list(EMG_CHANNELS),
-        "planar_names": ["q1", "q2"],
-        "segment_lengths": {"humerus": float(segment_lengths[0]),
-                            "forearm": float(segment_lengths[1])},
-        "trials": trials}, sort_keys=False)
+def session_summary(trials, segment_lengths=(0.3257, 0.2845), channels=EMG_CHANNELS):
+    """A session summary (arm_records.session.SessionSummary) of ``trials`` (TrialEntry or
+    their dicts), with this subject's segment lengths and EMG channels."""
+    return SessionSummary(
+        created_by="arm_compare.synthetic", stamp_offset=1.0, source=None,
+        units={"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
+        marker_rate=float(MARKER_RATE), emg_rate=float(MARKER_RATE * PER_FRAME),
+        emg_per_frame=PER_FRAME, emg_channels=list(channels), planar_names=["q1", "q2"],
+        segment_lengths={"humerus": float(segment_lengths[0]),
+                         "forearm": float(segment_lengths[1])},
+        trials=list(trials))
+
+
+def planar_markers(q, lengths=(0.3257, 0.2845)):
+    """(F, 3, 3) mm: shoulder, elbow and wrist of the planar arm at angles ``q`` (the bio_arm
+    convention, section 5.8.1: q1 from the x axis, q2 relative), in the x-y plane."""
+    l1, l2 = 1e3 * lengths[0], 1e3 * lengths[1]
+    q1, q12 = q[:, 0], q[:, 0] + q[:, 1]
+    elbow = np.column_stack([l1 * np.cos(q1), l1 * np.sin(q1), np.zeros(len(q))])
+    wrist = elbow + np.column_stack([l2 * np.cos(q12), l2 * np.sin(q12), np.zeros(len(q))])
+    return np.stack([np.zeros_like(elbow), elbow, wrist], axis=1)
 
 
 def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, post=0.4,
@@ -81,56 +108,91 @@ def write_observed_bag(out_dir, name, task=1, performance_time=1.13, pre=0.4, po
                        emg=True, channels=EMG_CHANNELS, emg_shift=0.0, with_session=True,
                        with_angles=True, movement_in_session=True, session_trials=None,
                        **shape):
-    """Write one trial bag ``out_dir/name`` in arm_mocap's layout.
+    """Write one trial bag ``out_dir/name`` with arm_mocap's own writer
+    (``arm_mocap.bags.write_trial_bag``, as ``arm-mocap convert`` does).
 
     The movement lasts ``performance_time`` s after ``pre`` s of rest; ``angles(tau)`` (or
-    :func:`reach_angles` with ``shape``) gives q over the movement's normalised time.
-    Returns the bag path.
+    :func:`reach_angles` with ``shape``) gives q over the movement's normalised time. The
+    markers are the planar arm's shoulder, elbow and wrist; the EMG envelopes follow
+    :data:`EMG_BURSTS` and the raw EMG is white noise of that envelope. ``session_trials``
+    replaces the session's trial list; ``with_session=False`` drops /mocap/session (a bag
+    another tool wrote without it). Returns the bag path.
     """
+    from arm_mocap.bags import write_trial_bag
+    from arm_mocap.session import TrialResult
+
     rng = np.random.default_rng(seed)
-    ts = typestore()
-    T = ts.types
     f = angles or (lambda tau: reach_angles(tau, **shape))
     n = int(round((pre + performance_time + post) * MARKER_RATE)) + 1
     t = 1.0 + np.arange(n) / MARKER_RATE
-    start, end = 1.0 + pre, 1.0 + pre + performance_time
+    start = 1.0 + pre
     tau = (t - start) / performance_time
     q = f(np.clip(tau, 0, 1)) + noise * rng.standard_normal((n, 2))
     qd = np.gradient(q, t, axis=0)
-    entry = {"name": name, "bag": name, "kind": "task", "number": 1, "task": task,
-             "task_name": task_name(task), "frames": n, "rate": MARKER_RATE,
-             "duration": n / MARKER_RATE, "first_stamp": 1.0, "last_stamp": float(t[-1])}
-    if movement_in_session:
-        entry["movement"] = {"start_frame": int(round(pre * MARKER_RATE)),
-                             "end_frame": int(round((pre + performance_time) * MARKER_RATE)),
-                             "start_time": pre, "end_time": pre + performance_time,
-                             "start_stamp": start, "end_stamp": end,
-                             "performance_time": performance_time, "threshold": 0.05,
-                             "complete": True}
-    path = Path(out_dir) / name
+    entry = trial_entry(name, n, task=task, pre=pre, performance_time=performance_time,
+                        movement=movement_in_session)
+    trial = TrialResult(name=name, kind="task", source=f"arm_compare.synthetic:{name}",
+                        rate=float(MARKER_RATE), markers=planar_markers(q),
+                        labels=["shoulder", "elbow", "wrist"], number=1, task=task)
+    if with_angles:
+        trial.kin = SimpleNamespace(planar=q, planar_velocity=qd, angles=q.copy(),
+                                    angle_names=list(joint_names))
+    if emg:
+        ts = (t[:, None] + np.arange(PER_FRAME)[None, :] / (MARKER_RATE * PER_FRAME)).ravel()
+        tau_s = (ts - start) / performance_time - emg_shift
+        env = np.column_stack([envelope(tau_s, c) for c in channels])
+        if noise:
+            env *= 1.0 + 0.05 * rng.standard_normal(env.shape)
+        raw = env * np.random.default_rng([seed, 1]).standard_normal(env.shape)
+        trial.emg_raw, trial.emg_envelope = raw, env
+        trial.emg_labels = trial.envelope_labels = list(channels)
+        trial.emg_rate, trial.per_frame = float(MARKER_RATE * PER_FRAME), PER_FRAME
+    session = session_summary(session_trials if session_trials is not None else [entry],
+                              channels=channels)
     Path(out_dir).mkdir(parents=True, exist_ok=True)
-    with _BagWriter(path) as bw:
-        bw.set_custom_data("arm_mocap.trial", name)
-        bw.set_custom_data("arm_mocap.task", str(task))
-        if with_session:
-            trials = session_trials if session_trials is not None else [entry]
-            bw.write(topics.MOCAP_SESSION, topics.STRING, seconds_to_ns(t[0] - 0.001),
-                     T[topics.STRING](data=session_yaml(trials)))
-        for k in range(n):
-            hdr = T["std_msgs/msg/Header"](stamp=_time(t[k]), frame_id="best_plane")
-            if with_angles:
-                bw.write(topics.MOCAP_PLANAR, topics.JOINT_STATE, seconds_to_ns(t[k]),
-                         T[topics.JOINT_STATE](
-                             header=hdr, name=list(joint_names), position=q[k].copy(),
-                             velocity=qd[k].copy(), effort=np.zeros(0)))
-            if emg:
-                ts_k = t[k] + np.arange(PER_FRAME) / (MARKER_RATE * PER_FRAME)
-                tau_k = (ts_k - start) / performance_time - emg_shift
-                block = np.column_stack([envelope(tau_k, c) for c in channels])
-                block *= 1.0 + 0.05 * rng.standard_normal(block.shape) if noise else 1.0
-                bw.write(topics.MOCAP_EMG_ENVELOPE, topics.FLOAT64_ARRAY, seconds_to_ns(t[k]),
-                         multiarray(T, block, ["sample", named("channel", channels)]))
+    path = write_trial_bag(out_dir, trial, session)
+    if with_angles and tuple(joint_names) != ("q1", "q2"):
+        _rename_planar(path, list(joint_names))
+    if not with_session:
+        _drop_topic(path, topics.MOCAP_SESSION)
     return path
+
+
+def _rewrite(path, transform):
+    """Rewrite the bag at ``path`` message by message (arm_records' reader and writer):
+    ``transform(topic, msgtype, t_ns, raw)`` returns the raw message or None to drop it."""
+    bag = bagio.read_bag(path)
+    with bagio.BagWriter(path, existing="replace") as out:
+        for k, v in bag.custom_data.items():
+            out.set_custom_data(k, v)
+        for topic, typ, ns, raw in bag.messages:
+            raw = transform(topic, typ, ns, raw)
+            if raw is not None:
+                out.write_raw(topic, typ, ns, raw)
+
+
+def _drop_topic(path, topic):
+    _rewrite(path, lambda tp, typ, ns, raw: None if tp == topic else raw)
+
+
+def replace_session(path, text):
+    """Replace the bag's /mocap/session text (a bag with a damaged or foreign summary)."""
+    ts = typestore()
+    data = ts.serialize_cdr(ts.types[topics.STRING](data=text), topics.STRING)
+    _rewrite(path, lambda tp, typ, ns, raw: data if tp == topics.MOCAP_SESSION else raw)
+
+
+def _rename_planar(path, names):
+    """The planar angles under other joint names (a bag of another model's convention)."""
+    ts = typestore()
+
+    def rename(tp, typ, ns, raw):
+        if tp != topics.MOCAP_PLANAR:
+            return raw
+        msg = ts.deserialize_cdr(raw, typ)
+        msg.name = list(names)
+        return ts.serialize_cdr(msg, typ)
+    _rewrite(path, rename)
 
 
 def predicted_result(final_time=0.328, problem="bio_reach", nodes=51, angles=None,
@@ -159,13 +221,13 @@ def predicted_result(final_time=0.328, problem="bio_reach", nodes=51, angles=Non
                 float(0.1 * math.exp(-g / 3.0)), "dominance": 0.5, "mutation_rate": 0.02,
                 "evaluations": int(120 * g), "elapsed": float(0.5 * g)}
                for g, c in zip(gens, cost)]
-    summary = {"problem": problem, "task": {"bio_reach": 1, "bio_lift": 7}.get(problem),
-               "final_time": float(final_time), "cost": float(cost[-1]),
-               "terminal_violation": 1e-9, "generations": int(generations),
-               "objective_evaluations": 120 * generations, "gradient_evaluations": 0,
-               "sqp_steps": 0, "wall_time_s": 1.0, "seed": 0, "converged": True,
-               "reason": "synthetic", "cancelled": False}
-    return SimpleNamespace(evaluation=ev, history=history, summary=lambda: dict(summary))
+    from arm_optimizer.definitions import problem_task
+    summary = PredictionSummary(
+        problem=problem, task=problem_task(problem), model="bio_arm", final_time=float(final_time),
+        cost=float(cost[-1]), terminal_violation=1e-9, generations=int(generations),
+        objective_evaluations=120 * generations, gradient_evaluations=0, sqp_steps=0,
+        wall_time_s=1.0, seed=0, converged=True, reason="synthetic", cancelled=False)
+    return SimpleNamespace(evaluation=ev, history=history, summary=summary.to_dict)
 
 
 def write_predicted_bag(path, coordinates=("q1", "q2"),

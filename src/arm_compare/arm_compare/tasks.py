@@ -1,15 +1,12 @@
-"""Task numbers of the collection protocol (thesis section 5.2.4) and the optimizer problems
-that predict them (section 4.2.4: the vertical reach without and with a 5 kg load are tasks
-1 and 7, section 5.8)."""
+"""Task numbers and names of the collection protocol (thesis section 5.2.4), from the one task
+table (arm_mocap.protocol.TASKS). The task a prediction is of is stated by the optimizer's
+result summary (arm_records.prediction), from its problem file."""
 from __future__ import annotations
 
 from arm_mocap.protocol import TASKS
 
 TASK_NAMES = {number: task.name for number, task in TASKS.items()}    # the one task table
 TASK_BY_NAME = {v: k for k, v in TASK_NAMES.items()}
-
-# optimizer problem name -> arm_model model
-PROBLEM_MODELS = {"bio_reach": "bio_arm", "bio_lift": "bio_arm"}
 
 
 def task_name(task):

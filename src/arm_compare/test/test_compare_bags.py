@@ -2,6 +2,7 @@
 tolerant reading, the comparison bag (MarkerArray, /tf, MotionComparison) and the CLI."""
 import json
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -157,8 +158,7 @@ def test_bad_input_calibration_trial_and_output_onto_a_file(exact, bagdir, tmp_p
     with a warning); an output path that is a file is refused before anything is
     written."""
     cal = syn.write_observed_bag(bagdir / "bad", "calibration_000", session_trials=[
-        {"name": "calibration_000", "bag": "calibration_000", "kind": "calibration",
-         "number": 0}])
+        syn.trial_entry("calibration_000", 200, kind="calibration")])
     with pytest.raises(CompareError, match="calibration_000 is a calibration trial") as ei:
         compare_bags(exact["equal"], [cal], tmp_path / "o")
     assert str(cal) in str(ei.value)
@@ -191,14 +191,40 @@ def test_tolerant_reading(exact, bagdir, tmp_path):
     assert any("EMG" in w for w in r.metrics["warnings"])
     assert r.metrics["joints"]["q1"]["rms_error"] < 0.2
     # a session listing several trials: found by the bag's custom data / name
-    entries = [{"name": n, "bag": n, "kind": "task", "task": 1, "frames": 1,
-                "movement": {"start_stamp": 1.4, "end_stamp": 2.65}} for n in ("x", "y")]
-    entries.append({"name": "listed", "bag": "listed", "kind": "task", "task": 1,
-                    "movement": {"start_time": 0.4, "end_time": 1.65}})
+    n = int(round((0.8 + T_OBS) * 80)) + 1
+    entries = [syn.trial_entry(name, n, pre=0.3, performance_time=T_OBS) for name in "xy"]
+    entries.append(syn.trial_entry("listed", n, pre=0.4, performance_time=T_OBS))
     t2 = syn.write_observed_bag(bagdir / "tolerant", "listed", performance_time=T_OBS,
                                 angles=f, session_trials=entries)
     tr2 = bagio.read_observed(t2)
-    assert tr2.start == pytest.approx(1.4) and tr2.end == pytest.approx(2.65)
+    assert tr2.start == pytest.approx(1.4) and tr2.end == pytest.approx(1.4 + T_OBS)
+
+
+@pytest.mark.parametrize("text, named", [
+    ("[1, 2]", "expected a mapping"),
+    ("format: other/9\ncreated_by: x\nstamp_offset: 1.0\n", "format 'other/9'"),
+    ("format: arm_mocap.session/1\ncreated_by: x\nstamp_offset: 1.0\ntrials:\n"
+     "- {name: listed, kind: task, rate: 80.0, first_stamp: 1.0, last_stamp: 3.0}\n",
+     "TrialEntry.frames: is missing"),
+    ("format: arm_mocap.session/1\ncreated_by: x\nstamp_offset: 1.0\ntrials:\n"
+     "- {name: listed, kind: task, frames: 10, rate: 80.0, first_stamp: 1.0, "
+     "last_stamp: 3.0, movement: {start_stamp: 1.4, end_stamp: 2.65}}\n",
+     "Movement.start_frame: is missing"),
+    ("format: arm_mocap.session/1\ncreated_by: x\nstamp_offset: 1.0\nsegment_length: 3\n",
+     "unknown field.*segment_length"),
+    ("format: arm_mocap.session/1\ncreated_by: x\nstamp_offset: .nan\n",
+     "stamp_offset: must be finite"),
+    ("{{{", "not YAML"),
+])
+def test_bad_input_session_summary_is_refused_naming_the_field(bagdir, tmp_path, text,
+                                                                named):
+    """A session summary that is not the record (partial entries, foreign keys, another
+    format) is refused with the field named; it used to be read through fallbacks."""
+    bag = syn.write_observed_bag(bagdir / "bad_session", f"s{zlib.crc32(text.encode())}")
+    syn.replace_session(bag, text)
+    with pytest.raises(CompareError, match=named) as ei:
+        bagio.read_observed(bag)
+    assert str(bag) in str(ei.value) and "/mocap/session" in str(ei.value)
 
 
 def test_comparison_bag_for_foxglove(exact, tmp_path):

@@ -38,9 +38,10 @@ import numpy as np
 
 from arm_records import topics
 from arm_records import bagio
-from arm_records.bagio import BagWriter, integrity
+from arm_records.bagio import BagWriter, RecordError
 from arm_records.layout import layout_msg
 from arm_records.layout import named as _labels
+from arm_records.session import SessionSummary
 from arm_records.stamps import frame_times_ns as _frame_times_ns
 from arm_records.typestore import time_msg as _stamp
 from arm_records.typestore import typestore
@@ -74,8 +75,9 @@ def clean_partials(out_dir):
             shutil.rmtree(p, ignore_errors=True)
 
 
-def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fail_after=None):
-    """Write one trial (:class:`arm_mocap.session.TrialResult`) as ``OUT/<trial.name>``.
+def write_trial_bag(out_dir, trial, session, stamp_offset=STAMP_OFFSET, _fail_after=None):
+    """Write one trial (:class:`arm_mocap.session.TrialResult`) as ``OUT/<trial.name>``, with
+    ``session`` (arm_records.session.SessionSummary, or its YAML text) on /mocap/session.
 
     Returns the bag's path. ``_fail_after`` (tests): raise after that many messages.
     """
@@ -112,7 +114,8 @@ def write_trial_bag(out_dir, trial, summary_yaml, stamp_offset=STAMP_OFFSET, _fa
                 writer.connection(topic, typename)
 
         times = frame_times_ns(trial.n_frames, trial.rate, stamp_offset)
-        write(SESSION_TOPIC, S, times[0] - SESSION_LEAD_NS, T[S](data=summary_yaml))
+        text = session.to_yaml() if isinstance(session, SessionSummary) else str(session)
+        write(SESSION_TOPIC, S, times[0] - SESSION_LEAD_NS, T[S](data=text))
         N = trial.markers.shape[1]
         mk_layout = _layout([(_labels("marker", trial.labels), N), ("xyz", 3)])
         mk = np.ascontiguousarray(trial.markers * 1e-3)
@@ -164,50 +167,21 @@ def open_bag_messages(path):
 
 
 def _read_checked(path):
-    """(open_bag_messages' list, the bag's CRC integrity) with one pass over the CRCs."""
-    from rosbags.highlevel import AnyReader
-
-    p = Path(path)
-    state = path_state(p)
-    if state is None:
-        raise MocapError("no such bag", source=str(p))
-    if state == "dir":
-        raise MocapError("not a rosbag2 bag (no metadata.yaml)", source=str(p))
-    check = integrity(p) if state == "bag" else {"crc": "absent"}
-    if check["crc"] == "invalid":
-        raise MocapError(f"the bag is corrupt: {check['error']}", source=str(p))
-    try:
-        with AnyReader([p]) as reader:
-            conns = reader.connections
-            out = [(c.topic, c.msgtype, int(t), bytes(raw))
-                   for c, t, raw in reader.messages(connections=conns)]
-    except MocapError:
-        raise
-    except Exception as exc:  # rosbags raises its own errors for broken files
-        raise MocapError(f"cannot read the bag ({exc.__class__.__name__}: {exc})",
-                         source=str(p)) from None
-    out.sort(key=lambda m: m[2])
-    return out, (check if state == "bag" else None)
+    """(open_bag_messages' list, the bag's CRC integrity, its rosbag2 metadata): one read
+    (arm_records.bagio.read_bag)."""
+    bag = bagio.read_bag(path, MocapError)
+    return bag.messages, bag.integrity, bag.metadata
 
 
 def bag_info(path):
     """Summary of a bag as plain data (``arm-mocap info BAG --json``)."""
-    import yaml
-    from rosbags.highlevel import AnyReader
-
     p = Path(path)
-    msgs, checked = _read_checked(p)
+    msgs, checked, meta = _read_checked(p)
     per_topic = {}
     for topic, typ, t, _ in msgs:
         d = per_topic.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})
         d["count"] += 1
         d["last"] = t
-    meta = {}
-    try:
-        meta = yaml.safe_load((p / "metadata.yaml").read_text())["rosbag2_bagfile_information"] \
-            if p.is_dir() else {}
-    except Exception:  # noqa: BLE001
-        meta = {}
     info = {
         "path": str(p.resolve()),
         "storage": meta.get("storage_identifier"),
@@ -226,20 +200,18 @@ def bag_info(path):
         ts = typestore()
         text = ts.deserialize_cdr(sess[3], topics.STRING).data
         try:
-            summary = yaml.safe_load(text)
-        except yaml.YAMLError:
+            summary = SessionSummary.from_yaml(text, source=SESSION_TOPIC)
+        except RecordError as exc:     # not a session summary: say so, keep going
+            info["warnings"] = [f"{SESSION_TOPIC} holds no valid session summary ({exc})"]
             summary = None
-        if not isinstance(summary, dict):     # not a session summary: say so, keep going
-            info["warnings"] = [f"{SESSION_TOPIC} holds no session summary (not a YAML "
-                                "mapping)"]
-            summary = {}
-        name = info["custom_data"].get("arm_mocap.trial")
-        trial = next((t for t in summary.get("trials", []) if t.get("name") == name), None)
-        info["trial"] = trial
-        info["session"] = {k: summary.get(k) for k in (
-            "source", "marker_rate", "emg_rate", "emg_channels", "angle_sequences",
-            "joint_angle_names", "segment_lengths", "joint_centres", "stamp_offset")
-            if k in summary}
+        if summary is not None:
+            trial = summary.trial(trial_name=info["custom_data"].get("arm_mocap.trial"))
+            info["trial"] = trial.to_dict() if trial is not None else None
+            d = summary.to_dict()
+            info["session"] = {k: d[k] for k in (
+                "source", "marker_rate", "emg_rate", "emg_channels", "angle_sequences",
+                "joint_angle_names", "segment_lengths", "joint_centres", "stamp_offset")
+                if k in d}
     # layouts of the array topics
     layouts = {}
     ts = typestore()
@@ -252,7 +224,6 @@ def bag_info(path):
             m = ts.deserialize_cdr(raw, typ)
             layouts[topic] = {"names": list(m.name)}
     info["layouts"] = layouts
-    del AnyReader
     return info
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from .bags import STAMP_OFFSET, clean_partials, write_trial_bag
 from .errors import MocapError
 from .io import parse_name
-from .session import process_recording, process_session, summary_dict
+from .session import process_recording, process_session, session_summary
 
 
 def _classify(inputs):
@@ -98,8 +98,9 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
             i += 1
         used.add(tr.name)
         recordings.append(tr)
-    summary = summary_dict(result, recordings, stamp_offset=stamp_offset, sequences=sequences)
-    text = yaml.safe_dump(summary, sort_keys=False, width=100)
+    record = session_summary(result, recordings, stamp_offset=stamp_offset,
+                             sequences=sequences)
+    summary, text = record.to_dict(), record.to_yaml()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     clean_partials(out)

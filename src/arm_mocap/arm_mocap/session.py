@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from arm_records import topics
+from arm_records.session import SessionSummary, TrialEntry
 
 from . import emg as emg_mod
 from .errors import MocapError, MocapFormatError
@@ -347,6 +348,7 @@ def _m(v):
 
 
 def trial_summary(tr, stamp_offset):
+    """The trial's entry in the session summary (arm_records.session.TrialEntry)."""
     d = {"name": tr.name, "bag": tr.name, "kind": tr.kind, "number": tr.number,
          "task": tr.task, "task_name": TASKS[tr.task].name if tr.task else None,
          "marker_file": Path(tr.source).name, "emg_file": Path(tr.emg_source).name
@@ -373,17 +375,17 @@ def trial_summary(tr, stamp_offset):
             seg: {marker_label(m): (None if not np.isfinite(v) else round(v * 1e-3, 6))
                   for m, v in r.items()} for seg, r in tr.kin.residual_rms.items()}
     d["warnings"] = list(tr.warnings)
-    return d
+    return TrialEntry.from_dict(d, source=tr.name)
 
 
-def summary_dict(result=None, recordings=(), stamp_offset=1.0, sequences="thesis"):
-    """The session summary (``session.yaml`` and the ``/mocap/session`` message), metres."""
+def session_summary(result=None, recordings=(), stamp_offset=1.0, sequences="thesis"):
+    """The session summary (arm_records.session.SessionSummary: ``session.yaml`` and the
+    ``/mocap/session`` message), metres."""
     from . import __version__
     trials = list(result.trials) if result is not None else []
     trials += list(recordings)
     first = trials[0] if trials else None
     out = {
-        "format": "arm_mocap.session/1",
         "created_by": f"arm_mocap {__version__}",
         "source": result.source if result is not None else None,
         "units": {"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
@@ -424,4 +426,4 @@ def summary_dict(result=None, recordings=(), stamp_offset=1.0, sequences="thesis
         })
     out["trials"] = [trial_summary(t, stamp_offset) for t in trials]
     out["warnings"] = list(result.warnings) if result is not None else []
-    return out
+    return SessionSummary(**out)

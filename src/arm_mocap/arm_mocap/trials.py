@@ -48,11 +48,13 @@ class Movement:
                 "complete": bool(self.complete)}
 
 
-def fill_gaps(x):
-    """Linear interpolation over NaN along axis 0 (ends: nearest value); all-NaN stays NaN."""
+def fill_gaps(x, t=None):
+    """Linear interpolation over NaN along axis 0, at sample times ``t`` (default: the frame
+    index; ends: nearest value); all-NaN stays NaN. The one gap filler of the suite (a hidden
+    marker, section 5.6.1; arm_compare fills undefined angles with it)."""
     x = np.array(x, dtype=float, copy=True)
     flat = x.reshape(x.shape[0], -1)
-    idx = np.arange(x.shape[0])
+    idx = np.arange(x.shape[0]) if t is None else np.asarray(t, dtype=float)
     for c in range(flat.shape[1]):
         good = np.isfinite(flat[:, c])
         if good.any() and not good.all():
@@ -98,9 +100,25 @@ def detect_movement(positions, rate, fraction=0.05, threshold=None, cutoff=6.0,
                          f"{fraction}")
     if threshold is not None and not 0.0 < float(threshold) < np.inf:
         raise ValueError(f"movement threshold must be a positive speed, got {threshold}")
-    speed = hand_speed(positions, rate, cutoff)
+    return movement_from_speed(hand_speed(positions, rate, cutoff), rate, fraction, threshold,
+                               min_run)
+
+
+def movement_from_speed(speed, rate, fraction=0.05, threshold=None, min_run=MIN_RUN):
+    """The start/end rule of section 5.6.2 on any (F,) speed sampled at ``rate``: the first
+    frame of the first run of ``min_run`` frames above the threshold (``fraction`` of the
+    peak, or an absolute speed), the end the first frame of the next run of ``min_run``
+    frames below it. :class:`Movement`, or None if the speed never exceeds it (NaN speeds
+    count as rest). The one movement detector of the suite: :func:`detect_movement` applies
+    it to the hand marker's speed, arm_compare to the joint angular speed of a trial whose
+    session states no movement."""
+    speed = np.nan_to_num(np.asarray(speed, dtype=float), nan=0.0)
+    if speed.size == 0:
+        return None
     peak = float(speed.max())
     thr = float(threshold) if threshold is not None else fraction * peak
+    if not thr > 0:
+        return None
     above = speed > thr
     start = _first_run(above, 0, min_run)
     if start is None:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from arm_records.session import SessionSummary
 from rosbags.highlevel import AnyReader
 
 from arm_mocap.bags import (ANGLES_TOPIC, EMG_ENV_TOPIC, EMG_RAW_TOPIC, MARKERS_TOPIC,
@@ -108,8 +109,13 @@ def test_mocap_bags_decode_with_the_mcap_library():
 def test_mocap_session_summary():
     summary, _, out = converted(1)
     s = session(1)
-    on_disk = yaml.safe_load((out / "session.yaml").read_text())
+    text = (out / "session.yaml").read_text()
+    on_disk = yaml.safe_load(text)
     assert on_disk["format"] == "arm_mocap.session/1" and on_disk["stamp_offset"] == 1.0
+    # the file is the record (arm_records.session), read back to the same text
+    record = SessionSummary.from_yaml(text, source="session.yaml")
+    assert record.to_dict() == on_disk and record.to_yaml() == text
+    assert len(record.trials) == 47 and record.trial(trial_name="trial_001_task1").task == 1
     assert on_disk["units"]["length"] == "m"
     assert set(on_disk["joint_centres"]) == {"sternoclavicular", "shoulder", "elbow", "wrist"}
     for seg, true in s.subject.lengths.items():

@@ -42,6 +42,7 @@ class Definition:
     description: str = ""
     source: dict = field(default_factory=dict)
     task: int | None = None        # the thesis task it predicts (section 5.2.4), if stated
+    model: str | None = None       # the built-in arm_model model it is posed on
 
 
 def _get(d, key, kind, where):
@@ -241,4 +242,4 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
     return Definition(name=str(spec.get("name", "problem")), problem=prob, ga=ga, sqp=sqp,
                       seed=int(seed), description=str(spec.get("description", "")),
                       task=int(spec["task"]) if spec.get("task") is not None else None,
-                      source=spec)
+                      model=str(spec["model"]) if spec.get("model") else None, source=spec)

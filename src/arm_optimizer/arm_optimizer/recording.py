@@ -15,9 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 from arm_records import topics
 from arm_records.bagio import BagWriter
+from arm_records.prediction import PredictionSummary
 from arm_records.layout import multiarray, named
 from arm_records.stamps import MOTION_ORIGIN_NS, seconds_to_ns
 from arm_records.typestore import time_msg, typestore
@@ -56,8 +56,8 @@ def result_records(result, coordinates, controls, t_start_ns=None):
     history = list(result.history)
     step = min(LEAD_NS, origin // (len(history) + 2)) if origin > 0 else 0
 
-    summary = yaml.safe_dump({**result.summary(), "coordinates": list(coordinates),
-                              "controls": list(controls)}, sort_keys=False)
+    summary = PredictionSummary.from_dict({**result.summary(), "coordinates": list(coordinates),
+                                           "controls": list(controls)}).to_yaml()
     out = [(topics.OPTIMIZER_RESULT, origin - step * (len(history) + 1), {"data": summary})]
     for k, info in enumerate(history):
         out.append((topics.OPTIMIZER_FEEDBACK, origin - step * (len(history) - k),

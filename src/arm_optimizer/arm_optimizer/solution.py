@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from arm_records.prediction import PredictionSummary
 
 
 @dataclass
@@ -51,8 +52,11 @@ class Solution:
     history: list = field(default_factory=list)
     evaluation: Trajectory | None = None
     task: int | None = None             # the thesis task predicted (the problem's ``task``)
+    model: str | None = None            # the arm_model model the problem is posed on
 
-    def summary(self):
+    def record(self, coordinates=None, controls=None):
+        """The result summary (arm_records.prediction.PredictionSummary; non-finite values as
+        None); ``coordinates``/``controls`` name the recorded columns."""
         def clean(v):
             if isinstance(v, (float, np.floating)):
                 v = float(v)
@@ -63,8 +67,9 @@ class Solution:
                 return int(v)
             return v
 
-        return clean({
-            "problem": self.name, "task": self.task, "method": self.method,
+        fields = clean({
+            "problem": self.name, "task": self.task, "model": self.model,
+            "method": self.method,
             "final_time": self.final_time,
             "cost": self.cost, "terminal_violation": self.terminal_violation,
             "success": self.success, "reason": self.reason,
@@ -78,3 +83,10 @@ class Solution:
             "sqp_steps": self.sqp_steps, "local_solves": self.local_solves,
             "wall_time_s": self.wall_time, "seed": self.seed, "converged": self.converged,
             "cancelled": self.cancelled})
+        return PredictionSummary(**fields, coordinates=None if coordinates is None else
+                                 list(coordinates), controls=None if controls is None else
+                                 list(controls))
+
+    def summary(self):
+        """:meth:`record` as plain data (the ``/optimizer/result`` YAML and ``--json``)."""
+        return self.record().to_dict()

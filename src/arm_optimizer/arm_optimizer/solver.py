@@ -276,7 +276,8 @@ def _solve_ga_sqp(definition, executor=None, callback=None):
         cost = float(problem.penalised_cost(y[None])[0])
         tf, viol = float("nan"), 0.0
     if ev is None:
-        return Solution(name=definition.name, task=definition.task, method="ga-sqp", y=y,
+        return Solution(name=definition.name, task=definition.task, model=definition.model,
+                        method="ga-sqp", y=y,
                         cost=cost, final_time=tf, terminal_violation=viol, wall_time=wall,
                         seed=definition.seed, success=True, reason=str(res.reason),
                         generations=int(res.generations), objective_evaluations=evals,
@@ -327,7 +328,8 @@ def _checked_solution(definition, method, problem, y, cost, traj, grid, terms, s
         reason = "constraints met on the grid and re-simulated"
     if extra_reason:
         reason += f"; {extra_reason}"
-    return Solution(name=definition.name, task=definition.task, method=method,
+    return Solution(name=definition.name, task=definition.task, model=definition.model,
+                    method=method,
                     y=np.asarray(y, dtype=float),
                     cost=float(cost), final_time=float(traj.final_time),
                     terminal_violation=float(grid["terminal"]), wall_time=float(wall),
@@ -449,3 +451,4 @@ def _solve_direct(definition, method, executor, callback):
                              int(getattr(res, "gradient_evaluations", 0)), sqp_steps,
                              local_solves, cb.cancelled, resimulation=rs,
                              extra_reason=extra)
+

@@ -144,8 +144,13 @@ def test_problems_state_the_task_they_predict():
     from arm_optimizer.solution import Solution
     assert [problem_task(p) for p in ("bio_reach", "bio_lift", "planar_min_time")] == [1, 7, None]
     d = load_definition("bio_lift")
-    assert d.task == 7
+    assert d.task == 7 and d.model == "bio_arm"
     s = Solution(name=d.name, method="hybrid", y=[], cost=0.0, final_time=0.7,
                  terminal_violation=0.0, wall_time=1.0, seed=0, success=True, reason="",
-                 task=d.task)
-    assert s.summary()["task"] == 7
+                 task=d.task, model=d.model)
+    summary = s.summary()
+    assert summary["task"] == 7 and summary["model"] == "bio_arm"
+    assert summary["format"] == "arm_optimizer.result/1"
+    # the summary is the record (arm_records.prediction), read back the same
+    from arm_records.prediction import PredictionSummary
+    assert PredictionSummary.from_dict(summary).to_dict() == summary

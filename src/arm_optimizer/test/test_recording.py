@@ -9,6 +9,7 @@ from rosbags.highlevel import AnyReader
 
 from arm_optimizer.recording import FEEDBACK_FIELDS, write_result_bag
 from arm_records import topics
+from arm_records.prediction import PredictionSummary
 from arm_records.stamps import stamp_ns
 
 
@@ -20,7 +21,8 @@ def _result(final_time=0.4637, samples=21):
                for g in range(4)]
     return SimpleNamespace(evaluation=SimpleNamespace(tau=tau, final_time=final_time, x=x,
                                                       u=u),
-                           history=history, summary=lambda: {"problem": "bio_reach"})
+                           history=history,
+                           summary=PredictionSummary(problem="bio_reach", task=1).to_dict)
 
 
 def _read(bag):

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from .typestore import typestore
@@ -255,3 +256,66 @@ def integrity(bag):
     else:
         state = "valid" if files and all(files.values()) else "absent"
     return {"crc": state, "files": files, "error": error}
+
+
+# ----------------------------------------------------------------------------- reading
+@dataclass
+class BagContents:
+    """A bag as read by :func:`read_bag`: its connections (topic -> message type, also those
+    without messages), every message by log time as ``(topic, msgtype, t_ns, cdr bytes)``,
+    the rosbag2 metadata (``rosbag2_bagfile_information``) and the CRC check
+    (:func:`integrity`)."""
+    path: Path
+    connections: dict
+    messages: list
+    metadata: dict
+    integrity: dict
+
+    @property
+    def custom_data(self):
+        return dict(self.metadata.get("custom_data") or {})
+
+    def by_topic(self):
+        """{topic: (msgtype, [(t_ns, message), ...])}, messages deserialised, by log time;
+        every connection appears, with or without messages."""
+        ts = typestore()
+        out = {topic: (typ, []) for topic, typ in self.connections.items()}
+        for topic, typ, t, raw in self.messages:
+            out[topic][1].append((t, ts.deserialize_cdr(raw, typ)))
+        return out
+
+
+def read_bag(path, error=RecordError, what="bag"):
+    """Read a rosbag2 bag folder (``rosbags``; no ROS), its CRCs checked first: a
+    :class:`BagContents`. A missing path, a folder that is not a bag, a corrupt (CRC) or
+    unreadable bag raises ``error(message, source=path)`` naming ``what`` it was to be."""
+    import yaml
+    from rosbags.highlevel import AnyReader
+
+    p = Path(path)
+    state = path_state(p, error)
+    if state is None:
+        raise error(f"no such {what}", source=str(p))
+    if state != "bag":
+        raise error(f"not a rosbag2 bag directory (no metadata.yaml); a {what} is a folder "
+                    "with metadata.yaml and an .mcap file", source=str(p))
+    check = integrity(p)
+    if check["crc"] == "invalid":
+        raise error(f"the {what} is corrupt: {check['error']}", source=str(p))
+    try:
+        meta = yaml.safe_load((p / "metadata.yaml").read_text())
+        meta = dict(meta.get("rosbag2_bagfile_information") or {})
+    except Exception as exc:  # noqa: BLE001 - a damaged metadata.yaml
+        raise error(f"the {what}'s metadata.yaml is unreadable ({exc.__class__.__name__}: "
+                    f"{exc})", source=str(p)) from None
+    try:
+        with AnyReader([p], default_typestore=typestore()) as reader:
+            conns = {c.topic: c.msgtype for c in reader.connections}
+            msgs = [(c.topic, c.msgtype, int(t), bytes(raw))
+                    for c, t, raw in reader.messages(connections=reader.connections)]
+    except Exception as exc:  # rosbags raises its own errors for broken files
+        raise error(f"cannot read the {what} ({exc.__class__.__name__}: {exc})",
+                    source=str(p)) from None
+    msgs.sort(key=lambda m: m[2])
+    return BagContents(path=p, connections=conns, messages=msgs, metadata=meta,
+                       integrity=check)
