@@ -26,6 +26,12 @@ records the received messages and the result to <folder>/inputs_bag/.
 Parameters: output_dir, the topics above, mapping (string "u1=deltoid_anterior,..."),
 grid_points, onset_fraction, task (0: from the prediction), figures.
 A bad request gets success=false with the reason; the node keeps serving.
+
+Concurrency: a MultiThreadedExecutor of 3 threads (main). The services share one reentrant
+callback group, so ~/topics_status answers while a comparison runs; comparisons themselves
+take turns on one lock. The subscriptions share one mutually exclusive group, so received
+messages are kept in arrival order; their bookkeeping (arm_compare.segmentation, a plain
+class) never blocks on a comparison.
 """
 from __future__ import annotations
 

@@ -30,6 +30,10 @@ Topics:
   ~/done  std_msgs/String             the bag path, each time a pass finishes;
   /clock  rosgraph_msgs/Clock         with publish_clock.
 
+Concurrency: rclpy.spin's single-threaded executor serves the two services; a playback
+runs on its own thread (started by ~/play, joined by ~/stop or the next ~/play under one
+lock), so the services answer during a replay.
+
 Timing: one thread per playback sends message i at start + (t_i - t_0) / rate on
 time.monotonic (no timers), so the spacing follows the recording to well under a
 millisecond of scheduling error (see realtime_priority for a loaded machine).
