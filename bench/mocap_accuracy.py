@@ -10,8 +10,14 @@ compared with the generator's truth:
   (mm), per joint (target < 10 mm);
 * planar angles q1, q2 of the planar tasks (1, 2, 7): the worst trial's RMS error (deg)
   (target < 3 deg);
-* movement start and end: the largest |detected - true| frame over the 45 task trials
-  (target <= 2 frames);
+* movement start and end (section 5.6.2's detector on the reconstructed hand marker)
+  against the generator's own timing, never against the detector run on clean data:
+  the largest |detected - true| over the 45 task trials, in frames, where "true" is the
+  instant the true wrist centre's speed first rises above / last falls below 5 % of its
+  peak (target: start <= 3, end <= 8 frames; the rule's runs of more than five frames
+  ignore a small late bump of the true speed, which moves the end earlier), and the
+  detector's mean (SD) offset from the generated movement's onset and offset (a 5 %
+  threshold starts after the onset and ends before the offset by design: reported);
 * EMG envelope: max |envelope - scipy filtfilt reference| (target <= 1e-9);
 * segment lengths (Table 5.4): largest |estimated - true| (mm).
 
@@ -37,7 +43,7 @@ def evaluate(seed, base):
     res = process_session(d)
     truth = {(t.kind, t.number): t for t in s.trials}
     jc = {j: [] for j in res.model.joints}
-    planar, start, end = [], [], []
+    planar, start, end, onset, offset = [], [], [], [], []
     for tr in res.trials:
         t = truth[(tr.kind, tr.number)]
         for j, p in tr.kin.joint_positions.items():
@@ -47,8 +53,11 @@ def evaluate(seed, base):
             err = np.degrees(tr.kin.planar - t.planar)
             planar.append(np.sqrt(np.nanmean(err ** 2, axis=0)))
         if tr.kind == "task":
-            start.append(abs(tr.movement.start - t.movement.start))
-            end.append(abs(tr.movement.end - t.movement.end))
+            tt, r = t.timing, tr.rate
+            start.append(abs(tr.movement.start - tt.threshold_start * r))
+            end.append(abs(tr.movement.end - tt.threshold_end * r))
+            onset.append(tr.movement.start - tt.onset * r)
+            offset.append(tr.movement.end - tt.offset * r)
     bg = read_ndi(d / "o#001.0mg").analog.mean(axis=0)
     b, a = butter(2, 10.0 / 1200.0)
     env = max(np.abs(tr.emg_envelope - filtfilt(b, a, np.abs(read_ndi(tr.emg_source).analog
@@ -57,6 +66,8 @@ def evaluate(seed, base):
     lengths = max(abs(res.model.lengths[k] - v) for k, v in s.subject.lengths.items())
     return {"jc": {j: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for j, v in jc.items()},
             "planar": np.max(planar, axis=0), "start": max(start), "end": max(end),
+            "onset": (float(np.mean(onset)), float(np.std(onset, ddof=1))),
+            "offset": (float(np.mean(offset)), float(np.std(offset, ddof=1))),
             "env": env, "lengths": lengths}
 
 
@@ -65,22 +76,23 @@ def main():
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6])
     args = ap.parse_args()
     ok = True
-    print("seed | joint-centre RMS (mm)       | planar RMS, worst | start/end | envelope | "
-          "lengths")
-    print("     |    SC    GH  elbow  wrist   | trial (deg) q1  q2 | (frames)  | max err  | "
-          "(mm)")
+    print("seed | joint-centre RMS (mm)       | planar RMS, worst | start/end vs 5 %  | "
+          "detected - onset, - offset | envelope | lengths")
+    print("     |    SC    GH  elbow  wrist   | trial (deg) q1  q2 | max (frames)      | "
+          "mean (SD) frames           | max err  | (mm)")
     with tempfile.TemporaryDirectory(prefix="mocap_acc_") as base:
         for seed in args.seeds:
             r = evaluate(seed, base)
             j = r["jc"]
             print(f"{seed:4d} | {j['sternoclavicular']:5.2f} {j['shoulder']:5.2f} "
                   f"{j['elbow']:6.2f} {j['wrist']:6.2f}   |      {r['planar'][0]:5.2f} "
-                  f"{r['planar'][1]:5.2f} |   {r['start']:d}   {r['end']:d}   | {r['env']:.1e}  | "
-                  f"{r['lengths']:5.2f}")
+                  f"{r['planar'][1]:5.2f} |   {r['start']:4.2f}   {r['end']:4.2f}   | "
+                  f"{r['onset'][0]:+5.2f} ({r['onset'][1]:4.2f}), {r['offset'][0]:+5.2f} "
+                  f"({r['offset'][1]:4.2f})  | {r['env']:.1e}  | {r['lengths']:5.2f}")
             ok &= max(j.values()) < 10.0 and r["planar"].max() < 3.0
-            ok &= r["start"] <= 2 and r["end"] <= 2 and r["env"] <= 1e-9
-    print(("PASS" if ok else "FAIL") + ": joint centres < 10 mm, planar < 3 deg RMS, start/end "
-          "<= 2 frames, envelope <= 1e-9")
+            ok &= r["start"] <= 3 and r["end"] <= 8 and r["env"] <= 1e-9
+    print(("PASS" if ok else "FAIL") + ": joint centres < 10 mm, planar < 3 deg RMS, start <= 3 "
+          "and end <= 8 frames of the true 5 % instants, envelope <= 1e-9")
     return 0 if ok else 1
 
 

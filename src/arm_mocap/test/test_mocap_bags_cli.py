@@ -126,7 +126,7 @@ def test_mocap_session_summary():
         name = f"trial_{t.number:03d}_task{t.task}"
         assert tasks[name] == t.task
         entry = next(x for x in on_disk["trials"] if x["name"] == name)
-        assert abs(entry["movement"]["start_frame"] - t.movement.start) <= 2
+        assert abs(entry["movement"]["start_frame"] - 80.0 * t.timing.threshold_start) <= 3
         assert entry["movement"]["start_stamp"] == pytest.approx(
             1.0 + entry["movement"]["start_frame"] / 80.0)
     assert sorted(on_disk["tasks"][1]["trials"]) == sorted(

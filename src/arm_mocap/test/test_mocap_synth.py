@@ -48,7 +48,9 @@ def test_mocap_synth_session_follows_the_protocol():
     assert truth["seed"] == 1 and truth["emg_channels"] == EMG_CHANNELS
     assert len(truth["trials"]) == 47
     t4 = next(t for t in truth["trials"] if t["name"] == "trial_004")
-    assert t4["movement"]["start_frame"] == s.trial("trial_004").movement.start
+    assert t4["timing"]["onset_s"] == s.trial("trial_004").motion.onset
+    assert t4["timing"]["onset_s"] < t4["timing"]["threshold_start_s"] < \
+        t4["timing"]["threshold_end_s"] < t4["timing"]["offset_s"]
     assert len(t4["joint_centres_mm"]["elbow"]) == rec.n_frames
     summary = yaml.safe_load((d / "truth.yaml").read_text())
     assert "joint_centres_mm" not in summary["trials"][1]
@@ -102,8 +104,9 @@ def test_mocap_synth_emg_follows_the_motion():
     peaks = {}
     for task in (1, 7):
         t = next(t for t in s.task_trials if t.task == task)
-        act, mv = t.activation, t.movement
-        peaks[task] = act[mv.start:mv.end + 1, i].max()
+        act = t.activation
+        a, b = int(t.timing.onset * s.rate), int(np.ceil(t.timing.offset * s.rate))
+        peaks[task] = act[a:b + 1, i].max()
         assert peaks[task] > 2.0 * act[:10, i].mean()          # rises with the reach
         assert act[-5:, i].mean() < peaks[task]
         assert act.max() <= 1.0 and act.min() >= 0.03

@@ -27,13 +27,52 @@ from ..io.ndi import write_ndi
 from ..protocol import (EMG_CHANNELS, EMG_PER_FRAME, MARKER_RATE, TABLE_5_1, TASKS,
                         TRIALS_PER_TASK, task_of)
 from ..reconstruction.planar import Plane, plane_axes, planar_angles
-from ..trials import detect_movement
 from . import emg as emg_mod
 from .kinematics import forward, observe
 from .motion import shoulder_rotation, static_motion, task_motion
 from .subject import make_subject
 
 SESSION_START = _dt.datetime(1998, 11, 7, 9, 30, 0)    # section 5.5
+
+
+@dataclass(frozen=True)
+class TrueTiming:
+    """When a generated task trial moves, from the generator's own motion (s from the trial's
+    first frame): ``onset``/``offset`` of the minimum-jerk profile it generated, and the
+    instants the true wrist centre's speed first rises above and last falls below
+    ``fraction`` of its peak (linear interpolation between frames; the instants section
+    5.6.2's rule aims at, without its smoothing or run lengths)."""
+    onset: float
+    offset: float
+    threshold_start: float
+    threshold_end: float
+    peak_speed: float              # mm/s, of the true wrist centre
+    fraction: float = 0.05
+
+    @property
+    def performance_time(self):
+        """The 5 %-of-peak span (s): what the thesis's performance time measures."""
+        return self.threshold_end - self.threshold_start
+
+    def to_dict(self):
+        return {"onset_s": self.onset, "offset_s": self.offset,
+                "threshold_start_s": self.threshold_start,
+                "threshold_end_s": self.threshold_end, "fraction": self.fraction,
+                "peak_wrist_speed_mm_s": self.peak_speed}
+
+
+def true_timing(motion, pose, rate, fraction=0.05):
+    """:class:`TrueTiming` of a generated task trial (its truth, not the detector's)."""
+    wrist = pose.joints["wrist"]
+    v = np.linalg.norm(np.gradient(wrist, 1.0 / rate, axis=0), axis=1)
+    thr = fraction * float(v.max())
+    above = np.flatnonzero(v > thr)
+    i, j = int(above[0]), int(above[-1])
+    start = i - (v[i] - thr) / (v[i] - v[i - 1]) if i > 0 else 0.0
+    end = j + (v[j] - thr) / (v[j] - v[j + 1]) if j < len(v) - 1 else float(len(v) - 1)
+    return TrueTiming(onset=float(motion.onset), offset=float(motion.offset),
+                      threshold_start=float(start) / rate, threshold_end=float(end) / rate,
+                      peak_speed=float(v.max()), fraction=fraction)
 
 
 @dataclass
@@ -47,7 +86,7 @@ class SynthTrial:
     observed: np.ndarray = None    # (F, 18, 3) mm, NaN hidden
     activation: np.ndarray = None  # (F, 8)
     emg: np.ndarray = None         # (F * 30, 8) V
-    movement: object = None        # trials.Movement of the noise-free hand marker
+    timing: object = None          # TrueTiming of a task trial (the generator's own)
     plane_normal: np.ndarray = None
     planar: np.ndarray = None      # (F, 2) true q1, q2 (planar tasks)
     start_time: _dt.datetime = None
@@ -151,8 +190,8 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
                                  sta_scale=sta_scale)
         trial.activation = emg_mod.activations(pose, subject, rate, load_kg=load)
         trial.emg = emg_mod.raw_emg(trial.activation, amp, rng, rate)
-        trial.movement = (detect_movement(pose.markers[:, 0], rate) if trial.kind == "task"
-                          else None)
+        trial.timing = (true_timing(trial.motion, pose, rate) if trial.kind == "task"
+                        else None)
         trial.start_time = clock
         trials.append(trial)
 
@@ -201,8 +240,7 @@ def truth_dict(session, arrays=True):
              "start_time": t.start_time.isoformat()}
         if t.kind == "task":
             d.update(task=t.task, task_name=TASKS[t.task].name, repetition=t.repetition,
-                     onset_s=float(t.motion.onset), offset_s=float(t.motion.offset),
-                     movement=t.movement.to_dict() if t.movement else None)
+                     timing=t.timing.to_dict())
         if t.planar is not None:
             d["plane_normal"] = [float(x) for x in t.plane_normal]
         if arrays:
@@ -212,7 +250,7 @@ def truth_dict(session, arrays=True):
             d["activation"] = {"channels": list(EMG_CHANNELS), "values": _r(t.activation, 4)}
         trials.append(d)
     return {
-        "format": "arm_mocap.synth.truth/1",
+        "format": "arm_mocap.synth.truth/2",
         "seed": session.seed,
         "options": session.options,
         "marker_rate": session.rate,
@@ -224,8 +262,9 @@ def truth_dict(session, arrays=True):
         "trials": trials,
         "notes": ("Lengths in mm, angles in rad. Joint centres: laboratory frame (X anterior, "
                   "Y up, Z right). planar_rad: q1, q2 as in bio_arm, for the planar tasks "
-                  "(1, 2, 7), in the plane of the true normal. movement: the detector of "
-                  "arm_mocap.trials on the noise-free hand marker 1 (frames)."),
+                  "(1, 2, 7), in the plane of the true normal. timing (s from the trial's first "
+                  "frame): onset/offset of the generated minimum-jerk movement, and the "
+                  "instants the true wrist centre's speed crosses 5 % of its peak."),
     }
 
 
