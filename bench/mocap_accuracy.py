@@ -1,10 +1,13 @@
 """Reconstruction accuracy on synthetic sessions against their ground truth.
 
-    python bench/mocap_accuracy.py [--seeds 1 2 3 4 5 6]
+    python bench/mocap_accuracy.py [--seeds 1 2 3 4 5 6] [--namings numbered thesis]
 
-Per seed, a whole synthetic session is written as NDI files and processed as a session
-directory (arm_mocap.session.process_session, as `arm-mocap convert` does); the result is
-compared with the generator's truth:
+Per seed and naming, a whole synthetic session is written as NDI files and processed as a
+session directory (arm_mocap.session.process_session, as `arm-mocap convert` does); the
+result is compared with the generator's truth. Namings: ``numbered`` (``c#001.cal``,
+``c#001.tsk`` ..., ``o#001.0mg``) and ``thesis`` (Table B.3 in full: ``c#.cal``, a
+range-of-motion trial ``c#rom.tsk`` without a task, the numbered tasks, ``c#.end``,
+``o#.0mg``; the same trials otherwise), which must convert as accurately:
 
 * joint centres: RMS over every frame of every trial of |estimated - true| global position
   (mm), per joint (target < 10 mm);
@@ -36,16 +39,20 @@ from arm_mocap.session import process_session
 from arm_mocap.synth import generate_session, write_session
 
 
-def evaluate(seed, base):
-    s = generate_session(seed)
-    d = Path(base) / f"s{seed}"
+def evaluate(seed, base, naming="numbered"):
+    s = generate_session(seed, naming=naming)
+    d = Path(base) / f"s{seed}_{naming}"
     write_session(s, d)
     res = process_session(d)
-    truth = {(t.kind, t.number): t for t in s.trials}
+    truth = {t.name: t for t in s.trials}
+    assert sorted(truth) == sorted(tr.file_id for tr in res.trials), "trials do not match"
     jc = {j: [] for j in res.model.joints}
     planar, start, end, onset, offset = [], [], [], [], []
+    functional = [tr.name for tr in res.trials if tr.kind == "functional"]
+    in_stats = {n for st in res.task_stats.values() for n in st.trials}
+    assert not in_stats & set(functional), "a functional trial entered a task's statistics"
     for tr in res.trials:
-        t = truth[(tr.kind, tr.number)]
+        t = truth[tr.file_id]
         for j, p in tr.kin.joint_positions.items():
             e = np.linalg.norm(p - t.pose.joints[j], axis=1)
             jc[j].append(e[np.isfinite(e)])
@@ -58,7 +65,7 @@ def evaluate(seed, base):
             end.append(abs(tr.movement.end - tt.threshold_end * r))
             onset.append(tr.movement.start - tt.onset * r)
             offset.append(tr.movement.end - tt.offset * r)
-    bg = read_ndi(d / "o#001.0mg").analog.mean(axis=0)
+    bg = read_ndi(next(d.glob("o#*.0mg"))).analog.mean(axis=0)
     b, a = butter(2, 10.0 / 1200.0)
     env = max(np.abs(tr.emg_envelope - filtfilt(b, a, np.abs(read_ndi(tr.emg_source).analog
                                                             - bg), axis=0)).max()
@@ -68,21 +75,34 @@ def evaluate(seed, base):
             "planar": np.max(planar, axis=0), "start": max(start), "end": max(end),
             "onset": (float(np.mean(onset)), float(np.std(onset, ddof=1))),
             "offset": (float(np.mean(offset)), float(np.std(offset, ddof=1))),
-            "env": env, "lengths": lengths}
+            "env": env, "lengths": lengths, "trials": len(res.trials),
+            "functional": functional}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6])
+    ap.add_argument("--namings", nargs="+", default=["numbered", "thesis"],
+                    choices=["numbered", "thesis"])
     args = ap.parse_args()
     ok = True
+    for naming in args.namings:
+        ok &= run(args.seeds, naming)
+    print(("PASS" if ok else "FAIL") + ": joint centres < 10 mm, planar < 3 deg RMS, start <= 3 "
+          "and end <= 8 frames of the true 5 % instants, envelope <= 1e-9")
+    return 0 if ok else 1
+
+
+def run(seeds, naming):
+    ok = True
+    print(f"\nnaming: {naming}")
     print("seed | joint-centre RMS (mm)       | planar RMS, worst | start/end vs 5 %  | "
           "detected - onset, - offset | envelope | lengths")
     print("     |    SC    GH  elbow  wrist   | trial (deg) q1  q2 | max (frames)      | "
           "mean (SD) frames           | max err  | (mm)")
     with tempfile.TemporaryDirectory(prefix="mocap_acc_") as base:
-        for seed in args.seeds:
-            r = evaluate(seed, base)
+        for seed in seeds:
+            r = evaluate(seed, base, naming)
             j = r["jc"]
             print(f"{seed:4d} | {j['sternoclavicular']:5.2f} {j['shoulder']:5.2f} "
                   f"{j['elbow']:6.2f} {j['wrist']:6.2f}   |      {r['planar'][0]:5.2f} "
@@ -91,9 +111,9 @@ def main():
                   f"({r['offset'][1]:4.2f})  | {r['env']:.1e}  | {r['lengths']:5.2f}")
             ok &= max(j.values()) < 10.0 and r["planar"].max() < 3.0
             ok &= r["start"] <= 3 and r["end"] <= 8 and r["env"] <= 1e-9
-    print(("PASS" if ok else "FAIL") + ": joint centres < 10 mm, planar < 3 deg RMS, start <= 3 "
-          "and end <= 8 frames of the true 5 % instants, envelope <= 1e-9")
-    return 0 if ok else 1
+    print(f"     ({r['trials']} trials per session; functional, converted, in no task's "
+          f"statistics: {', '.join(r['functional']) or 'none'})")
+    return ok
 
 
 if __name__ == "__main__":

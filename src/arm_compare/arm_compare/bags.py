@@ -287,8 +287,8 @@ def observed_from_topics(p, topics, custom=None, bag_name=None, angles_topic=T_.
         raise CompareError(f"{session_topic}: the session summary has no entry for this "
                            f"trial (looked for '{custom.get('arm_mocap.trial') or bag_name}' "
                            f"or a trial of {len(t)} frames in its trials)", source=p)
-    if entry.kind == "calibration":
-        raise CompareError(f"{entry.name} is a calibration trial (for the joint-centre fit: "
+    if entry.kind in ("calibration", "functional"):
+        raise CompareError(f"{entry.name} is a {entry.kind} trial (for the joint-centre fit: "
                            "no task, no movement); compare a prediction with the trials of "
                            "its task", source=p)
     task = entry.task

@@ -2,7 +2,7 @@
 
     arm-mocap convert INPUT... -o OUT [--sequences thesis|isb] [--strict]
     arm-mocap info BAG [--json]
-    arm-mocap synth --seed N -o DIR [--order random|thesis]
+    arm-mocap synth --seed N -o DIR [--order random|thesis] [--naming numbered|thesis]
     arm-mocap read FILE [--json]
 
 convert: INPUT is a session directory (c#NNN.tsk, o#NNN.tsk, c#NNN.cal, c#NNN.end,
@@ -83,8 +83,10 @@ def _info(args):
         trial = info.get("trial")
         if trial:
             mv = trial.get("movement") or {}
-            print(f"  trial {trial['name']} kind {trial['kind']} task {trial.get('task')} "
-                  f"({trial.get('task_name')}), {trial['frames']} frames at {trial['rate']} Hz"
+            task = (f"task {trial['task']} ({trial.get('task_name')})" if trial.get("task")
+                    else "no task")
+            print(f"  trial {trial['name']} kind {trial['kind']} {task}, {trial['frames']} "
+                  f"frames at {trial['rate']} Hz"
                   + (f", movement {mv['start_time']:.3f}-{mv['end_time']:.3f} s"
                      if mv else ""))
     return 0
@@ -95,7 +97,8 @@ def _synth(args):
 
     t0 = time.perf_counter()
     session = generate_session(args.seed, order=args.order, noise_mm=args.noise,
-                               occlusion=not args.no_occlusion, sta_scale=args.sta_scale)
+                               occlusion=not args.no_occlusion, sta_scale=args.sta_scale,
+                               naming=args.naming)
     files = write_session(session, args.output)
     print(f"synthetic session seed {args.seed}: {len(session.trials)} trials, {len(files)} "
           f"NDI files, truth.json/truth.yaml in {args.output} "
@@ -162,6 +165,9 @@ def build_parser():
     s.add_argument("--noise", type=float, default=0.4, help="marker noise SD (mm)")
     s.add_argument("--sta-scale", type=float, default=1.0, help="soft-tissue artefact scale")
     s.add_argument("--no-occlusion", action="store_true")
+    s.add_argument("--naming", choices=["numbered", "thesis"], default="numbered",
+                   help="file names: c#001.cal ... (numbered) or Table B.3 in full: c#.cal, "
+                        "a range-of-motion trial c#rom.tsk, c#001.tsk ..., o#.0mg (thesis)")
     s.set_defaults(func=_synth)
     r = sub.add_parser("read", help="what an NDI or C3D recording holds")
     r.add_argument("file", metavar="FILE")

@@ -38,7 +38,7 @@ def _classify(inputs):
                 found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower()
                                in (".n3d", ".c3d"))
                 if not found:
-                    raise MocapError("neither a session (c#NNN.tsk, c#NNN.cal, ...) nor any "
+                    raise MocapError("neither a session (c#*.tsk, c#*.cal, ...) nor any "
                                      ".n3d / .c3d recording", source=str(p))
                 standalone += found
                 continue
@@ -86,8 +86,8 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
         result = process_session(session_dir, sequences=sequences, strict=strict,
                                  fraction=fraction)
         if only is not None:
-            wanted = {(parse_name(p).kind, parse_name(p).number) for p in only}
-            result.trials = [t for t in result.trials if (t.kind, t.number) in wanted]
+            wanted = {parse_name(p).trial_id for p in only}
+            result.trials = [t for t in result.trials if t.file_id in wanted]
     recordings = []
     used = {t.name for t in result.trials} if result else set()
     for p in standalone:

@@ -1,9 +1,12 @@
 """Processing of recordings: a whole session directory in the lab's scheme, or single files.
 
-A *session directory* holds NDI files named ``c#NNN.tsk`` / ``o#NNN.tsk`` (task trials),
-``c#NNN.cal`` / ``o#NNN.cal`` (calibration), ``c#NNN.end`` / ``o#NNN.end`` (end calibration)
-and ``o#NNN.0mg`` (background EMG), optionally ``trial_list.yaml`` (``trials: {number:
-task}``, as Table 5.1). :func:`process_session` builds the subject's kinematic model from the
+A *session directory* holds NDI files named as Table B.3 (``*`` any stem, io/naming.py):
+``c#NNN.tsk`` / ``o#NNN.tsk`` (task trials), ``c#rom.tsk`` (a ``.tsk`` without a number: a
+functional trial such as a range of motion, no task), ``c#*.cal`` / ``o#*.cal``
+(calibration: ``c#.cal`` or ``c#001.cal``), ``c#*.end`` / ``o#*.end`` (end calibration) and
+``o#*.0mg`` (background EMG), optionally ``trial_list.yaml`` (``trials: {number: task}``, as
+Table 5.1). Functional trials enter the joint-centre fit (eq. 5.9 is over all frames of all
+trials) and are reconstructed and converted, but get no movement and no task statistics. :func:`process_session` builds the subject's kinematic model from the
 calibration and all trials (joint centres over every frame, section 5.3.4) and reconstructs
 each trial: segment rotations, joint centres, relative-rotation angles, planar angles
 (section 5.8.1), movement start and end and EMG envelopes; then per task the mean and SD
@@ -62,6 +65,7 @@ class TrialResult:
     movement: Movement = None
     recorded: str = ""
     warnings: list = field(default_factory=list)
+    file_id: str = None             # the TrialName id its c#/o# files share (sessions)
 
     @property
     def n_frames(self):
@@ -122,10 +126,9 @@ def _read_trial_list(directory):
     return out
 
 
-def _bag_name(kind, number, task):
-    if kind == "task":
-        return f"trial_{number:03d}" + (f"_task{task}" if task else "")
-    return f"{kind}_{number:03d}"
+def _bag_name(name, task):
+    """The bag of a trial: its TrialName's id, and the task of a task trial."""
+    return name.trial_id + (f"_task{task}" if name.kind == "task" and task else "")
 
 
 def _fit_length(x, n, src, warns):
@@ -155,7 +158,8 @@ def _envelope_nan_safe(raw, rate, offset):
 
 
 def discover(directory):
-    """{(kind, number): {"markers": path, "analog": path}} and background files."""
+    """{TrialName.key: {"markers": path, "analog": path, "name": TrialName}} and the
+    background files (``o#*.0mg``)."""
     d = Path(directory)
     if not d.is_dir():
         raise MocapError("not a directory", source=str(d))
@@ -168,7 +172,11 @@ def discover(directory):
             if name.signal == "analog":
                 background.append(p)
             continue
-        groups.setdefault((name.kind, name.number), {})[name.signal] = p
+        files = groups.setdefault(name.key, {"name": name})
+        if name.signal in files:
+            raise MocapError(f"{files[name.signal].name} and {p.name} are one trial "
+                             f"({name.trial_id}); keep one of them", source=str(d))
+        files[name.signal] = p
     return groups, background
 
 
@@ -179,11 +187,11 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
     d = Path(directory)
     groups, background = discover(d)
     if not groups:
-        raise MocapError("no recordings named in the lab's scheme (c#NNN.tsk, c#NNN.cal, ...)",
-                         source=str(d))
-    cal_keys = sorted(k for k in groups if k[0] == "calibration" and "markers" in groups[k])
+        raise MocapError("no recordings named in the lab's scheme (c#*.tsk, c#*.cal, ...; "
+                         "Table B.3)", source=str(d))
+    cal_keys = [k for k in groups if k[0] == "calibration" and "markers" in groups[k]]
     if not cal_keys:
-        raise MocapError("no calibration trial (c#NNN.cal): the segment frames need one "
+        raise MocapError("no calibration trial (c#*.cal): the segment frames need one "
                          "(section 5.3.4)", source=str(d))
     angle_names(sequences)      # validates the name
     trial_list = _read_trial_list(d)
@@ -198,15 +206,18 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
         offset_src = ", ".join(p.name for p in background)
 
     def order(k):
-        return ({"calibration": 0, "task": 1, "end_calibration": 2}[k[0]], k[1])
+        rank = {"calibration": 0, "functional": 1, "task": 2, "end_calibration": 3}[k[0]]
+        return (rank, 0, k[1], "") if isinstance(k[1], int) else (rank, 1, 0, k[1])
 
     trials = []
     rate = None
     for key in sorted(groups, key=order):
-        kind, number = key
         files = groups[key]
+        name = files["name"]
+        kind, number = name.kind, name.number
         if "markers" not in files:
-            warnings.append(f"{files['analog']}: no marker file c#{number:03d} beside it; skipped")
+            warnings.append(f"{files['analog']}: no marker file {name.filename('c')} beside it; "
+                            "skipped")
             continue
         rec = read_ndi(files["markers"], strict=strict, expect="3d")
         if rec.n_items < N_MARKERS:
@@ -223,10 +234,10 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
             task = trial_list.get(number) if trial_list else None
             if task is None:
                 task = _task_from_header(rec)
-        tr = TrialResult(name=_bag_name(kind, number, task), kind=kind, source=rec.path,
+        tr = TrialResult(name=_bag_name(name, task), kind=kind, source=rec.path,
                          rate=rec.rate, markers=rec.markers, labels=list(MARKER_LABELS) + [
                              marker_label(i) for i in range(N_MARKERS + 1, rec.n_items + 1)],
-                         number=number, task=task,
+                         number=number, task=task, file_id=name.trial_id,
                          recorded=f"{rec.header.date} {rec.header.time}".strip(),
                          warnings=list(rec.warnings))
         if "analog" in files:

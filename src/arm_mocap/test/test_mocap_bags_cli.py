@@ -280,3 +280,44 @@ def test_mocap_a_directory_of_recordings_converts_each(tmp_path):
     assert info["trial"]["rate"] == pytest.approx(69.9, abs=1e-4)
     with pytest.raises(Exception, match="neither a session"):
         convert([tmp_path / "kinematics_racing_static_c3d"], tmp_path / "o")
+
+
+def test_mocap_session_in_the_thesis_full_naming_converts(tmp_path):
+    """Table B.3 in full (issue 10): ``c#.cal``, ``c#rom.tsk`` (a range-of-motion trial,
+    no task), ``c#001.tsk``.., ``c#.end``, ``o#.0mg``. The functional trial is converted and
+    enters the joint-centre fit, never a task's statistics; the joint centres are as good as
+    the numbered session's (bench/mocap_accuracy.py measures both)."""
+    from arm_mocap.synth import generate_session, write_session
+
+    s = generate_session(1, naming="thesis")
+    d = tmp_path / "session"
+    write_session(s, d)
+    names = {p.name for p in d.iterdir()}
+    assert {"c#.cal", "o#.cal", "c#rom.tsk", "o#rom.tsk", "c#.end", "o#.0mg",
+            "c#001.tsk", "c#045.tsk"} <= names
+    summary, bags = convert([d], tmp_path / "bags")
+    record = SessionSummary.from_dict(summary)
+    by_name = {t.name: t for t in record.trials}
+    assert len(bags) == 48 and {"calibration", "functional_rom", "end_calibration"} <= \
+        set(by_name)
+    rom = by_name["functional_rom"]
+    assert rom.kind == "functional" and rom.task is None and rom.movement is None
+    assert rom.marker_file == "c#rom.tsk" and rom.emg_file == "o#rom.tsk"
+    assert all("functional_rom" not in t["trials"] for t in summary["tasks"].values())
+    assert sum(len(t["trials"]) for t in summary["tasks"].values()) == 45
+    assert summary["emg_offset"]["source"] == "o#.0mg"
+    # the joint centres against the generator's truth, as the numbered session's
+    res_rom = bag_info(tmp_path / "bags" / "functional_rom")
+    assert res_rom["trial"]["kind"] == "functional" and res_rom["integrity"]["crc"] == "valid"
+    numbered = processed(1)
+    from arm_mocap.session import process_session
+    thesis = process_session(d)
+    for res, sess in ((numbered, session(1)), (thesis, s)):
+        truth = {t.name: t for t in sess.trials}
+        errs = []
+        for tr in res.trials:
+            for j, p in tr.kin.joint_positions.items():
+                e = np.linalg.norm(p - truth[tr.file_id].pose.joints[j], axis=1)
+                errs.append(e[np.isfinite(e)])
+        res.rms = float(np.sqrt(np.mean(np.concatenate(errs) ** 2)))
+    assert thesis.rms < 10.0 and thesis.rms <= 1.05 * numbered.rms, (thesis.rms, numbered.rms)

@@ -135,6 +135,19 @@ def test_mocap_lab_naming_scheme():
     assert parse_name("c001.tsk") is None and parse_name("x#001.tsk") is None
     assert parse_name("c#001.dat") is None
     assert trial_filename("o", 7, "tsk") == "o#007.tsk"
+    # Table B.3's '*' is any stem (issue 10): empty, a word, a number of any digits
+    cal, rom = parse_name("c#.cal"), parse_name("C#ROM.tsk")
+    assert (cal.kind, cal.number, cal.trial_id) == ("calibration", None, "calibration")
+    assert (rom.kind, rom.number, rom.trial_id, rom.signal) == \
+        ("functional", None, "functional_rom", "markers")
+    assert parse_name("o#rom.tsk").key == rom.key != parse_name("c#rom.cal").key
+    assert parse_name("o#1.tsk").key == parse_name("c#001.tsk").key == ("task", 1)
+    assert parse_name("o#.0mg").kind == "background"
+    assert parse_name("c#a.b.tsk") is None
+    assert trial_filename("c", "rom", "tsk") == "c#rom.tsk"
+    assert trial_filename("c", "", "cal") == "c#.cal"
+    with pytest.raises(ValueError, match="no dot"):
+        trial_filename("c", "a.b", "tsk")
 
 
 def test_mocap_vicon_c3d_markers_and_38_analog_channels():

@@ -17,7 +17,7 @@ from .bagio import RecordError
 from .checked import Checked, opt, req
 
 SESSION_FORMAT = "arm_mocap.session/1"
-TRIAL_KINDS = ("task", "calibration", "end_calibration", "recording")
+TRIAL_KINDS = ("task", "functional", "calibration", "end_calibration", "recording")
 
 
 @dataclass
@@ -83,8 +83,8 @@ class TrialEntry(Checked):
             self.fail("rate", f"must be positive, got {self.rate}", source)
         if self.task is not None and self.task < 1:
             self.fail("task", f"a task number is 1 or more, got {self.task}", source)
-        if self.kind == "calibration" and self.task is not None:
-            self.fail("task", "a calibration trial has no task", source)
+        if self.kind in ("calibration", "functional") and self.task is not None:
+            self.fail("task", f"a {self.kind} trial has no task", source)
 
     def to_dict(self):
         d = super().to_dict()

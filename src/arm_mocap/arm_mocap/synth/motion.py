@@ -115,9 +115,26 @@ def _sway(rng, t, rot_deg=0.3, shift_mm=0.5):
     return Rotation.from_rotvec(rv), sh
 
 
+# a range-of-motion (functional) trial: from rest to high elevation in the scapular plane with
+# a large elbow flexion and shoulder axial and horizontal excursions on the way, so every
+# joint of the arm moves (what a functional joint-centre fit, eq. 5.9, wants); no task
+ROM_MOTION = dict(start=REST, end=dict(REST, phi=35.0, alpha=135.0, psi=25.0, elbow=30.0,
+                                      pron=40.0, wflex=-20.0, wdev=10.0),
+                  time=2.2, elbow_bump=95.0, bump=(25.0, 0.0, 25.0))
+
+
 def task_motion(task, rng, rate, variability=1.0):
     """A trial of ``task`` (1..9): rest, the movement, rest; jittered per trial."""
-    spec = TASK_MOTIONS[int(task)]
+    return spec_motion(TASK_MOTIONS[int(task)], rng, rate, variability)
+
+
+def rom_motion(rng, rate, variability=1.0):
+    """A range-of-motion trial (:data:`ROM_MOTION`): rest, the movement, rest."""
+    return spec_motion(ROM_MOTION, rng, rate, variability)
+
+
+def spec_motion(spec, rng, rate, variability=1.0):
+    """A trial of a motion ``spec`` (an entry of :data:`TASK_MOTIONS`), jittered per trial."""
     sd = 3.0 * variability
     p0 = _perturb(spec["start"], rng, sd)
     p1 = _perturb(spec["end"], rng, sd)

@@ -6,7 +6,9 @@ markers in view), a background EMG recording, the 9 tasks x 5 trials in a random
 80 Hz with soft-tissue artefact (worst on the humerus), noise and occlusions; 8 EMG channels
 at 2400 Hz. ``write_session(session, dir)`` writes the NDI files in the lab's naming scheme
 (``c#001.cal``, ``o#001.cal``, ``o#001.0mg``, ``c#001.tsk`` ... ``c#045.tsk``, ``o#...``,
-``c#001.end``, ``o#001.end``), ``trial_list.yaml`` (trial number -> task, as Table 5.1) and
+``c#001.end``, ``o#001.end``; with ``naming="thesis"`` as Table B.3 writes them, ``c#.cal``,
+``c#rom.tsk`` (a range-of-motion trial), ``c#001.tsk`` ..., ``c#.end``, ``o#.0mg``),
+``trial_list.yaml`` (trial number -> task, as Table 5.1) and
 the ground truth beside them: ``truth.json`` (everything, with per-frame arrays) and
 ``truth.yaml`` (the same without the arrays).
 
@@ -29,10 +31,11 @@ from ..protocol import (EMG_CHANNELS, EMG_PER_FRAME, MARKER_RATE, TABLE_5_1, TAS
 from ..reconstruction.planar import Plane, plane_axes, planar_angles
 from . import emg as emg_mod
 from .kinematics import forward, observe
-from .motion import shoulder_rotation, static_motion, task_motion
+from .motion import rom_motion, shoulder_rotation, static_motion, task_motion
 from .subject import make_subject
 
 SESSION_START = _dt.datetime(1998, 11, 7, 9, 30, 0)    # section 5.5
+NAMINGS = ("numbered", "thesis")
 
 
 @dataclass(frozen=True)
@@ -90,24 +93,32 @@ class SynthTrial:
     plane_normal: np.ndarray = None
     planar: np.ndarray = None      # (F, 2) true q1, q2 (planar tasks)
     start_time: _dt.datetime = None
+    stem: str = None               # the file stem when not the number (c#.cal, c#rom.tsk)
 
     @property
     def ext(self):
-        return {"task": "tsk", "calibration": "cal", "end_calibration": "end"}[self.kind]
+        return {"task": "tsk", "functional": "tsk", "calibration": "cal",
+                "end_calibration": "end"}[self.kind]
+
+    @property
+    def file_stem(self):
+        """Table B.3's ``*`` of its files: the number (``001``) unless ``stem`` is set."""
+        return self.stem if self.stem is not None else f"{self.number:03d}"
 
     @property
     def marker_file(self):
-        return trial_filename("c", self.number, self.ext)
+        return trial_filename("c", self.file_stem, self.ext)
 
     @property
     def emg_file(self):
-        return trial_filename("o", self.number, self.ext)
+        return trial_filename("o", self.file_stem, self.ext)
 
     @property
     def name(self):
-        stem = {"task": "trial", "calibration": "calibration",
-                "end_calibration": "end_calibration"}[self.kind]
-        return f"{stem}_{self.number:03d}"
+        """The trial's id, as arm_mocap names what it converts (``trial_004``,
+        ``functional_rom``, ``calibration``)."""
+        from ..io.naming import parse_name
+        return parse_name(self.marker_file).trial_id
 
     @property
     def n_frames(self):
@@ -156,8 +167,13 @@ def _planar_truth(trial, subject):
 
 def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, tasks=None,
                      noise_mm=0.4, occlusion=True, sta_scale=1.0, variability=1.0,
-                     rate=MARKER_RATE):
-    """A :class:`SynthSession` (see the module docstring)."""
+                     rate=MARKER_RATE, naming="numbered"):
+    """A :class:`SynthSession` (see the module docstring). ``naming="thesis"``: the files
+    as Table B.3 writes them (``c#.cal``, ``c#.end``, ``o#.0mg``) and a range-of-motion trial
+    ``c#rom.tsk`` after the calibration (a functional trial, no task); the other trials are
+    those of the numbered session of the same seed."""
+    if naming not in NAMINGS:
+        raise ValueError(f"naming must be one of {', '.join(NAMINGS)}, got {naming!r}")
     seed = int(seed)
     ss = np.random.SeedSequence(seed)
     s_subject, s_amp, s_order, s_trials = ss.spawn(4)
@@ -178,6 +194,8 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
         raise ValueError(f"order must be 'random' or 'thesis', got {order!r}")
     n_trials = len(seq) + 3
     trial_seeds = s_trials.spawn(n_trials)
+    rom_seed = s_trials.spawn(1)[0]      # after the others: they stay those of "numbered"
+    thesis = naming == "thesis"
     trials = []
     clock = SESSION_START
     reps = {}
@@ -196,9 +214,16 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
         trials.append(trial)
 
     rng = np.random.default_rng(trial_seeds[0])
-    finish(SynthTrial(1, "calibration", motion=static_motion(rng, rate)), rng, 0.0)
+    finish(SynthTrial(1, "calibration", motion=static_motion(rng, rate),
+                      stem="" if thesis else None), rng, 0.0)
     rng_bg = np.random.default_rng(trial_seeds[1])
     background = emg_mod.background_emg(amp, rng_bg, rate, int(2.0 * rate))
+    if thesis:
+        rom_clock, clock = clock, clock + _dt.timedelta(minutes=2)
+        rng = np.random.default_rng(rom_seed)
+        finish(SynthTrial(None, "functional", motion=rom_motion(rng, rate, variability),
+                          stem="rom"), rng, 0.0)
+        clock = rom_clock
     for i, task in enumerate(seq):
         clock = clock + _dt.timedelta(minutes=5)
         rng = np.random.default_rng(trial_seeds[2 + i])
@@ -210,12 +235,14 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
             tr.plane_normal, tr.planar = _planar_truth(tr, subject)
     clock = clock + _dt.timedelta(minutes=5)
     rng = np.random.default_rng(trial_seeds[-1])
-    finish(SynthTrial(1, "end_calibration", motion=static_motion(rng, rate)), rng, 0.0)
+    finish(SynthTrial(1, "end_calibration", motion=static_motion(rng, rate),
+                      stem="" if thesis else None), rng, 0.0)
     return SynthSession(seed=seed, subject=subject, amplifier=amp, trials=trials,
                         background=background, order=seq, rate=float(rate),
                         options={"order": order, "trials_per_task": trials_per_task,
                                  "tasks": tasks, "noise_mm": noise_mm, "occlusion": occlusion,
-                                 "sta_scale": sta_scale, "variability": variability})
+                                 "sta_scale": sta_scale, "variability": variability,
+                                 "naming": naming})
 
 
 # ----------------------------------------------------------------------------- writing
@@ -279,13 +306,15 @@ def write_session(session, directory):
     written = []
     for t in session.trials:
         desc = (f"task {t.task} trial {t.repetition}" if t.kind == "task"
-                else t.kind.replace("_", " "))
+                else "range of motion" if t.kind == "functional" else t.kind.replace("_", " "))
         hf = _header_fields(session, t.start_time, desc)
         written.append(write_ndi(d / t.marker_file, t.observed, rate, kind="3d", **hf))
         written.append(write_ndi(d / t.emg_file, t.emg, emg_rate, kind="analog", **hf))
     cal = session.trials[0]
     bg_time = cal.start_time + _dt.timedelta(minutes=1)
-    written.append(write_ndi(d / trial_filename("o", 1, "0mg"), session.background, emg_rate,
+    bg_stem = "" if session.options.get("naming") == "thesis" else 1
+    written.append(write_ndi(d / trial_filename("o", bg_stem, "0mg"), session.background,
+                             emg_rate,
                              kind="analog",
                              **_header_fields(session, bg_time, "background EMG")))
     trial_list = {
