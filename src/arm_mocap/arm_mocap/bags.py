@@ -21,7 +21,12 @@ for JointState, as ``header.stamp``):
                           dim[1] = ("channel:teres_major,...", C, C).
 ``/mocap/emg/envelope``   the same for the envelopes (section 5.4.3).
 
-Standalone recordings (no reconstruction) have only the session, marker and EMG topics.
+Standalone recordings (no reconstruction) have only the session, marker and EMG topics; an
+ODAU (analog) file alone only the session and EMG topics, one message per block of
+``round(rate / 80 Hz)`` samples (30 at 2400 Hz) at the block rate. The EMG samples per frame
+and their rate are in the trial's summary entry (``emg_rate``, ``emg_per_frame``; with
+``emg_resampled`` when an analog rate that is not an integer multiple of the marker rate was
+resampled to the frames, arm_mocap.emg.align_to_frames).
 
 Bags are written by arm_records.bagio.BagWriter: into ``OUT/.partial-<pid>-<name>/<name>``
 and renamed to ``OUT/<name>`` only when complete (a re-conversion replaces the earlier bag
@@ -105,7 +110,9 @@ def write_trial_bag(out_dir, trial, session, stamp_offset=STAMP_OFFSET, _fail_af
         has_emg = trial.emg_raw is not None
         has_env = has_emg and trial.emg_envelope is not None and trial.emg_envelope.size
         # the connections in the order the layout documents, whatever the messages' order
-        for topic, typename, present in ((SESSION_TOPIC, S, True), (MARKERS_TOPIC, F64, True),
+        has_markers = trial.markers.shape[1] > 0      # an ODAU file alone has none
+        for topic, typename, present in ((SESSION_TOPIC, S, True),
+                                         (MARKERS_TOPIC, F64, has_markers),
                                          (PLANAR_TOPIC, JS, kin is not None),
                                          (ANGLES_TOPIC, JS, kin is not None),
                                          (EMG_RAW_TOPIC, F64, has_emg),
@@ -135,7 +142,8 @@ def write_trial_bag(out_dir, trial, session, stamp_offset=STAMP_OFFSET, _fail_af
                 env = trial.emg_envelope.reshape(trial.n_frames, per * Ce)
         Header = T["std_msgs/msg/Header"]
         for k, t in enumerate(times):
-            write(MARKERS_TOPIC, F64, t, T[F64](layout=mk_layout, data=mk[k].ravel()))
+            if has_markers:
+                write(MARKERS_TOPIC, F64, t, T[F64](layout=mk_layout, data=mk[k].ravel()))
             if kin is not None:
                 h = Header(stamp=_stamp(t), frame_id="best_plane")
                 write(PLANAR_TOPIC, JS, t, T[JS](header=h, name=pnames, position=q[k].copy(),

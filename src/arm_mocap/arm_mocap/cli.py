@@ -1,13 +1,16 @@
 """`arm-mocap`: motion-capture recordings to bags, bag summaries, synthetic sessions.
 
     arm-mocap convert INPUT... -o OUT [--sequences thesis|isb] [--strict]
+    arm-mocap convert --markers MARKER_FILE --analog ANALOG_FILE -o OUT
     arm-mocap info BAG [--json]
     arm-mocap synth --seed N -o DIR [--order random|thesis] [--naming numbered|thesis]
     arm-mocap read FILE [--json]
 
-convert: INPUT is a session directory (c#NNN.tsk, o#NNN.tsk, c#NNN.cal, c#NNN.end,
-o#NNN.0mg, optional trial_list.yaml), files of a session, or NDI / C3D recordings; OUT gets
-one MCAP bag per trial, session.yaml and task_stats.npz. info: topics, counts, timing,
+convert: INPUT is a session directory (Table B.3's names: c#*.tsk, o#*.tsk, c#*.cal, c#*.end,
+o#*.0mg, optional trial_list.yaml), files of a session, or NDI / C3D recordings (an ODAU
+analog file alone too: EMG only); ``--markers M --analog A`` pairs a marker and an analog file
+of any naming as one recording. OUT gets one MCAP bag per trial, session.yaml and
+task_stats.npz. info: topics, counts, timing,
 layouts and the trial's summary of a bag (or of every bag in a directory). synth: a whole
 synthetic session (NDI files, trial_list.yaml, truth.json, truth.yaml). read: what a
 recording holds (header, frames, rate, missing values).
@@ -54,9 +57,12 @@ def _convert(args):
         if not args.quiet:
             print(f"wrote {path}", file=sys.stderr)
 
+    if len(args.markers) != len(args.analog):
+        raise MocapError(f"--markers and --analog pair files one to one; got "
+                         f"{len(args.markers)} and {len(args.analog)}")
     summary, bags = convert(args.inputs, args.output, sequences=args.sequences,
                             strict=args.strict, fraction=args.threshold_fraction,
-                            progress=progress)
+                            progress=progress, pairs=list(zip(args.markers, args.analog)))
     out = Path(args.output)
     print(f"{len(bags)} bag(s) in {out} ({time.perf_counter() - t0:.1f} s); summary "
           f"{out / 'session.yaml'}")
@@ -143,7 +149,14 @@ def build_parser():
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="recordings -> one MCAP bag per trial + session.yaml")
-    c.add_argument("inputs", nargs="+", metavar="INPUT")
+    c.add_argument("inputs", nargs="*", metavar="INPUT")
+    c.add_argument("--markers", action="append", default=[], metavar="MARKER_FILE",
+                   help="a marker file (NDI 3D or C3D) to pair with the --analog file given "
+                        "in the same position: one recording (any naming; repeatable)")
+    c.add_argument("--analog", action="append", default=[], metavar="ANALOG_FILE",
+                   help="the ODAU analog (EMG) file of the --markers file in the same "
+                        "position; any rate (resampled to the marker frames when not an "
+                        "integer multiple)")
     c.add_argument("-o", "--output", required=True, metavar="OUT")
     c.add_argument("--sequences", default="thesis", choices=["thesis", "isb"],
                    help="Euler sequences of /mocap/joint_angles (default: the thesis's)")

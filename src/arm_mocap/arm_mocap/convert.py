@@ -22,7 +22,7 @@ import numpy as np
 from .bags import STAMP_OFFSET, clean_partials, write_trial_bag
 from .errors import MocapError
 from .io import parse_name
-from .session import process_recording, process_session, session_summary
+from .session import process_pair, process_recording, process_session, session_summary
 
 
 def _classify(inputs):
@@ -33,7 +33,11 @@ def _classify(inputs):
         if not p.exists():
             raise MocapError("no such file or directory", source=str(p))
         if p.is_dir():
-            if not any(parse_name(q) is not None for q in p.iterdir()):
+            named = sorted(q for q in p.iterdir() if q.is_file() and parse_name(q) is not None)
+            if named and not any(parse_name(q).signal == "markers" for q in named):
+                standalone += named          # ODAU files only: EMG-only recordings
+                continue
+            if not named:
                 # not a session: every NDI (.n3d) or C3D recording in it, standalone
                 found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower()
                                in (".n3d", ".c3d"))
@@ -74,13 +78,16 @@ def save_task_stats(path, stats):
 
 
 def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAMP_OFFSET,
-            fraction=0.05, progress=None):
-    """Convert; returns (summary dict, [bag paths])."""
-    import yaml
-
-    if not inputs:
+            fraction=0.05, progress=None, pairs=()):
+    """Convert; returns (summary dict, [bag paths]). ``pairs``: (marker file, analog file)
+    of another lab's naming, each one recording (session.process_pair)."""
+    if not inputs and not pairs:
         raise MocapError("no input given")
-    session_dir, only, standalone = _classify(inputs)
+    for markers, analog in pairs:
+        for p in (markers, analog):
+            if not Path(p).is_file():
+                raise MocapError("no such file", source=str(p))
+    session_dir, only, standalone = _classify(inputs) if inputs else (None, None, [])
     result = None
     if session_dir is not None:
         result = process_session(session_dir, sequences=sequences, strict=strict,
@@ -90,8 +97,10 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
             result.trials = [t for t in result.trials if t.file_id in wanted]
     recordings = []
     used = {t.name for t in result.trials} if result else set()
-    for p in standalone:
-        tr = process_recording(p, strict=strict)
+    singles = [(p, None) for p in standalone] + [tuple(pair) for pair in pairs]
+    for p, analog in singles:
+        tr = (process_recording(p, strict=strict) if analog is None
+              else process_pair(p, analog, strict=strict))
         base, i = tr.name, 2
         while tr.name in used:
             tr.name = f"{base}_{i}"

@@ -9,9 +9,14 @@
 
 Alignment (section 5.4.2): the analog rate is an integer multiple of the marker rate
 (2400 Hz = 30 x 80 Hz); EMG sample ``30 k + s`` (s = 0..29) belongs to marker frame ``k``,
-i.e. the block that starts at the frame's instant k / 80 s.
+i.e. the block that starts at the frame's instant k / 80 s. Another lab's analog rate need not
+be a multiple, nor above the marker rate: :func:`align_to_frames` then resamples it,
+band-limited, up to ``ceil(analog / marker rate)`` samples per frame (always up, so nothing
+aliases), the first analog sample at the first frame's instant.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.signal import butter, filtfilt
@@ -53,6 +58,40 @@ def samples_per_frame(analog_rate, marker_rate):
         raise ValueError(f"analog rate {analog_rate} Hz is not an integer multiple of the marker "
                          f"rate {marker_rate} Hz")
     return k
+
+
+def align_to_frames(raw, analog_rate, marker_rate, n_frames):
+    """The analog samples of ``n_frames`` marker frames: ``(samples (n_frames * per, C),
+    per, rate, resampled_from)``. An integer multiple keeps the samples as recorded
+    (``resampled_from`` None). Any other rate is resampled up to ``per = ceil(analog_rate /
+    marker_rate)`` samples per frame at ``rate = per * marker_rate``, band-limited (scipy's
+    polyphase ``resample_poly`` at the ratio rate / analog_rate, as a fraction; linear
+    interpolation would lower a broadband EMG's rectified amplitude by up to a third),
+    sample j at j / rate from the first analog sample; ``resampled_from`` the recorded rate.
+    Frames past the recording's end are NaN."""
+    from fractions import Fraction
+
+    from scipy.signal import resample_poly
+
+    x = np.asarray(raw, float)
+    try:
+        per = samples_per_frame(analog_rate, marker_rate)
+        return x, per, float(analog_rate), None
+    except ValueError:
+        pass
+    if not (analog_rate > 0 and marker_rate > 0):
+        raise ValueError(f"rates must be positive, got analog {analog_rate} Hz and marker "
+                         f"{marker_rate} Hz")
+    per = max(1, math.ceil(float(analog_rate) / float(marker_rate) - 1e-9))
+    rate = per * float(marker_rate)
+    ratio = Fraction(rate / float(analog_rate)).limit_denominator(10000)
+    n = n_frames * per
+    out = np.full((n, x.shape[1]), np.nan)
+    if x.shape[0]:
+        y = resample_poly(x, ratio.numerator, ratio.denominator, axis=0)
+        m = min(n, y.shape[0], int(np.floor(x.shape[0] * rate / analog_rate + 1e-9)))
+        out[:m] = y[:m]
+    return out, per, rate, float(analog_rate)
 
 
 def frame_blocks(x, per_frame, n_frames):

@@ -33,8 +33,8 @@ from arm_records.session import SessionSummary, TrialEntry
 from . import emg as emg_mod
 from .errors import MocapError, MocapFormatError
 from .io import parse_name, read_c3d, read_ndi, sniff
-from .protocol import (EMG_CHANNELS, JOINTS, MARKER_LABELS, N_MARKERS, SEGMENTS, TASKS,
-                       marker_label)
+from .protocol import (EMG_CHANNELS, JOINTS, MARKER_LABELS, MARKER_RATE, N_MARKERS, SEGMENTS,
+                       TASKS, marker_label)
 from .reconstruction import KinematicModel
 from .reconstruction.angles import angle_names
 from .trials import Movement, detect_movement, task_statistics
@@ -66,6 +66,7 @@ class TrialResult:
     recorded: str = ""
     warnings: list = field(default_factory=list)
     file_id: str = None             # the TrialName id its c#/o# files share (sessions)
+    emg_resampled_from: float = None  # the analog file's rate when resampled to the frames
 
     @property
     def n_frames(self):
@@ -145,6 +146,36 @@ def _fit_length(x, n, src, warns):
     out = np.full((n, x.shape[1]), np.nan)
     out[:x.shape[0]] = x
     return out
+
+
+def ndi_channel_labels(n_channels):
+    """The thesis's EMG channel names (Table 5.3) for its 8 ODAU channels, else channelN."""
+    return (list(EMG_CHANNELS) if n_channels == len(EMG_CHANNELS)
+            else [f"channel{i + 1}" for i in range(n_channels)])
+
+
+def attach_emg(tr, analog, analog_rate, source, labels, envelope_index=None, offset=None):
+    """Put the analog samples of ``tr``'s marker frames on it (emg.align_to_frames: as
+    recorded at an integer multiple of the marker rate, else resampled) with the envelopes
+    of ``envelope_index`` (default every channel; section 5.4.3)."""
+    raw, per, rate, resampled = emg_mod.align_to_frames(analog, analog_rate, tr.rate,
+                                                        tr.n_frames)
+    if resampled is None:
+        raw = _fit_length(raw, tr.n_frames * per, source, tr.warnings)
+    elif np.isnan(raw[-per:]).any() and np.asarray(analog).shape[0]:
+        from .errors import format_warning
+        short = int(np.isnan(raw[:, 0]).sum())
+        format_warning(f"{np.asarray(analog).shape[0]} samples at {analog_rate} Hz end "
+                       f"{short / rate:.3f} s before the last marker frame; those are NaN",
+                       source=source, field="frames", sink=tr.warnings)
+    idx = list(range(raw.shape[1])) if envelope_index is None else list(envelope_index)
+    tr.emg_source, tr.emg_raw, tr.emg_rate, tr.per_frame = source, raw, rate, per
+    tr.emg_resampled_from = resampled
+    tr.emg_labels = list(labels)
+    tr.envelope_index = idx
+    tr.envelope_labels = [tr.emg_labels[i] for i in idx]
+    off = None if offset is None else np.asarray(offset, float)[idx]
+    tr.emg_envelope = _envelope_nan_safe(raw[:, idx], rate, off) if idx else None
 
 
 def _envelope_nan_safe(raw, rate, offset):
@@ -243,20 +274,13 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
         if "analog" in files:
             arec = read_ndi(files["analog"], strict=strict, expect="analog")
             tr.warnings += arec.warnings
-            per = emg_mod.samples_per_frame(arec.rate, rec.rate)
-            raw = _fit_length(arec.analog, tr.n_frames * per, arec.path, tr.warnings)
-            nch = raw.shape[1]
-            labels = (list(EMG_CHANNELS) if nch == len(EMG_CHANNELS)
-                      else [f"channel{i + 1}" for i in range(nch)])
+            nch = arec.analog.shape[1]
             off = offset if offset is not None and len(offset) == nch else None
             if offset is not None and off is None:
                 tr.warnings.append(f"{arec.path}: {nch} channels but the background EMG has "
                                    f"{len(offset)}; the trial's own mean is removed")
-            tr.emg_source, tr.emg_raw, tr.emg_rate, tr.per_frame = arec.path, raw, arec.rate, per
-            tr.emg_labels = labels
-            tr.envelope_index = list(range(nch))
-            tr.envelope_labels = labels
-            tr.emg_envelope = _envelope_nan_safe(raw, arec.rate, off)
+            attach_emg(tr, arec.analog, arec.rate, arec.path, ndi_channel_labels(nch),
+                       offset=off)
         trials.append(tr)
 
     cal = next(t for t in trials if t.kind == "calibration")
@@ -324,33 +348,57 @@ def process_recording(path, strict=False, name=None):
                          kind="recording", source=rec.path, rate=rec.rate, markers=rec.markers,
                          labels=[lab.replace(",", "_") for lab in rec.labels],
                          warnings=list(rec.warnings))
-        per = rec.analog_per_frame
-        if rec.analog.shape[1] and per:
-            raw = _fit_length(rec.analog, tr.n_frames * per, rec.path, tr.warnings)
-            idx = rec.emg_channels()
-            tr.emg_source, tr.emg_raw = rec.path, raw
-            tr.emg_rate, tr.per_frame = rec.analog_rate, per
-            tr.emg_labels = [lab.replace(",", "_") for lab in rec.analog_labels]
-            tr.envelope_index = idx
-            tr.envelope_labels = [tr.emg_labels[i] for i in idx]
-            tr.emg_envelope = (_envelope_nan_safe(raw[:, idx], rec.analog_rate, None)
-                               if idx else None)
-        elif rec.analog.shape[1]:
-            tr.warnings.append(f"{rec.path}: analog rate {rec.analog_rate} Hz is not a whole "
-                               f"multiple of the point rate {rec.rate} Hz; analog not converted")
+        if rec.analog.shape[1] and rec.analog_rate:
+            attach_emg(tr, rec.analog, rec.analog_rate, rec.path,
+                       [lab.replace(",", "_") for lab in rec.analog_labels],
+                       envelope_index=rec.emg_channels())
         return tr
     nm = parse_name(p)
     rec = read_ndi(p, strict=strict)
-    if rec.kind != "3d":
-        raise MocapFormatError("an analog (ODAU) file alone has no marker frames to align with; "
-                               "convert its c# marker file (or the session directory)",
-                               source=rec.path, field="subitems")
     warns += rec.warnings
     stem = nm.trial_id if nm else _sanitize(f"{p.stem}_{p.suffix.lstrip('.')}")
+    recorded = f"{rec.header.date} {rec.header.time}".strip()
+    if rec.kind != "3d":
+        return _analog_recording(rec, name or stem, recorded, warns)
     return TrialResult(name=name or stem, kind="recording", source=rec.path, rate=rec.rate,
                        markers=rec.markers,
                        labels=[marker_label(i + 1) for i in range(rec.n_items)],
-                       recorded=f"{rec.header.date} {rec.header.time}".strip(), warnings=warns)
+                       recorded=recorded, warnings=warns)
+
+
+def _analog_recording(rec, name, recorded, warns):
+    """An ODAU (analog) file alone (EMG-only, or background EMG): no markers; its samples in
+    blocks of ``per = round(rate / 80 Hz)`` (30 at 2400 Hz), one block per frame of the
+    bag at ``rate / per`` Hz, so the EMG topics keep the layout of a trial's; the last block
+    NaN-padded. Nothing is resampled."""
+    n, c = rec.analog.shape
+    per = max(1, int(round(rec.rate / MARKER_RATE)))
+    frames = max(1, -(-n // per))
+    analog = np.full((frames * per, c), np.nan)
+    analog[:n] = rec.analog
+    tr = TrialResult(name=name, kind="recording", source=rec.path, rate=rec.rate / per,
+                     markers=np.zeros((frames, 0, 3)), labels=[], recorded=recorded,
+                     warnings=warns)
+    attach_emg(tr, analog, rec.rate, rec.path, ndi_channel_labels(c))
+    return tr
+
+
+def process_pair(markers, analog, strict=False, name=None):
+    """A marker file (NDI 3D or C3D) and an ODAU analog file named explicitly as one
+    recording (``arm-mocap convert --markers M --analog A``): the analog samples aligned
+    with the marker frames (emg.align_to_frames: resampled when the analog rate is not an
+    integer multiple of the marker rate, as the trial's summary entry says)."""
+    tr = process_recording(markers, strict=strict, name=name)
+    if not tr.markers.shape[1]:
+        raise MocapError("holds no markers; --markers names a 3D (or C3D) file",
+                         source=str(markers))
+    if tr.emg_raw is not None:
+        raise MocapError("already holds analog channels (a C3D file's own); convert it alone, "
+                         "or name a marker file without them", source=str(markers))
+    arec = read_ndi(analog, strict=strict, expect="analog")
+    tr.warnings += arec.warnings
+    attach_emg(tr, arec.analog, arec.rate, arec.path, ndi_channel_labels(arec.analog.shape[1]))
+    return tr
 
 
 # ----------------------------------------------------------------------------- summary
@@ -362,8 +410,9 @@ def trial_summary(tr, stamp_offset):
     """The trial's entry in the session summary (arm_records.session.TrialEntry)."""
     d = {"name": tr.name, "bag": tr.name, "kind": tr.kind, "number": tr.number,
          "task": tr.task, "task_name": TASKS[tr.task].name if tr.task else None,
-         "marker_file": Path(tr.source).name, "emg_file": Path(tr.emg_source).name
-         if tr.emg_source else None, "recorded": tr.recorded or None,
+         "marker_file": Path(tr.source).name if tr.markers.shape[1] else None,
+         "emg_file": Path(tr.emg_source).name if tr.emg_source else None,
+         "recorded": tr.recorded or None,
          "frames": tr.n_frames, "rate": float(tr.rate), "duration": float(tr.duration),
          "first_stamp": float(stamp_offset),
          "last_stamp": float(stamp_offset + (tr.n_frames - 1) / tr.rate)}
@@ -385,6 +434,13 @@ def trial_summary(tr, stamp_offset):
         d["marker_residual_rms"] = {
             seg: {marker_label(m): (None if not np.isfinite(v) else round(v * 1e-3, 6))
                   for m, v in r.items()} for seg, r in tr.kin.residual_rms.items()}
+    if tr.emg_rate:
+        d["emg_rate"], d["emg_per_frame"] = float(tr.emg_rate), int(tr.per_frame)
+        if tr.emg_resampled_from:
+            d["emg_resampled"] = {"from_rate": float(tr.emg_resampled_from),
+                                  "method": "scipy.signal.resample_poly (band-limited) to "
+                                            "emg_rate, the first analog sample at the first "
+                                            "frame's instant"}
     d["warnings"] = list(tr.warnings)
     return TrialEntry.from_dict(d, source=tr.name)
 

@@ -321,3 +321,54 @@ def test_mocap_session_in_the_thesis_full_naming_converts(tmp_path):
                 errs.append(e[np.isfinite(e)])
         res.rms = float(np.sqrt(np.mean(np.concatenate(errs) ** 2)))
     assert thesis.rms < 10.0 and thesis.rms <= 1.05 * numbered.rms, (thesis.rms, numbered.rms)
+
+
+def test_mocap_odau_alone_and_an_explicit_pair_of_another_labs_files(tmp_path):
+    """Issue 10: an ODAU (analog) file alone converts (EMG only, no markers topic); a marker
+    and an analog file of another lab's naming, paired on the command line, become one
+    recording, the 1000 Hz analog resampled to the 80 Hz marker frames (13 per frame),
+    which the summary entry states."""
+    from scipy.signal import resample_poly
+
+    from arm_mocap.io import write_ndi
+
+    d = written_session(1)
+    lone = tmp_path / "emg_only"
+    lone.mkdir()
+    for name in ("o#004.tsk", "o#001.0mg"):
+        (lone / name).write_bytes((d / name).read_bytes())
+    r = _cli("convert", lone, "-o", tmp_path / "b1", "-q")
+    assert r.returncode == 0, r.stderr
+    info = bag_info(tmp_path / "b1" / "trial_004")
+    assert set(info["topics"]) == {SESSION_TOPIC, EMG_RAW_TOPIC, EMG_ENV_TOPIC}
+    assert info["trial"].get("marker_file") is None and info["trial"]["emg_file"] == "o#004.tsk"
+    assert (info["trial"]["emg_rate"], info["trial"]["emg_per_frame"]) == (2400.0, 30)
+    rec = read_ndi(d / "o#004.tsk")
+    raw = np.vstack([m.data for m in _messages(tmp_path / "b1" / "trial_004",
+                                               EMG_RAW_TOPIC)]).reshape(-1, 8)
+    np.testing.assert_allclose(raw[:rec.analog.shape[0]], rec.analog, rtol=0, atol=0)
+    # another lab's pair: names of its own, analog at 1000 Hz
+    other = tmp_path / "other_lab"
+    other.mkdir()
+    (other / "S01_reach_markers.n3d").write_bytes((d / "c#004.tsk").read_bytes())
+    write_ndi(other / "S01_reach_emg.odau", resample_poly(rec.analog, 5, 12, axis=0), 1000.0,
+              kind="analog")
+    r = _cli("convert", "--markers", other / "S01_reach_markers.n3d", "--analog",
+             other / "S01_reach_emg.odau", "-o", tmp_path / "b2", "-q")
+    assert r.returncode == 0, r.stderr
+    info = bag_info(tmp_path / "b2" / "S01_reach_markers_n3d")
+    t = info["trial"]
+    assert (t["emg_rate"], t["emg_per_frame"], t["emg_resampled"]["from_rate"]) == \
+        (1040.0, 13, 1000.0)
+    assert info["layouts"][EMG_RAW_TOPIC][0] == {"label": "sample", "size": 13,
+                                                 "stride": 104}
+    assert info["topics"][MARKERS_TOPIC]["count"] == info["topics"][EMG_RAW_TOPIC]["count"]
+    r = _cli("convert", "--markers", other / "S01_reach_markers.n3d", "-o", tmp_path / "b3")
+    assert r.returncode == 2 and "pair files one to one" in r.stderr
+    assert not (tmp_path / "b3").exists()
+
+
+def _messages(bag, topic):
+    from arm_records.bagio import read_bag
+    return [m for t, (typ, msgs) in read_bag(bag).by_topic().items() if t == topic
+            for _, m in msgs]

@@ -140,3 +140,47 @@ def test_mocap_session_task_statistics():
         assert (st.curves["planar_angles"]["sd"] >= 0).all()
     # the fast diagonal reach (task 4) is faster than the diagonal reach (task 3)
     assert res.task_stats[4].mean_performance_time < 0.8 * res.task_stats[3].mean_performance_time
+
+
+def test_mocap_analog_of_any_rate_aligns_with_the_marker_frames():
+    """Issue 10: another lab's analog rate need not be 30 x the marker rate, nor above it.
+    An integer multiple keeps the samples; any other rate is resampled (band-limited) up to
+    ceil(rate / marker rate) samples per frame."""
+    from scipy.signal import resample_poly
+
+    from arm_mocap.emg import align_to_frames, envelope
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((2400, 2))
+    same, per, rate, frm = align_to_frames(x, 2400.0, 80.0, 80)
+    assert (per, rate, frm) == (30, 2400.0, None) and same is not None
+    np.testing.assert_array_equal(same, x)
+    # a 5 Hz sinusoid recorded at 1000 Hz comes back at 1040 Hz (13 per frame) on its curve
+    t = np.arange(1000) / 1000.0
+    sine = np.column_stack([np.sin(2 * np.pi * 5 * t), np.cos(2 * np.pi * 3 * t)])
+    y, per, rate, frm = align_to_frames(sine, 1000.0, 80.0, 81)     # one frame past its end
+    assert (per, rate, frm, y.shape) == (13, 1040.0, 1000.0, (1053, 2))
+    tn = np.arange(1053) / 1040.0
+    good = np.isfinite(y).all(axis=1)
+    assert good[:1040].all() and not good[1040:].any()     # past the recording: NaN
+    mid = good & (tn > 0.05) & (tn < 0.9)
+    truth = np.column_stack([np.sin(2 * np.pi * 5 * tn), np.cos(2 * np.pi * 3 * tn)])
+    assert np.abs(y[mid] - truth[mid]).max() < 1e-3
+    # below the marker rate: one sample per frame, at the frames
+    y, per, rate, _ = align_to_frames(sine[::20], 50.0, 80.0, 80)
+    assert (per, rate) == (1, 80.0)
+    # a real (synthetic) EMG recorded at 1000 Hz: its envelope after alignment matches the
+    # envelope of the same muscle activity recorded at 2400 Hz (the generator's signal)
+    s = session(1)
+    trial = s.task_trials[0]
+    raw = trial.emg
+    at1000 = resample_poly(raw, 5, 12, axis=0)                 # what a 1000 Hz ODAU records
+    y, per, rate, _ = align_to_frames(at1000, 1000.0, 80.0, trial.n_frames)
+    good = np.isfinite(y).all(axis=1)
+    env = envelope(y[good], rate)
+    ref = envelope(raw, 2400.0)
+    tt = np.arange(good.sum()) / rate
+    ref_at = np.column_stack([np.interp(tt, np.arange(len(ref)) / 2400.0, ref[:, c])
+                              for c in range(ref.shape[1])])
+    err = np.abs(env - ref_at)[50:-50].max(axis=0) / ref.max(axis=0)
+    assert err.max() < 0.12, err          # linear interpolation instead: 20-60 % of the peak

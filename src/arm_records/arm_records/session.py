@@ -72,6 +72,9 @@ class TrialEntry(Checked):
     plane: dict = opt("mapping")
     segments_defined: dict = opt("mapping")
     marker_residual_rms: dict = opt("mapping")
+    emg_rate: float = opt("float")           # Hz of its /mocap/emg/* samples
+    emg_per_frame: int = opt("int")          # samples per frame in those layouts
+    emg_resampled: dict = opt("mapping")     # from_rate, method: when not as recorded
     warnings: list = opt("list[str]", factory=list)
 
     def validate(self, source=None):
@@ -96,7 +99,7 @@ class TrialEntry(Checked):
 _TRIAL_ORDER = ("name", "bag", "kind", "number", "task", "task_name", "marker_file",
                 "emg_file", "recorded", "frames", "rate", "duration", "first_stamp",
                 "last_stamp", "movement", "plane", "segments_defined", "marker_residual_rms",
-                "warnings")
+                "emg_rate", "emg_per_frame", "emg_resampled", "warnings")
 
 
 def _ordered(d, order):
