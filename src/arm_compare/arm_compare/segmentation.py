@@ -9,7 +9,9 @@ a session message the first ones. :class:`TrialSegmenter` therefore cuts trials 
 stream only and places the others by what cannot be reordered:
 
 - trials: the angle stream, cut where the header stamp does not increase (a new replay
-  pass or the next trial starts again near its first stamp);
+  pass) or jumps ahead by more than :data:`GAP_NS` (the next trial on the session's clock:
+  arm_mocap starts each trial at least 1 s after the previous one ended, while frames are
+  1/80 s apart);
 - EMG: when every trial's frames got one envelope message each (the envelope count equals
   the frame count in all), the envelope stream is split by the trials' frame counts (the
   k-th envelope of a trial is its frame k); otherwise each envelope goes to the trial whose
@@ -31,6 +33,7 @@ from dataclasses import dataclass, field
 
 
 SKEW_NS = 100_000_000     # an envelope may arrive up to 0.1 s before its trial's first frame
+GAP_NS = 500_000_000      # a stamp this far past the previous frame's starts another trial
 
 
 @dataclass
@@ -62,7 +65,7 @@ class TrialSegmenter:
     # ---- input ------------------------------------------------------------------------
     def frame(self, t_recv, stamp_ns, msg):
         cur = self._trials[-1] if self._trials else None
-        if cur is None or stamp_ns <= cur["frames"][-1][2]:
+        if cur is None or not 0 < stamp_ns - cur["frames"][-1][2] <= GAP_NS:
             self._start()
             cur = self._trials[-1]
         cur["frames"].append((int(t_recv), msg, int(stamp_ns)))

@@ -128,3 +128,27 @@ def test_segmentation_of_a_node_working_through_a_backlog():
     assert [len(tr.frames) for tr in got] == [20, 21, 22, 23, 24]
     assert all([m for _, m in tr.emg] == [(k, j) for j in range(20 + k)]
                for k, tr in enumerate(got))
+
+
+def test_segmentation_of_trials_on_one_session_clock():
+    """arm_mocap puts a session's trials on one time base (each at least 1 s after the
+    previous one ended, issue 10): stamps keep increasing from one trial to the next, and a
+    jump of more than GAP_NS starts the next trial. A frame gap below it (a dropped
+    message) does not."""
+    from arm_compare.segmentation import GAP_NS
+
+    seg = TrialSegmenter()
+    t, first = 0, 1_000_000_000
+    lengths = (40, 25, 30)
+    for k, n in enumerate(lengths):
+        t += 1
+        seg.session(t, f"summary {k}")
+        for j in range(n):
+            if k == 0 and j == 20:
+                continue                              # one message lost: a 25 ms gap
+            t += 1
+            seg.frame(t, first + j * 12_500_000, (k, j))
+        first += (n - 1) * 12_500_000 + GAP_NS + 500_000_000   # the next, 1 s later
+    got = seg.trials()
+    assert [len(tr.frames) for tr in got] == [39, 25, 30]
+    assert [tr.session for tr in got] == ["summary 0", "summary 1", "summary 2"]

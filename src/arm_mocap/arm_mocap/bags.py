@@ -2,7 +2,8 @@
 
 One bag per trial, a directory ``OUT/<trial>/`` with ``metadata.yaml`` and ``<trial>.mcap``.
 Topics (marker frame k at time t_k = stamp_offset + k / rate, both as the bag's log time and,
-for JointState, as ``header.stamp``):
+for JointState, as ``header.stamp``; ``stamp_offset`` is the trial's place on the session's
+one time base, its ``first_stamp``: arm_mocap.session.place_on_session_clock):
 
 ``/mocap/session``        std_msgs/String, once, at stamp_offset - 1 ms: the session summary
                           (the YAML of ``session.yaml``).

@@ -22,7 +22,8 @@ import numpy as np
 from .bags import STAMP_OFFSET, clean_partials, write_trial_bag
 from .errors import MocapError
 from .io import parse_name
-from .session import process_pair, process_recording, process_session, session_summary
+from .session import (place_on_session_clock, process_pair, process_recording,
+                      process_session, session_summary)
 
 
 def _classify(inputs):
@@ -107,6 +108,13 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
             i += 1
         used.add(tr.name)
         recordings.append(tr)
+    every = (result.trials if result else []) + recordings
+    clock_warnings = place_on_session_clock(every, stamp_offset)
+    if result is not None:
+        result.warnings += clock_warnings
+    else:
+        for tr, w in ((tr, w) for w in clock_warnings for tr in recordings[:1]):
+            tr.warnings.append(w)
     record = session_summary(result, recordings, stamp_offset=stamp_offset,
                              sequences=sequences)
     summary, text = record.to_dict(), record.to_yaml()
@@ -115,7 +123,7 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
     clean_partials(out)
     bags = []
     for tr in (result.trials if result else []) + recordings:
-        bags.append(write_trial_bag(out, tr, text, stamp_offset=stamp_offset))
+        bags.append(write_trial_bag(out, tr, text, stamp_offset=tr.stamp_offset))
         if progress:
             progress(tr, bags[-1])
     if result is not None and result.task_stats:

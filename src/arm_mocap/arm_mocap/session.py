@@ -21,6 +21,7 @@ there is no segment reconstruction (its markers are not those of Table 5.2).
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,7 @@ class TrialResult:
     warnings: list = field(default_factory=list)
     file_id: str = None             # the TrialName id its c#/o# files share (sessions)
     emg_resampled_from: float = None  # the analog file's rate when resampled to the frames
+    stamp_offset: float = None      # s: its first frame on the session's clock (convert)
 
     @property
     def n_frames(self):
@@ -406,8 +408,51 @@ def _m(v):
     return [float(x) * 1e-3 for x in v]
 
 
+GAP_S = 1.0          # s between trials placed one after the other (no usable header time)
+
+
+def _recorded_datetime(text):
+    """The header's date and time (NDI: ``dd/mm/yy HH:MM:SS``) as a datetime, or None."""
+    import datetime as dt
+    for fmt in ("%d/%m/%y %H:%M:%S", "%d/%m/%Y %H:%M:%S", "%Y-%m-%d %H:%M:%S"):
+        try:
+            return dt.datetime.strptime((text or "").strip(), fmt)
+        except ValueError:
+            continue
+    return None
+
+
+def place_on_session_clock(trials, stamp_offset=1.0):
+    """Put every trial of a conversion on one time base (sets ``tr.stamp_offset``; returns
+    warnings). The rule: the earliest header date/time of the trials is at
+    ``stamp_offset``; a trial with a header date/time (NDI ``dd/mm/yy HH:MM:SS``) starts
+    that many seconds later, keeping the recording's order and spacing; a trial without one,
+    or whose header time would start it before the previous trial has ended plus
+    :data:`GAP_S`, starts at the first whole second after that. Taken in conversion order
+    (calibration, functional trials, tasks by number, end calibration, then standalone
+    recordings), so replaying the bags one after the other never overlaps them."""
+    warnings = []
+    times = [_recorded_datetime(tr.recorded) for tr in trials]
+    known = [t for t in times if t is not None]
+    base = min(known) if known else None
+    origin = float(stamp_offset)
+    cursor = origin
+    for tr, when in zip(trials, times):
+        earliest = origin + math.ceil(cursor - origin - 1e-9)
+        want = origin + (when - base).total_seconds() if when is not None else None
+        if want is not None and want < cursor - 1e-9:
+            warnings.append(f"{tr.source}: its header time {tr.recorded} starts it before "
+                            f"the previous trial has ended; placed at {earliest:.0f} s")
+            want = None
+        tr.stamp_offset = want if want is not None else earliest
+        cursor = tr.stamp_offset + (tr.n_frames - 1) / tr.rate + GAP_S
+    return warnings
+
+
 def trial_summary(tr, stamp_offset):
-    """The trial's entry in the session summary (arm_records.session.TrialEntry)."""
+    """The trial's entry in the session summary (arm_records.session.TrialEntry), its stamps
+    from ``tr.stamp_offset`` (place_on_session_clock) or else ``stamp_offset``."""
+    stamp_offset = tr.stamp_offset if tr.stamp_offset is not None else stamp_offset
     d = {"name": tr.name, "bag": tr.name, "kind": tr.kind, "number": tr.number,
          "task": tr.task, "task_name": TASKS[tr.task].name if tr.task else None,
          "marker_file": Path(tr.source).name if tr.markers.shape[1] else None,
@@ -457,9 +502,13 @@ def session_summary(result=None, recordings=(), stamp_offset=1.0, sequences="the
         "source": result.source if result is not None else None,
         "units": {"length": "m", "angle": "rad", "time": "s", "emg": "V (as recorded)"},
         "stamp_offset": float(stamp_offset),
-        "stamp_rule": "header stamp and bag time of marker frame k = stamp_offset + k / rate "
-                      "(s since the trial's first frame plus the offset); /mocap/session is "
-                      "at stamp_offset - 0.001",
+        "stamp_rule": "one time base for the session's bags: header stamp and bag time of "
+                      "marker frame k of a trial = its first_stamp + k / rate; the earliest "
+                      "header date/time is at stamp_offset, a trial with one (dd/mm/yy "
+                      "HH:MM:SS) starts that many seconds later, one without (or that "
+                      "would overlap the previous) at the first whole second 1 s after the "
+                      "previous trial's last frame; /mocap/session is 0.001 s before a "
+                      "trial's first frame",
         "marker_rate": float(first.rate) if first else None,
         "topics": dict(topics.MOCAP_TOPICS),
     }

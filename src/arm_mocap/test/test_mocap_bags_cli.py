@@ -44,17 +44,25 @@ def test_mocap_convert_writes_one_decodable_bag_per_trial():
     assert sorted(b.name for b in bags) == sorted(t.name for t in res.trials)
     assert not list(out.glob(".partial-*"))
     d = written_session(1)
+    s = session(1)
+    entries = {t["name"]: t for t in summary["trials"]}
     for bag in bags[:3] + bags[-2:]:
         tr = res.trial(bag.name)
+        # the session's one time base (issue 10): the calibration's first frame at 1 s,
+        # every trial as many seconds later as the generator's clock recorded it
+        truth = s.trial(tr.file_id)
+        first = 1.0 + (truth.start_time - s.trials[0].start_time).total_seconds()
+        assert entries[bag.name]["first_stamp"] == first
         msgs = _read(bag)
         assert set(msgs) == TOPICS
         F = tr.n_frames
         for topic in TOPICS - {SESSION_TOPIC}:
             assert len(msgs[topic]) == F
-        # recording clock: frame k at 1.0 s + k / 80 s, session message 1 ms before
+        # frame k at first_stamp + k / 80 s, the session message 1 ms before
         times = np.array([t for t, _ in msgs[MARKERS_TOPIC]])
-        np.testing.assert_array_equal(times, 1_000_000_000 + np.round(np.arange(F) * 12.5e6))
-        assert msgs[SESSION_TOPIC][0][0] == 999_000_000
+        first_ns = int(round(first * 1e9))
+        np.testing.assert_array_equal(times, first_ns + np.round(np.arange(F) * 12.5e6))
+        assert msgs[SESSION_TOPIC][0][0] == first_ns - 1_000_000
         js = [m for _, m in msgs[PLANAR_TOPIC]]
         assert list(js[0].name) == ["q1", "q2"] and js[0].header.frame_id == "best_plane"
         stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in js])
@@ -103,7 +111,8 @@ def test_mocap_bags_decode_with_the_mcap_library():
     js = first[PLANAR_TOPIC][1]
     assert list(js.name) == ["q1", "q2"] and len(js.position) == 2
     assert first[MARKERS_TOPIC][1].layout.dim[0].size == 18
-    assert first[SESSION_TOPIC][0].log_time == 999_000_000
+    entry = next(t for t in converted(1)[0]["trials"] if t["name"] == bag.name)
+    assert first[SESSION_TOPIC][0].log_time == round(entry["first_stamp"] * 1e9) - 1_000_000
 
 
 def test_mocap_session_summary():
@@ -128,7 +137,7 @@ def test_mocap_session_summary():
         entry = next(x for x in on_disk["trials"] if x["name"] == name)
         assert abs(entry["movement"]["start_frame"] - 80.0 * t.timing.threshold_start) <= 3
         assert entry["movement"]["start_stamp"] == pytest.approx(
-            1.0 + entry["movement"]["start_frame"] / 80.0)
+            entry["first_stamp"] + entry["movement"]["start_frame"] / 80.0)
     assert sorted(on_disk["tasks"][1]["trials"]) == sorted(
         n for n, k in tasks.items() if k == 1)
     assert on_disk["tasks"][1]["name"] == "vertical_reach"
@@ -372,3 +381,24 @@ def _messages(bag, topic):
     from arm_records.bagio import read_bag
     return [m for t, (typ, msgs) in read_bag(bag).by_topic().items() if t == topic
             for _, m in msgs]
+
+
+def test_mocap_trials_share_one_session_clock():
+    """The rule of session.place_on_session_clock: header date/times keep the trials' order
+    and spacing from stamp_offset; a trial without one, or whose time would overlap the one
+    before, starts at the first whole second 1 s after the previous trial's last frame."""
+    from arm_mocap.session import TrialResult, place_on_session_clock
+
+    def trial(name, recorded, frames=81):
+        return TrialResult(name=name, kind="recording", source=name, rate=80.0,
+                           markers=np.zeros((frames, 0, 3)), labels=[], recorded=recorded)
+
+    trials = [trial("a", "07/11/98 09:30:00"), trial("b", "07/11/98 09:35:00"),
+              trial("c", ""),                                  # no header time
+              trial("d", "07/11/98 09:35:01"),                 # overlaps b and c
+              trial("e", "08/11/98 09:30:00")]                 # the next day
+    warnings = place_on_session_clock(trials, stamp_offset=1.0)
+    assert [t.stamp_offset for t in trials] == [1.0, 301.0, 303.0, 305.0, 86401.0]
+    assert len(warnings) == 1 and "d: its header time" in warnings[0]
+    ends = [t.stamp_offset + (t.n_frames - 1) / t.rate for t in trials]
+    assert all(b.stamp_offset >= e + 1.0 for e, b in zip(ends, trials[1:]))   # no overlap

@@ -17,9 +17,10 @@ Topics:
   controls, per-generation feedback and YAML summary), observed_topic (JointState, default
   /mocap/planar_angles), emg_topic (/mocap/emg/envelope), session_topic (/mocap/session),
   done_topic (/mocap_player/done: names the bag a replay pass came from).
-  Observed trials are told apart by a new session message or by header stamps going back
-  (the next replay); a trial is named by the player's done message, else matched in the
-  session summary by its frame count.
+  Observed trials are told apart by header stamps going back (the next replay) or jumping
+  ahead by more than 0.5 s (the next trial on the session's clock; arm_compare.segmentation);
+  a trial is named by the player's done message, else matched in the session summary by
+  its frame count.
 Recording: every comparison writes report, figures, metrics.json and comparison_bag/ (both
 arms as MarkerArray and /tf, the result) to a new folder under output_dir; topic mode also
 records the received messages and the result to <folder>/inputs_bag/.
