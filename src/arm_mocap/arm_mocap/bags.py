@@ -214,7 +214,8 @@ def bag_info(path):
             info["warnings"] = [f"{SESSION_TOPIC} holds no valid session summary ({exc})"]
             summary = None
         if summary is not None:
-            trial = summary.trial(trial_name=info["custom_data"].get("arm_mocap.trial"))
+            trial = summary.trial(bag_name=p.name,
+                                  trial_name=info["custom_data"].get("arm_mocap.trial"))
             info["trial"] = trial.to_dict() if trial is not None else None
             d = summary.to_dict()
             info["session"] = {k: d[k] for k in (

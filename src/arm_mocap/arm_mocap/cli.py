@@ -1,6 +1,6 @@
 """`arm-mocap`: motion-capture recordings to bags, bag summaries, synthetic sessions.
 
-    arm-mocap convert INPUT... -o OUT [--sequences thesis|isb] [--strict]
+    arm-mocap convert INPUT... -o OUT [--sequences thesis|isb] [--strict] [--protocol NAME|FILE]
     arm-mocap convert --markers MARKER_FILE --analog ANALOG_FILE -o OUT
     arm-mocap info BAG [--json]
     arm-mocap synth --seed N -o DIR [--order random|thesis] [--naming numbered|thesis]
@@ -62,7 +62,8 @@ def _convert(args):
                          f"{len(args.markers)} and {len(args.analog)}")
     summary, bags = convert(args.inputs, args.output, sequences=args.sequences,
                             strict=args.strict, fraction=args.threshold_fraction,
-                            progress=progress, pairs=list(zip(args.markers, args.analog)))
+                            progress=progress, pairs=list(zip(args.markers, args.analog)),
+                            protocol=args.protocol)
     out = Path(args.output)
     print(f"{len(bags)} bag(s) in {out} ({time.perf_counter() - t0:.1f} s); summary "
           f"{out / 'session.yaml'}")
@@ -150,6 +151,9 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="recordings -> one MCAP bag per trial + session.yaml")
     c.add_argument("inputs", nargs="*", metavar="INPUT")
+    c.add_argument("--protocol", default="thesis18", metavar="NAME|FILE",
+                   help="the marker protocol of a session (built-in: thesis18, the thesis's 18 "
+                        "Optotrak markers; or a protocol YAML file)")
     c.add_argument("--markers", action="append", default=[], metavar="MARKER_FILE",
                    help="a marker file (NDI 3D or C3D) to pair with the --analog file given "
                         "in the same position: one recording (any naming; repeatable)")

@@ -79,11 +79,16 @@ def save_task_stats(path, stats):
 
 
 def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAMP_OFFSET,
-            fraction=0.05, progress=None, pairs=()):
+            fraction=0.05, progress=None, pairs=(), protocol=None):
     """Convert; returns (summary dict, [bag paths]). ``pairs``: (marker file, analog file)
-    of another lab's naming, each one recording (session.process_pair)."""
+    of another lab's naming, each one recording (session.process_pair). ``protocol``: the
+    marker protocol of a session (arm_mocap.protocols; default thesis18), read and checked
+    before anything is converted."""
+    from .protocols import load_protocol
+
     if not inputs and not pairs:
         raise MocapError("no input given")
+    proto = load_protocol(protocol or "thesis18")
     for markers, analog in pairs:
         for p in (markers, analog):
             if not Path(p).is_file():
@@ -92,7 +97,7 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
     result = None
     if session_dir is not None:
         result = process_session(session_dir, sequences=sequences, strict=strict,
-                                 fraction=fraction)
+                                 fraction=fraction, protocol=proto)
         if only is not None:
             wanted = {parse_name(p).trial_id for p in only}
             result.trials = [t for t in result.trials if t.file_id in wanted]
@@ -108,13 +113,7 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
             i += 1
         used.add(tr.name)
         recordings.append(tr)
-    every = (result.trials if result else []) + recordings
-    clock_warnings = place_on_session_clock(every, stamp_offset)
-    if result is not None:
-        result.warnings += clock_warnings
-    else:
-        for tr, w in ((tr, w) for w in clock_warnings for tr in recordings[:1]):
-            tr.warnings.append(w)
+    place_on_session_clock((result.trials if result else []) + recordings, stamp_offset)
     record = session_summary(result, recordings, stamp_offset=stamp_offset,
                              sequences=sequences)
     summary, text = record.to_dict(), record.to_yaml()

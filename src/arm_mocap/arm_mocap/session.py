@@ -34,8 +34,7 @@ from arm_records.session import SessionSummary, TrialEntry
 from . import emg as emg_mod
 from .errors import MocapError, MocapFormatError
 from .io import parse_name, read_c3d, read_ndi, sniff
-from .protocol import (EMG_CHANNELS, JOINTS, MARKER_LABELS, MARKER_RATE, N_MARKERS, SEGMENTS,
-                       TASKS, marker_label)
+from .protocol import EMG_CHANNELS, MARKER_LABELS, MARKER_RATE, TASKS, marker_label
 from .reconstruction import KinematicModel
 from .reconstruction.angles import angle_names
 from .trials import Movement, detect_movement, task_statistics
@@ -86,6 +85,7 @@ class SessionResult:
     model: KinematicModel = None
     sequences: str = "thesis"
     task_stats: dict = field(default_factory=dict)
+    protocol: object = None         # protocols.Protocol
     emg_offset: np.ndarray = None
     emg_offset_source: str = None
     calibration: str = None
@@ -215,8 +215,15 @@ def discover(directory):
 
 # ----------------------------------------------------------------------------- session
 def process_session(directory, sequences="thesis", fraction=0.05, threshold=None,
-                    segments=None, strict=False):
-    """A :class:`SessionResult` for a session directory (see the module docstring)."""
+                    segments=None, strict=False, protocol=None):
+    """A :class:`SessionResult` for a session directory (see the module docstring), its
+    markers as ``protocol`` places them (arm_mocap.protocols: a built-in name or a file, or
+    a loaded Protocol; default ``thesis18``). ``segments`` overrides the protocol's segment
+    markers (tests)."""
+    from .protocols import Protocol, load_protocol
+
+    proto = protocol if isinstance(protocol, Protocol) else load_protocol(protocol or
+                                                                          "thesis18")
     d = Path(directory)
     groups, background = discover(d)
     if not groups:
@@ -253,9 +260,10 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
                             "skipped")
             continue
         rec = read_ndi(files["markers"], strict=strict, expect="3d")
-        if rec.n_items < N_MARKERS:
-            raise MocapFormatError(f"is {rec.n_items}; a session's 3D files hold the "
-                                   f"{N_MARKERS} markers of Table 5.2", source=rec.path,
+        need = max(proto.markers.values())
+        if rec.n_items < need:
+            raise MocapFormatError(f"is {rec.n_items}; the protocol ({proto.name}) places "
+                                   f"markers up to number {need}", source=rec.path,
                                    field="items")
         if rate is None:
             rate = rec.rate
@@ -267,9 +275,10 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
             task = trial_list.get(number) if trial_list else None
             if task is None:
                 task = _task_from_header(rec)
+        labels = {n: lab for lab, n in proto.markers.items()}
         tr = TrialResult(name=_bag_name(name, task), kind=kind, source=rec.path,
-                         rate=rec.rate, markers=rec.markers, labels=list(MARKER_LABELS) + [
-                             marker_label(i) for i in range(N_MARKERS + 1, rec.n_items + 1)],
+                         rate=rec.rate, markers=rec.markers,
+                         labels=[labels.get(i, marker_label(i)) for i in range(1, rec.n_items + 1)],
                          number=number, task=task, file_id=name.trial_id,
                          recorded=f"{rec.header.date} {rec.header.time}".strip(),
                          warnings=list(rec.warnings))
@@ -289,16 +298,20 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
     end = next((t for t in trials if t.kind == "end_calibration"), None)
     motion_trials = [t.markers for t in trials if t.kind != "calibration"]
     try:
-        model = KinematicModel.build(cal.markers, motion_trials, segments=segments or SEGMENTS,
+        model = KinematicModel.build(cal.markers, motion_trials,
+                                     segments=segments or proto.segments,
                                      end_calibration=end.markers if end is not None else None,
-                                     rate=rate)
+                                     rate=rate, joints=proto.joints,
+                                     hand_marker=proto.hand_marker)
     except ValueError as exc:
-        raise MocapError(str(exc), source=cal.source) from None
+        seg = re.match(r"segment (\w+):", str(exc))
+        where = f" ({proto.where('segments', seg.group(1))})" if seg else ""
+        raise MocapError(f"{exc}{where}", source=cal.source) from None
     for tr in trials:
         tr.kin = model.reconstruct(tr.markers, sequences=sequences)
         if tr.kind == "task":
             try:
-                path = model.hand_marker(tr.markers, tr.kin, 1)
+                path = model.hand_marker(tr.markers, tr.kin)
                 tr.movement = detect_movement(path, tr.rate, fraction=fraction,
                                               threshold=threshold)
             except ValueError as exc:
@@ -306,7 +319,7 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
             if tr.movement is None:
                 tr.warnings.append(f"{tr.source}: the hand marker never moves faster than the "
                                    "threshold; no start/end")
-    result = SessionResult(source=str(d.resolve()), trials=trials, model=model,
+    result = SessionResult(source=str(d.resolve()), trials=trials, model=model, protocol=proto,
                            sequences=sequences, emg_offset=offset, emg_offset_source=offset_src,
                            calibration=cal.name, end_calibration=end.name if end else None,
                            warnings=warnings)
@@ -423,8 +436,8 @@ def _recorded_datetime(text):
 
 
 def place_on_session_clock(trials, stamp_offset=1.0):
-    """Put every trial of a conversion on one time base (sets ``tr.stamp_offset``; returns
-    warnings). The rule: the earliest header date/time of the trials is at
+    """Put every trial of a conversion on one time base (sets ``tr.stamp_offset``; a trial
+    moved from its header time gets a warning; they are also returned). The rule: the earliest header date/time of the trials is at
     ``stamp_offset``; a trial with a header date/time (NDI ``dd/mm/yy HH:MM:SS``) starts
     that many seconds later, keeping the recording's order and spacing; a trial without one,
     or whose header time would start it before the previous trial has ended plus
@@ -443,6 +456,7 @@ def place_on_session_clock(trials, stamp_offset=1.0):
         if want is not None and want < cursor - 1e-9:
             warnings.append(f"{tr.source}: its header time {tr.recorded} starts it before "
                             f"the previous trial has ended; placed at {earliest:.0f} s")
+            tr.warnings.append(warnings[-1])
             want = None
         tr.stamp_offset = want if want is not None else earliest
         cursor = tr.stamp_offset + (tr.n_frames - 1) / tr.rate + GAP_S
@@ -523,13 +537,15 @@ def session_summary(result=None, recordings=(), stamp_offset=1.0, sequences="the
                             "values": [float(x) for x in result.emg_offset]}
                            if result.emg_offset is not None else
                            {"source": "each trial's own mean", "values": None}),
-            "markers": list(MARKER_LABELS),
+            "markers": (sorted(result.protocol.markers, key=result.protocol.markers.get)
+                        if result.protocol is not None else list(MARKER_LABELS)),
+            "protocol": result.protocol.to_dict() if result.protocol is not None else None,
             "angle_sequences": result.sequences,
             "joint_angle_names": angle_names(result.sequences),
             "planar_names": ["q1", "q2"],
             "segments": {n: [int(x) for x in d.markers] for n, d in m.segments.items()},
             "joint_centres": {n: jc.to_dict(1e-3) for n, jc in m.joints.items()},
-            "joint_order": [j.name for j in JOINTS],
+            "joint_order": [j.name for j in m.joint_defs],
             "segment_lengths": {n: float(v) * 1e-3 for n, v in m.lengths.items()},
             "calibration": {"trial": result.calibration, "end_trial": result.end_calibration,
                             "max_distance_change": {n: float(v) * 1e-3 for n, v in

@@ -127,6 +127,7 @@ class SessionSummary(Checked):
     emg_channels: list = opt("list[str]")
     emg_offset: dict = opt("mapping")
     markers: list = opt("list[str]")
+    protocol: dict = opt("mapping")          # the marker protocol: name, file
     angle_sequences: str = opt("str")
     joint_angle_names: list = opt("list[str]")
     planar_names: list = opt("list[str]")

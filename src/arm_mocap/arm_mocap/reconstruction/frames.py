@@ -13,6 +13,7 @@ import numpy as np
 
 MIN_MARKERS = 3
 MIN_SPREAD_MM2 = 1.0     # second principal variance of the visible local points (collinear)
+MIN_FRAME_ANGLE_DEG = 2.0   # the three frame markers must span at least this angle
 
 
 def segment_frame(p1, p2, p3):
@@ -61,6 +62,17 @@ def calibrate_segment(name, markers, positions):
     l = R (p - o); they are averaged over the frames (eq. 5.3) into L_s (eq. 5.4).
     """
     X = np.asarray(positions, float)
+    seen = np.isfinite(X[:, :3]).all(axis=(1, 2))
+    if seen.any():
+        a, b = X[seen, 1] - X[seen, 0], X[seen, 2] - X[seen, 0]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sin = np.linalg.norm(np.cross(a, b), axis=1) / (
+                np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+        angle = float(np.degrees(np.arcsin(np.clip(np.nan_to_num(np.median(sin)), 0, 1))))
+        if angle < MIN_FRAME_ANGLE_DEG:
+            raise ValueError(f"segment {name}: frame markers {list(markers[:3])} are collinear "
+                             f"in the calibration trial (they span {angle:.2f} deg; a frame "
+                             f"needs {MIN_FRAME_ANGLE_DEG:g} or more)")
     R = segment_frame(X[:, 0], X[:, 1], X[:, 2])
     ok = np.isfinite(R).all(axis=(1, 2))
     if not ok.any():

@@ -73,12 +73,17 @@ class KinematicModel:
     calibration_check: dict = field(default_factory=dict)   # segment -> mm
     rate: float = 80.0
     hand_in_forearm: np.ndarray = None   # marker 1 in the forearm frame, calibration posture
+    joint_defs: list = field(default_factory=lambda: list(JOINTS))   # name, proximal, distal
+    hand_number: int = 1              # the hand marker (movement start/end), Table 5.2's 1
 
     # ------------------------------------------------------------------ building
     @classmethod
-    def build(cls, calibration, trials, segments=None, end_calibration=None, rate=80.0):
+    def build(cls, calibration, trials, segments=None, end_calibration=None, rate=80.0,
+              joints=None, hand_marker=1):
         """From the calibration trial (F, N, 3) and all trials (list of (F, N, 3)) used for
-        the joint centres (the calibration trial is added to them)."""
+        the joint centres (the calibration trial is added to them); ``segments`` (marker
+        numbers) and ``joints`` (name, proximal, distal) of a protocol, by default the
+        thesis's (arm_mocap.protocol)."""
         segments = dict(segments or SEGMENTS)
         for name in CHAIN:
             if name not in segments:
@@ -104,10 +109,11 @@ class KinematicModel:
                 db = np.linalg.norm(b[:, None] - b[None], axis=2)
                 check[name] = float(np.abs(da - db).max())
         model = cls(segments=defs, joints={}, lengths={}, alignment={},
-                    calibration_check=check, rate=float(rate))
+                    calibration_check=check, rate=float(rate),
+                    joint_defs=list(joints or JOINTS), hand_number=int(hand_marker))
         all_trials = [np.asarray(calibration, float)] + [np.asarray(t, float) for t in trials]
         motions = [model.segment_motions(t) for t in all_trials]
-        for j in JOINTS:
+        for j in model.joint_defs:
             model.joints[j.name] = fit_joint_centre(
                 j.name, j.proximal, j.distal, [m[j.proximal] for m in motions],
                 [m[j.distal] for m in motions])
@@ -115,8 +121,8 @@ class KinematicModel:
         model.alignment = model._anatomical_alignment(motions[0])
         fm = motions[0]["forearm"]
         cal = np.asarray(calibration, float)
-        if cal.shape[1] >= 1:
-            v = np.einsum("fij,fj->fi", fm.R, cal[:, 0] - fm.o)
+        if cal.shape[1] >= model.hand_number:
+            v = np.einsum("fij,fj->fi", fm.R, cal[:, model.hand_number - 1] - fm.o)
             with np.errstate(invalid="ignore"):
                 model.hand_in_forearm = np.nanmean(v, axis=0)
         return model
@@ -136,6 +142,7 @@ class KinematicModel:
                     pts.append(np.zeros(3))
                 elif kind == "marker":
                     d = self.segments[seg]
+                    what = self.hand_number if what == 1 else what
                     pts.append(d.local[d.markers.index(what)])
                 else:
                     jc = J[what]
@@ -147,14 +154,15 @@ class KinematicModel:
         """Constant C per segment so that R^T C is the anatomical frame (ISB option)."""
         Gm = {s: angles_mod.mean_rotation(m.G) for s, m in calib_motions.items()}
         jp = {}
-        for j in JOINTS:
+        for j in self.joint_defs:
             pos = joint_centre_positions(self.joints[j.name], calib_motions[j.proximal],
                                          calib_motions[j.distal])
             jp[j.name] = np.nanmean(pos, axis=0)
         hand = self.segments["hand"]
         m = calib_motions["hand"]
-        tip = np.nanmean(m.o + np.einsum("fji,j->fi", m.R, hand.local[hand.markers.index(1)])
-                         if 1 in hand.markers else np.full((1, 3), np.nan), axis=0)
+        h = self.hand_number
+        tip = np.nanmean(m.o + np.einsum("fji,j->fi", m.R, hand.local[hand.markers.index(h)])
+                         if h in hand.markers else np.full((1, 3), np.nan), axis=0)
         X, Y, Z = LAB_AXES
         axes = {"sternum": np.eye(3)}
         zc = _unit(jp["shoulder"] - jp["sternoclavicular"])
@@ -171,7 +179,7 @@ class KinematicModel:
     # ------------------------------------------------------------------ trials
     def joint_positions(self, motions):
         return {j.name: joint_centre_positions(self.joints[j.name], motions[j.proximal],
-                                               motions[j.distal]) for j in JOINTS}
+                                               motions[j.distal]) for j in self.joint_defs}
 
     def reconstruct(self, markers, sequences="thesis", plane=None):
         """:class:`TrialKinematics` of one trial (F, N, 3)."""
@@ -216,8 +224,9 @@ class KinematicModel:
                                               for n, d in self.segments.items()})
         return tk
 
-    def hand_marker(self, markers, kin, number=1):
-        """Marker ``number``'s (the hand's, marker 1) path with its gaps filled.
+    def hand_marker(self, markers, kin, number=None):
+        """Marker ``number``'s (default the protocol's hand marker, Table 5.2's 1) path with
+        its gaps filled.
 
         Where the marker is hidden, its position follows the forearm (the hand held at the
         wrist angle of the gap's edges): the difference between the observed marker and its
@@ -226,8 +235,10 @@ class KinematicModel:
         is undefined as well, the path is interpolated linearly.
         """
         from ..trials import fill_gaps
+        number = self.hand_number if number is None else int(number)
         X = np.asarray(markers, float)[:, number - 1].copy()
-        if number != 1 or self.hand_in_forearm is None or "forearm" not in kin.motions:
+        if number != self.hand_number or self.hand_in_forearm is None or \
+                "forearm" not in kin.motions:
             return fill_gaps(X)
         fm = kin.motions["forearm"]
         carried = fm.o + np.einsum("fji,j->fi", fm.R, self.hand_in_forearm)

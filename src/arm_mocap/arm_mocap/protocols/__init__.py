@@ -1,0 +1,253 @@
+"""Marker protocols as data (issue 10): which markers a lab placed, how each segment frame is
+built from them and how each joint centre is found. A protocol is a YAML file
+(``format: arm_mocap.protocol/1``); the built-in ones are in this folder (``thesis18``: the
+thesis's 18 Optotrak markers, Table 5.2 and section 5.3.2), a user's own file is read the
+same way (``arm-mocap convert SESSION --protocol FILE``).
+
+Layout (see thesis18.yaml)::
+
+    markers:  {LABEL: {index: N, description: ...}}     # N: the marker's item in an NDI file
+    segments: {NAME: {frame: thesis, markers: [LABEL, LABEL, LABEL, ...], borrowed: [LABEL]}}
+    chain:    [NAME, ...]                                 # proximal to distal
+    joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional}}
+    hand_marker: LABEL                                    # movement start/end (5.6.2)
+
+Frame ``thesis`` (section 5.3.2): first marker the origin, second minus first the z axis,
+third in the yz plane, every other marker carried. A marker belongs to the bone it lies on;
+a segment may use a neighbour's marker only by listing it in its ``borrowed`` (the thesis's
+sternum frame uses marker 16, which lies on the clavicle). Joint method ``functional``: eq. 5.6-5.9
+between the two segments over every frame of every trial.
+
+This version reconstructs the thesis's chain: the segments sternum, clavicle, humerus,
+forearm and hand and the joints sternoclavicular, shoulder, elbow and wrist between them (the
+planar angles of section 5.8.1 and the anatomical frames are built on those); the markers
+that define them are the protocol's. A protocol is refused, before anything is read or
+written, with a :class:`ProtocolError` naming its file, the line and the item: an unknown
+segment or marker label, fewer than three markers for a frame, a marker on two segments
+that neither borrows, a joint
+between segments that are not neighbours in the chain, an unknown frame rule or method.
+Collinear frame markers show in the calibration trial: that error names the segment's line.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+
+import yaml
+
+from ..errors import MocapError
+
+PROTOCOL_FORMAT = "arm_mocap.protocol/1"
+FRAME_RULES = ("thesis",)
+JOINT_METHODS = ("functional",)
+THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
+THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
+BUILTIN = ("thesis18",)
+
+
+class ProtocolError(MocapError):
+    """A protocol file that cannot be used; names the file, the line and the item."""
+
+
+@dataclass(frozen=True)
+class ProtocolJoint:
+    name: str
+    proximal: str
+    distal: str
+    method: str = "functional"
+
+
+@dataclass
+class Protocol:
+    """A loaded protocol: marker numbers (NDI items) by label, segments as marker numbers in
+    frame order, the chain, the joints, the hand marker's number; ``lines`` where each item
+    is in ``source`` (for errors found later, e.g. collinear markers)."""
+    name: str
+    source: str
+    markers: dict                      # label -> NDI marker number
+    segments: dict                     # segment -> [marker numbers]
+    chain: list
+    joints: list                       # ProtocolJoint, in chain order
+    hand_marker: int
+    frames: dict = field(default_factory=dict)     # segment -> frame rule
+    lines: dict = field(default_factory=dict)      # ("segments", name) -> line (1-based)
+
+    def where(self, *item):
+        """``FILE, line N`` of an item (``("segments", "humerus")``), for messages."""
+        line = self.lines.get(tuple(item))
+        return f"{self.source}, line {line}" if line else str(self.source)
+
+    def to_dict(self):
+        return {"name": self.name, "file": str(self.source)}
+
+
+def load_protocol(name_or_path):
+    """The :class:`Protocol` of a built-in name (``thesis18``) or a YAML file."""
+    text, source = _read(name_or_path)
+    try:
+        root = yaml.compose(text)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f", line {mark.line + 1}" if mark is not None else ""
+        raise ProtocolError(f"not YAML ({getattr(exc, 'problem', exc)})",
+                            source=f"{source}{line}") from None
+    return _build(data, _lines(root), source)
+
+
+def _read(name_or_path):
+    if str(name_or_path) in BUILTIN:
+        res = files("arm_mocap.protocols") / f"{name_or_path}.yaml"
+        return res.read_text(), f"protocol {name_or_path} ({res.name})"
+    p = Path(name_or_path)
+    if not p.is_file():
+        raise ProtocolError(f"no such protocol file (built-in protocols: "
+                            f"{', '.join(BUILTIN)})", source=str(p))
+    try:
+        return p.read_text(encoding="utf-8"), str(p)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProtocolError(f"cannot read it ({exc})", source=str(p)) from None
+
+
+def _lines(root):
+    """{path tuple: 1-based line} of every mapping key and sequence item of the document."""
+    out = {}
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                key = path + (k.value,)
+                out[key] = k.start_mark.line + 1
+                walk(v, key)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                out[path + (i,)] = v.start_mark.line + 1
+                walk(v, path + (i,))
+    if root is not None:
+        walk(root, ())
+    return out
+
+
+def _build(data, lines, source):
+    def fail(message, *item):
+        line = None
+        for n in range(len(item), 0, -1):          # the deepest item with a known line
+            line = lines.get(tuple(item[:n]))
+            if line:
+                break
+        where = f"{source}, line {line}" if line else str(source)
+        what = " ".join(str(i) for i in item if not isinstance(i, int)) or "protocol"
+        raise ProtocolError(f"{what}: {message}", source=where)
+
+    if not isinstance(data, dict):
+        fail("a protocol is a YAML mapping (format, name, markers, segments, chain, joints)")
+    if data.get("format") != PROTOCOL_FORMAT:
+        fail(f"format must be {PROTOCOL_FORMAT!r}, got {data.get('format')!r}", "format")
+    known = {"format", "name", "description", "markers", "segments", "chain", "joints",
+             "hand_marker"}
+    for k in data:
+        if k not in known:
+            fail(f"unknown key (a protocol has {', '.join(sorted(known))})", k)
+    markers = data.get("markers")
+    if not isinstance(markers, dict) or not markers:
+        fail("a mapping of marker labels to {index: N}", "markers")
+    numbers = {}
+    for label, spec in markers.items():
+        if not isinstance(spec, dict) or "index" not in spec:
+            fail("needs {index: N} (the marker's item in an NDI file)", "markers", label)
+        idx = spec["index"]
+        if isinstance(idx, bool) or not isinstance(idx, int) or idx < 1:
+            fail(f"index must be a marker number 1, 2, ..., got {idx!r}", "markers", label,
+                 "index")
+        if idx in numbers.values():
+            other = next(k for k, v in numbers.items() if v == idx)
+            fail(f"index {idx} is also marker {other}'s", "markers", label, "index")
+        numbers[str(label)] = idx
+    segments = data.get("segments")
+    if not isinstance(segments, dict) or not segments:
+        fail("a mapping of segment names to {frame, markers}", "segments")
+    segs, frames, owner = {}, {}, {}
+    for seg, spec in segments.items():
+        if not isinstance(spec, dict):
+            fail("needs {frame: thesis, markers: [...]}", "segments", seg)
+        for k in spec:
+            if k not in ("frame", "markers", "borrowed"):
+                fail("unknown key (a segment has frame, markers, borrowed)", "segments", seg,
+                     k)
+        rule = spec.get("frame", "thesis")
+        if rule not in FRAME_RULES:
+            fail(f"unknown frame rule {rule!r} (known: {', '.join(FRAME_RULES)})",
+                 "segments", seg, "frame")
+        labels = spec.get("markers")
+        if not isinstance(labels, list):
+            fail("markers must be a list of marker labels", "segments", seg, "markers")
+        if len(labels) < 3:
+            fail(f"has {len(labels)} marker(s); a segment frame needs three or more",
+                 "segments", seg, "markers")
+        borrowed = spec.get("borrowed", [])
+        if not isinstance(borrowed, list) or any(str(b) not in map(str, labels)
+                                                 for b in borrowed):
+            fail("borrowed lists markers of this segment's own markers list", "segments",
+                 seg, "borrowed")
+        nums = []
+        for i, lab in enumerate(labels):
+            if str(lab) not in numbers:
+                fail(f"marker {lab!r} is not in the protocol's markers", "segments", seg,
+                     "markers", i)
+            if str(lab) in map(str, borrowed):
+                nums.append(numbers[str(lab)])
+                continue
+            if str(lab) in owner:
+                fail(f"marker {lab} is also on segment {owner[str(lab)]}: a marker lies on "
+                     "one bone; list it under borrowed to use it on another", "segments",
+                     seg, "markers", i)
+            owner[str(lab)] = str(seg)
+            nums.append(numbers[str(lab)])
+        segs[str(seg)], frames[str(seg)] = nums, rule
+    chain = data.get("chain")
+    if not isinstance(chain, list) or not chain:
+        fail("the segments from proximal to distal, a list", "chain")
+    for i, seg in enumerate(chain):
+        if seg not in segs:
+            fail(f"unknown segment {seg!r} (segments: {', '.join(segs)})", "chain", i)
+    if tuple(chain) != THESIS_CHAIN:
+        fail(f"this version reconstructs the chain {', '.join(THESIS_CHAIN)}; got "
+             f"{', '.join(map(str, chain))}", "chain")
+    joints = data.get("joints")
+    if not isinstance(joints, dict) or not joints:
+        fail("a mapping of joint names to {between: [proximal, distal], method}", "joints")
+    out_joints = []
+    for name, spec in joints.items():
+        if not isinstance(spec, dict) or not isinstance(spec.get("between"), list) \
+                or len(spec["between"]) != 2:
+            fail("needs between: [proximal, distal]", "joints", name)
+        a, b = spec["between"]
+        for k, seg in enumerate((a, b)):
+            if seg not in segs:
+                fail(f"unknown segment {seg!r} (segments: {', '.join(segs)})", "joints",
+                     name, "between", k)
+        if seg_pos(chain, b) - seg_pos(chain, a) != 1:
+            fail(f"joins {a} and {b}, which are not neighbours in the chain "
+                 f"({' - '.join(chain)}); a joint is between a segment and the next",
+                 "joints", name, "between")
+        method = spec.get("method", "functional")
+        if method not in JOINT_METHODS:
+            fail(f"unknown method {method!r} (known: {', '.join(JOINT_METHODS)})", "joints",
+                 name, "method")
+        out_joints.append(ProtocolJoint(str(name), a, b, method))
+    if tuple(sorted(j.name for j in out_joints)) != tuple(sorted(THESIS_JOINTS)):
+        fail(f"this version reconstructs the joints {', '.join(THESIS_JOINTS)}; got "
+             f"{', '.join(j.name for j in out_joints)}", "joints")
+    out_joints.sort(key=lambda j: seg_pos(chain, j.proximal))
+    hand = data.get("hand_marker")
+    if str(hand) not in numbers:
+        fail(f"{hand!r} is not in the protocol's markers", "hand_marker")
+    line_of = {("segments", s): lines.get(("segments", s)) for s in segs}
+    return Protocol(name=str(data.get("name") or Path(str(source)).stem), source=str(source),
+                    markers=numbers, segments=segs, chain=list(chain), joints=out_joints,
+                    hand_marker=numbers[str(hand)], frames=frames, lines=line_of)
+
+
+def seg_pos(chain, seg):
+    return chain.index(seg)

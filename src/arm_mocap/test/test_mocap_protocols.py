@@ -1,0 +1,138 @@
+"""Marker protocols as data (issue 10): the built-in thesis18 is today's reconstruction, a
+user's own protocol file works the same way, bad protocol files are refused naming file,
+line and item before anything is written."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arm_mocap.convert import convert
+from arm_mocap.errors import MocapError
+from arm_mocap.io import read_ndi, write_ndi
+from arm_mocap.protocol import JOINTS, SEGMENTS
+from arm_mocap.protocols import ProtocolError, load_protocol
+from arm_mocap.session import process_session
+
+from mocap_testutil import processed, written_session
+
+THESIS18 = load_protocol("thesis18").source
+
+
+def _thesis18_text():
+    from importlib.resources import files
+    return (files("arm_mocap.protocols") / "thesis18.yaml").read_text()
+
+
+def test_thesis18_is_the_thesis_protocol():
+    p = load_protocol("thesis18")
+    assert p.segments == SEGMENTS and p.hand_marker == 1
+    assert [(j.name, j.proximal, j.distal) for j in p.joints] == \
+        [(j.name, j.proximal, j.distal) for j in JOINTS]
+    assert processed(1).protocol.name == "thesis18"
+
+
+def test_a_users_own_protocol_with_another_marker_numbering(tmp_path):
+    """The same session with its markers stored in another order (another lab's numbering),
+    converted with a protocol file that says so: the same joint centres and angles."""
+    rng = np.random.default_rng(5)
+    perm = rng.permutation(18)                 # new item j holds the thesis's marker perm[j]+1
+    src = written_session(1)
+    d = tmp_path / "session"
+    d.mkdir()
+    for p in src.iterdir():
+        if p.name.startswith("c#"):
+            rec = read_ndi(p)
+            write_ndi(d / p.name, rec.markers[:, perm], rec.rate, kind="3d",
+                      header=rec.header)
+        else:
+            (d / p.name).write_bytes(p.read_bytes())
+    index = {int(m) + 1: j + 1 for j, m in enumerate(perm)}     # thesis number -> new item
+    text = _thesis18_text()
+    for m in range(18, 0, -1):                 # relabel M1.. as the other lab's names
+        text = text.replace(f"M{m}: {{index: {m},", f"L{m}: {{index: {index[m]},")
+        text = text.replace(f"M{m}", f"L{m}")
+    text = text.replace("name: thesis18", "name: other_lab")
+    proto = tmp_path / "other_lab.yaml"
+    proto.write_text(text)
+    mine, ref = process_session(d, protocol=str(proto)), processed(1)
+    assert mine.protocol.name == "other_lab" and mine.protocol.hand_marker == index[1]
+    for a, b in zip(mine.trials, ref.trials):
+        assert a.name == b.name
+        for j in b.kin.joint_positions:
+            np.testing.assert_allclose(a.kin.joint_positions[j], b.kin.joint_positions[j],
+                                       atol=1e-9, equal_nan=True)
+        np.testing.assert_allclose(a.kin.planar, b.kin.planar, atol=1e-12, equal_nan=True)
+        assert (a.movement is None) == (b.movement is None)
+        if a.movement is not None:
+            assert (a.movement.start, a.movement.end) == (b.movement.start, b.movement.end)
+    summary, _ = convert([d], tmp_path / "bags", protocol=str(proto))
+    assert summary["protocol"] == {"name": "other_lab", "file": str(proto)}
+    assert summary["markers"][index[1] - 1] == "L1"
+
+
+def _line_of(text, needle):
+    return next(i for i, line in enumerate(text.splitlines(), 1) if needle in line)
+
+
+@pytest.mark.parametrize("edit, needle, named", [
+    (("  hand: {frame: thesis, markers: [M1, M3, M2]}",
+      "  hand: {frame: thesis, markers: [M1, M3, M99]}"), "  hand: ",
+     "segments hand markers: marker 'M99' is not in the protocol's markers"),
+    (("  hand: {frame: thesis, markers: [M1, M3, M2]}",
+      "  hand: {frame: thesis, markers: [M1, M3]}"), "  hand: ",
+     "has 2 marker\\(s\\); a segment frame needs three or more"),
+    (("elbow: {between: [humerus, forearm]", "elbow: {between: [humerus, femur]"),
+     "  elbow: ", "unknown segment 'femur'"),
+    (("elbow: {between: [humerus, forearm]", "elbow: {between: [clavicle, forearm]"),
+     "  elbow: ", "joins clavicle and forearm, which are not neighbours in the chain"),
+    (("  hand: {frame: thesis, markers: [M1, M3, M2]}",
+      "  hand: {frame: thesis, markers: [M1, M3, M10]}"), "  hand: ",
+     "marker M10 is also on segment forearm"),
+    (("format: arm_mocap.protocol/1", "format: arm_mocap.protocol/9"), "format:",
+     "format must be 'arm_mocap.protocol/1'"),
+    (("  M7: {index: 7,", "  M7: {index: 3,"), "  M7: ", "index 3 is also marker M3's"),
+])
+def test_bad_protocol_files_are_refused_naming_file_line_and_item(tmp_path, edit, needle,
+                                                                   named):
+    text = _thesis18_text()
+    assert edit[0] in text
+    text = text.replace(edit[0], edit[1])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ProtocolError, match=named) as ei:
+        load_protocol(bad)
+    assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)
+    out = tmp_path / "out"
+    with pytest.raises(ProtocolError):
+        convert([written_session(1)], out, protocol=str(bad))
+    assert not out.exists()                     # nothing written
+
+
+def test_collinear_frame_markers_are_named_with_the_protocol_line(tmp_path):
+    """Markers that cannot make a frame show in the calibration trial: the error names the
+    segment and its line in the protocol; nothing is written."""
+    src = written_session(1)
+    d = tmp_path / "session"
+    d.mkdir()
+    for p in src.iterdir():
+        if p.name.startswith("c#"):
+            rec = read_ndi(p)
+            X = rec.markers.copy()
+            X[:, 0] = 0.5 * (X[:, 2] + X[:, 1])      # marker 1 between 3 and 2: collinear
+            write_ndi(d / p.name, X, rec.rate, kind="3d", header=rec.header)
+        else:
+            (d / p.name).write_bytes(p.read_bytes())
+    text = _thesis18_text()
+    out = tmp_path / "out"
+    with pytest.raises(MocapError, match="segment hand: frame markers \\[1, 3, 2\\] are "
+                                         "collinear") as ei:
+        convert([d], out)
+    assert f"line {_line_of(text, '  hand: ')})" in str(ei.value)
+    assert not out.exists()
+
+
+def test_unknown_builtin_or_missing_file():
+    with pytest.raises(ProtocolError, match="no such protocol file.*thesis18"):
+        load_protocol("vicon99")
+    with pytest.raises(ProtocolError, match="not YAML"):
+        load_protocol(__file__)
