@@ -136,3 +136,36 @@ def test_unknown_builtin_or_missing_file():
         load_protocol("vicon99")
     with pytest.raises(ProtocolError, match="not YAML"):
         load_protocol(__file__)
+
+
+def test_landmark_joint_centres(tmp_path):
+    """Joint method landmarks: the elbow between the epicondyle markers (11, 12), the wrist
+    between the styloid markers (4-7). Checked against the generator's own landmark
+    midpoints (its markers without noise): the centre is fixed in the segment frames from
+    the calibration trial, so soft-tissue artefact on the humerus markers is what remains.
+    (Against the true joint centres it is off by the markers' placement, 5-10 mm on this
+    subject: the functional fit of thesis18 is the better method for these markers.)"""
+    from arm_mocap.synth import generate_session
+    text = _thesis18_text()
+    text = text.replace("elbow: {between: [humerus, forearm], method: functional}",
+                        "elbow: {between: [humerus, forearm], method: landmarks, "
+                        "markers: [M11, M12]}")
+    text = text.replace("wrist: {between: [forearm, hand], method: functional}",
+                        "wrist: {between: [forearm, hand], method: landmarks, "
+                        "markers: [M4, M5, M6, M7]}")
+    proto = tmp_path / "landmarks.yaml"
+    proto.write_text(text)
+    res = process_session(written_session(1), protocol=str(proto))
+    assert res.model.joints["elbow"].method == "landmarks"
+    assert res.model.joints["shoulder"].method == "functional"
+    truth = {t.name: t for t in generate_session(1).trials}
+    for joint, markers, limit in (("elbow", [11, 12], 6.0), ("wrist", [4, 5, 6, 7], 3.0)):
+        err = np.concatenate([np.linalg.norm(
+            tr.kin.joint_positions[joint]
+            - truth[tr.file_id].pose.markers[:, [m - 1 for m in markers]].mean(axis=1), axis=1)
+            for tr in res.trials])
+        assert np.sqrt(np.nanmean(err ** 2)) < limit, (joint, np.sqrt(np.nanmean(err ** 2)))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("markers: [M11, M12]", "markers: [M11, M77]"))
+    with pytest.raises(ProtocolError, match="joints elbow markers: marker 'M77'"):
+        load_protocol(bad)

@@ -9,8 +9,13 @@ Layout (see thesis18.yaml)::
     markers:  {LABEL: {index: N, description: ...}}     # N: the marker's item in an NDI file
     segments: {NAME: {frame: thesis, markers: [LABEL, LABEL, LABEL, ...], borrowed: [LABEL]}}
     chain:    [NAME, ...]                                 # proximal to distal
-    joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional}}
+    joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional | landmarks,
+                      markers: [LABEL, ...]}}                 # markers: for landmarks
     hand_marker: LABEL                                    # movement start/end (5.6.2)
+
+Joint method ``landmarks`` (``markers: [LABEL, ...]``): the centre is the mean of those
+markers in the calibration trial (the elbow between the epicondyles, the wrist between the
+styloids; ISB, Wu et al. 2005), fixed in both segments' frames.
 
 Frame ``thesis`` (section 5.3.2): first marker the origin, second minus first the z axis,
 third in the yz plane, every other marker carried. A marker belongs to the bone it lies on;
@@ -40,7 +45,7 @@ from ..errors import MocapError
 
 PROTOCOL_FORMAT = "arm_mocap.protocol/1"
 FRAME_RULES = ("thesis",)
-JOINT_METHODS = ("functional",)
+JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
 BUILTIN = ("thesis18",)
@@ -56,6 +61,7 @@ class ProtocolJoint:
     proximal: str
     distal: str
     method: str = "functional"
+    landmarks: tuple = ()          # marker numbers whose mean is the centre ("landmarks")
 
 
 @dataclass
@@ -235,7 +241,23 @@ def _build(data, lines, source):
         if method not in JOINT_METHODS:
             fail(f"unknown method {method!r} (known: {', '.join(JOINT_METHODS)})", "joints",
                  name, "method")
-        out_joints.append(ProtocolJoint(str(name), a, b, method))
+        for k in spec:
+            if k not in ("between", "method", "markers"):
+                fail("unknown key (a joint has between, method, markers)", "joints", name, k)
+        landmarks = ()
+        if method == "landmarks":
+            labs = spec.get("markers")
+            if not isinstance(labs, list) or not labs:
+                fail("method landmarks needs markers: [LABEL, ...] (their mean is the "
+                     "centre)", "joints", name, "markers")
+            for i, lab in enumerate(labs):
+                if str(lab) not in numbers:
+                    fail(f"marker {lab!r} is not in the protocol's markers", "joints", name,
+                         "markers", i)
+            landmarks = tuple(numbers[str(lab)] for lab in labs)
+        elif "markers" in spec:
+            fail("markers belong to method landmarks", "joints", name, "markers")
+        out_joints.append(ProtocolJoint(str(name), a, b, method, landmarks))
     if tuple(sorted(j.name for j in out_joints)) != tuple(sorted(THESIS_JOINTS)):
         fail(f"this version reconstructs the joints {', '.join(THESIS_JOINTS)}; got "
              f"{', '.join(j.name for j in out_joints)}", "joints")

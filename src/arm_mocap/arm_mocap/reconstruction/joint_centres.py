@@ -29,9 +29,10 @@ class JointCentre:
     residual_rms: float        # mm, RMS of |v| over the frames
     residual_max: float        # mm
     condition: float           # condition number of X (large: the joint hardly moved)
+    method: str = "functional"  # or "landmarks"
 
     def to_dict(self, unit=1.0):
-        return {"proximal": self.proximal, "distal": self.distal,
+        return {"proximal": self.proximal, "distal": self.distal, "method": self.method,
                 "in_proximal": [float(x) * unit for x in self.c_proximal],
                 "in_distal": [float(x) * unit for x in self.c_distal],
                 "frames": int(self.frames),
@@ -67,6 +68,38 @@ def fit_joint_centre(name, proximal, distal, motions_p, motions_d):
                        c_distal=beta[3:], frames=n,
                        residual_rms=float(np.sqrt(np.mean(dist ** 2))),
                        residual_max=float(dist.max()), condition=float(s[0] / s[-1]))
+
+
+def landmark_joint_centre(name, proximal, distal, landmarks, calib_p, calib_d, motions_p,
+                          motions_d):
+    """A joint centre from anatomical landmarks: the mean of the landmark markers'
+    positions ``landmarks`` (F, K, 3) in the calibration trial (e.g. the elbow as the
+    midpoint of the two epicondyles, the wrist between the styloids; ISB, Wu et al. 2005),
+    fixed in both segments' frames as the mean over its frames of R (C - o); then carried
+    by the segments like a functional centre (eq. 5.6). ``residual_*``: the distance
+    between the two carried positions over every frame of every trial (``motions_*``)."""
+    C = np.nanmean(np.asarray(landmarks, float), axis=1)                 # (F, 3)
+    cp = np.einsum("fij,fj->fi", calib_p.R, C - calib_p.o)
+    cd = np.einsum("fij,fj->fi", calib_d.R, C - calib_d.o)
+    ok = np.isfinite(cp).all(axis=1) & np.isfinite(cd).all(axis=1)
+    if not ok.any():
+        raise ValueError(f"joint {name}: its landmarks and segments {proximal} and {distal} "
+                         "are never all visible in the calibration trial")
+    jc = JointCentre(name=name, proximal=proximal, distal=distal,
+                     c_proximal=cp[ok].mean(axis=0), c_distal=cd[ok].mean(axis=0),
+                     frames=int(ok.sum()), residual_rms=float("nan"),
+                     residual_max=float("nan"), condition=float("nan"), method="landmarks")
+    gaps = []
+    for mp, md in zip(motions_p, motions_d):
+        a = mp.o + np.einsum("fji,j->fi", mp.R, jc.c_proximal)
+        b = md.o + np.einsum("fji,j->fi", md.R, jc.c_distal)
+        d = np.linalg.norm(a - b, axis=1)
+        gaps.append(d[np.isfinite(d)])
+    gaps = np.concatenate(gaps) if gaps else np.zeros(0)
+    if gaps.size:
+        jc.residual_rms = float(np.sqrt(np.mean(gaps ** 2)))
+        jc.residual_max = float(gaps.max())
+    return jc
 
 
 def joint_centre_positions(jc, motion_p, motion_d):

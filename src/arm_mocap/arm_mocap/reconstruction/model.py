@@ -22,7 +22,7 @@ import numpy as np
 from ..protocol import CHAIN, JOINTS, SEGMENTS, SEGMENT_LENGTH_ENDS
 from . import angles as angles_mod
 from .frames import best_rotation, calibrate_segment, recreate_markers
-from .joint_centres import fit_joint_centre, joint_centre_positions
+from .joint_centres import fit_joint_centre, joint_centre_positions, landmark_joint_centre
 from .planar import Plane, best_plane, planar_angles
 
 LAB_AXES = np.eye(3)
@@ -114,6 +114,13 @@ class KinematicModel:
         all_trials = [np.asarray(calibration, float)] + [np.asarray(t, float) for t in trials]
         motions = [model.segment_motions(t) for t in all_trials]
         for j in model.joint_defs:
+            if getattr(j, "method", "functional") == "landmarks":
+                model.joints[j.name] = landmark_joint_centre(
+                    j.name, j.proximal, j.distal, _columns(calibration, j.landmarks,
+                                                           "calibration trial"),
+                    motions[0][j.proximal], motions[0][j.distal],
+                    [m[j.proximal] for m in motions], [m[j.distal] for m in motions])
+                continue
             model.joints[j.name] = fit_joint_centre(
                 j.name, j.proximal, j.distal, [m[j.proximal] for m in motions],
                 [m[j.distal] for m in motions])
