@@ -63,7 +63,7 @@ def _convert(args):
     summary, bags = convert(args.inputs, args.output, sequences=args.sequences,
                             strict=args.strict, fraction=args.threshold_fraction,
                             progress=progress, pairs=list(zip(args.markers, args.analog)),
-                            protocol=args.protocol)
+                            protocol=args.protocol, static=args.static)
     out = Path(args.output)
     print(f"{len(bags)} bag(s) in {out} ({time.perf_counter() - t0:.1f} s); summary "
           f"{out / 'session.yaml'}")
@@ -154,6 +154,9 @@ def build_parser():
     c.add_argument("--protocol", default="thesis18", metavar="NAME|FILE",
                    help="the marker protocol of a session (built-in: thesis18, the thesis's 18 "
                         "Optotrak markers; or a protocol YAML file)")
+    c.add_argument("--static", metavar="C3D_FILE",
+                   help="the static trial of C3D recordings reconstructed with a C3D protocol "
+                        "(default: the first recording's frames)")
     c.add_argument("--markers", action="append", default=[], metavar="MARKER_FILE",
                    help="a marker file (NDI 3D or C3D) to pair with the --analog file given "
                         "in the same position: one recording (any naming; repeatable)")

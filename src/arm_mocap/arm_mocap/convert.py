@@ -21,9 +21,9 @@ import numpy as np
 
 from .bags import STAMP_OFFSET, clean_partials, write_trial_bag
 from .errors import MocapError
-from .io import parse_name
-from .session import (place_on_session_clock, process_pair, process_recording,
-                      process_session, session_summary)
+from .io import parse_name, sniff
+from .session import (place_on_session_clock, process_c3d_recordings, process_pair,
+                      process_recording, process_session, session_summary)
 
 
 def _classify(inputs):
@@ -79,11 +79,12 @@ def save_task_stats(path, stats):
 
 
 def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAMP_OFFSET,
-            fraction=0.05, progress=None, pairs=(), protocol=None):
+            fraction=0.05, progress=None, pairs=(), protocol=None, static=None):
     """Convert; returns (summary dict, [bag paths]). ``pairs``: (marker file, analog file)
     of another lab's naming, each one recording (session.process_pair). ``protocol``: the
     marker protocol of a session (arm_mocap.protocols; default thesis18), read and checked
-    before anything is converted."""
+    before anything is converted; a C3D-labelled protocol (vicon_upper) reconstructs the C3D
+    recordings given (``static``: the static trial, else the first recording)."""
     from .protocols import load_protocol
 
     if not inputs and not pairs:
@@ -95,6 +96,21 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
                 raise MocapError("no such file", source=str(p))
     session_dir, only, standalone = _classify(inputs) if inputs else (None, None, [])
     result = None
+    if proto.is_c3d:
+        not_c3d = [p for p in standalone if sniff(p) != "c3d"]
+        if session_dir is not None or not_c3d or not standalone:
+            what = str(session_dir) if session_dir is not None else \
+                ", ".join(map(str, not_c3d)) or "no C3D recording"
+            raise MocapError(f"protocol {proto.name} reconstructs C3D recordings; given "
+                             f"{what}", source=proto.source)
+        if static is not None and not Path(static).is_file():
+            raise MocapError("no such static trial", source=str(static))
+        result = process_c3d_recordings(standalone, proto, static=static,
+                                        sequences=sequences, fraction=fraction, strict=strict)
+        standalone = []
+    elif static is not None:
+        raise MocapError("--static names the static trial of C3D recordings (with a C3D "
+                         "protocol such as vicon_upper); an NDI session has its c#*.cal")
     if session_dir is not None:
         result = process_session(session_dir, sequences=sequences, strict=strict,
                                  fraction=fraction, protocol=proto)

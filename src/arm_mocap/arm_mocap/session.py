@@ -327,6 +327,71 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
     return result
 
 
+def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fraction=0.05,
+                           strict=False):
+    """C3D recordings of one subject reconstructed with a C3D-labelled protocol (issue 10):
+    the protocol's markers selected by label from each file, the segment frames from the
+    static trial (``static``, else the first recording: local coordinates averaged over its
+    frames, eq. 5.3), joint centres over every frame of every recording (functional, eq. 5.9)
+    or from landmarks, then each recording reconstructed as an NDI session's trial is (joint
+    and planar angles, residuals, movement start/end from the protocol's hand marker) with
+    the envelopes of its EMG-labelled analog channels. Recordings are trials without a task
+    number (kind task, task None); a separate static file is the calibration trial."""
+    from .protocols import Protocol, load_protocol
+
+    proto = protocol if isinstance(protocol, Protocol) else load_protocol(protocol)
+    if not proto.is_c3d:
+        raise MocapError(f"protocol {proto.name} places markers by NDI index; a C3D recording "
+                         "needs a protocol with c3d labels (built-in: vicon_upper)",
+                         source=proto.source)
+    angle_names(sequences)
+    files = ([Path(static)] if static else []) + [Path(p) for p in paths
+                                                  if not static or Path(p) != Path(static)]
+    trials, rate, used = [], None, set()
+    labels = sorted(proto.markers, key=proto.markers.get)
+    for i, p in enumerate(files):
+        rec = read_c3d(p, strict=strict)
+        if rate is None:
+            rate = rec.rate
+        elif abs(rec.rate - rate) > 1e-6:
+            raise MocapFormatError(f"is {rec.rate} Hz; the other recordings are at {rate} Hz",
+                                   source=rec.path, field="point rate")
+        name = _sanitize(p.stem)
+        base, k = name, 2
+        while name in used:
+            name, k = f"{base}_{k}", k + 1
+        used.add(name)
+        kind = "calibration" if static and i == 0 else "task"
+        tr = TrialResult(name=name, kind=kind, source=rec.path, rate=rec.rate,
+                         markers=proto.select(rec.labels, rec.markers, rec.path),
+                         labels=list(labels), file_id=name, warnings=list(rec.warnings))
+        if rec.analog.shape[1] and rec.analog_rate:
+            attach_emg(tr, rec.analog, rec.analog_rate, rec.path,
+                       [lab.replace(",", "_") for lab in rec.analog_labels],
+                       envelope_index=rec.emg_channels())
+        trials.append(tr)
+    cal = trials[0]
+    try:
+        model = KinematicModel.build(cal.markers, [t.markers for t in trials[1:]],
+                                     segments=proto.segments, rate=rate, joints=proto.joints,
+                                     hand_marker=proto.hand_marker)
+    except ValueError as exc:
+        seg = re.match(r"segment (\w+):", str(exc))
+        where = f" ({proto.where('segments', seg.group(1))})" if seg else ""
+        raise MocapError(f"{exc}{where}", source=cal.source) from None
+    for tr in trials:
+        tr.kin = model.reconstruct(tr.markers, sequences=sequences)
+        if tr.kind == "task":
+            try:
+                tr.movement = detect_movement(model.hand_marker(tr.markers, tr.kin), tr.rate,
+                                              fraction=fraction)
+            except ValueError as exc:
+                tr.warnings.append(f"{tr.source}: no movement detected ({exc})")
+    return SessionResult(source=str(Path(files[0]).resolve().parent), trials=trials,
+                         model=model, protocol=proto, sequences=sequences,
+                         calibration=cal.name, warnings=[])
+
+
 def session_task_statistics(result):
     """Per task (section 5.6.2-5.6.3): mean and SD of the clipped, time-normalised planar
     angles, joint angles (101 points) and EMG envelopes (1000 points), performance times."""

@@ -3,6 +3,8 @@ user's own protocol file works the same way, bad protocol files are refused nami
 line and item before anything is written."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -169,3 +171,36 @@ def test_landmark_joint_centres(tmp_path):
     bad.write_text(text.replace("markers: [M11, M12]", "markers: [M11, M77]"))
     with pytest.raises(ProtocolError, match="joints elbow markers: marker 'M77'"):
         load_protocol(bad)
+
+
+def test_vicon_c3d_converts_with_the_builtin_protocol(tmp_path):
+    """Issue 10: another lab's C3D recording (Vicon.c3d, 51 labelled markers, 38 analog
+    channels) is reconstructed with vicon_upper into the same topics as an NDI session, the
+    summary with joint centres and residuals. Plausibility against what the reconstruction
+    did not produce (bench/vicon_plausibility.py draws it): the elbow flexion of the
+    reconstructed joint centres follows the raw markers' acromion-epicondyle-styloid angle,
+    the angles are continuous, the lengths adult."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "bench"))
+    from vicon_plausibility import VICON, evaluate
+
+    r = evaluate(VICON)
+    assert r["corr"] > 0.99 and abs(r["offset"]) < 15.0
+    assert max(r["jumps"].values()) < 10.0
+    assert 0.0 <= np.nanmin(r["model"]) and np.nanmax(r["model"]) <= 160.0
+    assert 25 <= r["lengths"]["humerus"] <= 38 and 20 <= r["lengths"]["forearm"] <= 32
+    assert min(r["defined"].values()) > 0.95
+    summary, bags = convert([VICON], tmp_path / "bags", protocol="vicon_upper")
+    from arm_mocap.bags import bag_info
+    info = bag_info(bags[0])
+    assert {"/mocap/markers", "/mocap/planar_angles", "/mocap/joint_angles",
+            "/mocap/emg/raw", "/mocap/emg/envelope", "/mocap/session"} == set(info["topics"])
+    assert info["layouts"]["/mocap/emg/envelope"][1]["size"] == 32     # 16 EMG + 16 IM EMG
+    assert summary["protocol"]["name"] == "vicon_upper"
+    jc = summary["joint_centres"]
+    assert jc["elbow"]["method"] == "landmarks" and jc["shoulder"]["method"] == "functional"
+    assert all(0 < jc[j]["residual_rms"] < 0.03 for j in jc)            # metres
+    # an NDI protocol for a C3D file, or a C3D protocol for an NDI session: refused
+    with pytest.raises(MocapError, match="reconstructs C3D recordings"):
+        convert([written_session(1)], tmp_path / "x", protocol="vicon_upper")
+    assert not (tmp_path / "x").exists()

@@ -48,7 +48,7 @@ FRAME_RULES = ("thesis",)
 JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
-BUILTIN = ("thesis18",)
+BUILTIN = ("thesis18", "vicon_upper")
 
 
 class ProtocolError(MocapError):
@@ -78,6 +78,29 @@ class Protocol:
     hand_marker: int
     frames: dict = field(default_factory=dict)     # segment -> frame rule
     lines: dict = field(default_factory=dict)      # ("segments", name) -> line (1-based)
+    c3d_labels: dict = field(default_factory=dict)  # label -> C3D point label (C3D protocols)
+
+    @property
+    def is_c3d(self):
+        """Markers found by C3D label (their numbers: the order in the protocol)."""
+        return bool(self.c3d_labels)
+
+    def select(self, labels, markers, source):
+        """(F, K, 3) the protocol's markers, in its order, from a C3D recording's
+        ``markers`` (F, N, 3) with point ``labels`` (a ``Subject:`` prefix is ignored). A
+        label the recording lacks raises ProtocolError naming it, the protocol line and the
+        recording."""
+        plain = {}
+        for i, lab in enumerate(labels):
+            plain.setdefault(str(lab), i)
+            plain.setdefault(str(lab).split(":")[-1], i)
+        cols = []
+        for label, c3d in self.c3d_labels.items():
+            if c3d not in plain:
+                raise ProtocolError(f"{source} has no marker labelled {c3d!r} (marker {label}, "
+                                    f"{self.where('markers', label)})", source=self.source)
+            cols.append(plain[c3d])
+        return markers[:, cols]
 
     def where(self, *item):
         """``FILE, line N`` of an item (``("segments", "humerus")``), for messages."""
@@ -158,10 +181,26 @@ def _build(data, lines, source):
     markers = data.get("markers")
     if not isinstance(markers, dict) or not markers:
         fail("a mapping of marker labels to {index: N}", "markers")
-    numbers = {}
-    for label, spec in markers.items():
+    numbers, c3d = {}, {}
+    kinds = {("c3d" in s) for s in markers.values() if isinstance(s, dict)}
+    if kinds == {True, False}:
+        fail("give every marker an index (NDI files) or every marker a c3d label, not both",
+             "markers")
+    for k, (label, spec) in enumerate(markers.items()):
+        if isinstance(spec, dict) and "c3d" in spec:
+            name = spec["c3d"]
+            if not isinstance(name, str) or not name.strip():
+                fail(f"c3d must be the marker's C3D label, got {name!r}", "markers", label,
+                     "c3d")
+            if name in c3d.values():
+                fail(f"C3D label {name} is also marker {next(a for a, b in c3d.items() if b == name)}'s",
+                     "markers", label, "c3d")
+            c3d[str(label)] = name
+            numbers[str(label)] = k + 1          # its column in the selected markers
+            continue
         if not isinstance(spec, dict) or "index" not in spec:
-            fail("needs {index: N} (the marker's item in an NDI file)", "markers", label)
+            fail("needs {index: N} (the marker's item in an NDI file) or {c3d: LABEL}",
+                 "markers", label)
         idx = spec["index"]
         if isinstance(idx, bool) or not isinstance(idx, int) or idx < 1:
             fail(f"index must be a marker number 1, 2, ..., got {idx!r}", "markers", label,
@@ -266,9 +305,11 @@ def _build(data, lines, source):
     if str(hand) not in numbers:
         fail(f"{hand!r} is not in the protocol's markers", "hand_marker")
     line_of = {("segments", s): lines.get(("segments", s)) for s in segs}
+    line_of.update({("markers", m): lines.get(("markers", m)) for m in numbers})
     return Protocol(name=str(data.get("name") or Path(str(source)).stem), source=str(source),
                     markers=numbers, segments=segs, chain=list(chain), joints=out_joints,
-                    hand_marker=numbers[str(hand)], frames=frames, lines=line_of)
+                    hand_marker=numbers[str(hand)], frames=frames, lines=line_of,
+                    c3d_labels=c3d)
 
 
 def seg_pos(chain, seg):

@@ -1,0 +1,115 @@
+"""How plausible the reconstruction of another lab's C3D recording is (issue 10).
+
+    python bench/vicon_plausibility.py [--out output/vicon_plausibility.png]
+
+../shared/data/c3d/Vicon.c3d (a right shoulder/arm study, 51 markers at 100 Hz) is
+reconstructed with the built-in vicon_upper protocol, as `arm-mocap convert Vicon.c3d
+--protocol vicon_upper` does. There is no ground truth for a real recording, so the checks are
+of plausibility, each against something the reconstruction did not produce:
+
+* elbow flexion from the reconstructed joint centres (GH, elbow, wrist) against the angle
+  of three raw markers (acromion tip, lateral epicondyle, radial styloid): correlation and
+  offset (target: correlation > 0.99);
+* continuity: the largest frame-to-frame change of every joint angle (target < 10 deg at
+  100 Hz);
+* ranges: elbow flexion within 0-160 deg, segment lengths within adult ranges (humerus
+  25-38 cm, forearm 20-32 cm);
+* joint-centre residuals (the distance between a centre as carried by its two segments).
+
+Writes a figure (elbow flexion both ways, the planar angles, the shoulder angles) and exits
+1 if a target is missed.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from arm_mocap.io import read_c3d
+from arm_mocap.session import process_c3d_recordings
+
+VICON = Path(__file__).resolve().parents[2] / "shared" / "data" / "c3d" / "Vicon.c3d"
+
+
+def flexion(a, b, c):
+    """180 deg minus the angle at b of a-b-c (deg): 0 = straight."""
+    u, v = a - b, c - b
+    cos = np.sum(u * v, axis=1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+    return 180.0 - np.degrees(np.arccos(np.clip(cos, -1, 1)))
+
+
+def evaluate(path=VICON):
+    res = process_c3d_recordings([path], "vicon_upper")
+    tr = res.trials[0]
+    k = tr.kin
+    jp = k.joint_positions
+    model = flexion(jp["shoulder"], jp["elbow"], jp["wrist"])
+    rec = read_c3d(path)
+    labels = [lab.split(":")[-1] for lab in rec.labels]
+    m = {lab: rec.markers[:, labels.index(lab)] for lab in ("ACRO_tip", "EPICl", "STYLr")}
+    raw = flexion(m["ACRO_tip"], m["EPICl"], m["STYLr"])
+    ok = np.isfinite(model) & np.isfinite(raw)
+    ang = np.degrees(k.angles)
+    jumps = np.nanmax(np.abs(np.diff(ang, axis=0)), axis=0)
+    return {"res": res, "trial": tr, "t": np.arange(len(model)) / tr.rate, "model": model,
+            "raw": raw, "corr": float(np.corrcoef(model[ok], raw[ok])[0, 1]),
+            "offset": float(np.mean(model[ok] - raw[ok])), "angles": ang,
+            "jumps": dict(zip(k.angle_names, map(float, jumps))),
+            "lengths": {s: v / 10.0 for s, v in res.model.lengths.items()},
+            "residuals": {j: c.residual_rms for j, c in res.model.joints.items()},
+            "defined": k.defined_fraction}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="output/vicon_plausibility.png")
+    args = ap.parse_args()
+    r = evaluate()
+    model, raw = r["model"], r["raw"]
+    print(f"elbow flexion from the joint centres: {np.nanmin(model):.1f}-{np.nanmax(model):.1f} "
+          f"deg; from raw markers {np.nanmin(raw):.1f}-{np.nanmax(raw):.1f} deg; correlation "
+          f"{r['corr']:.4f}, mean offset {r['offset']:+.1f} deg")
+    print("largest frame-to-frame change (deg): " + ", ".join(
+        f"{n} {v:.1f}" for n, v in r["jumps"].items()))
+    print("segment lengths (cm): " + ", ".join(f"{s} {v:.1f}" for s, v in r["lengths"].items()))
+    print("joint-centre residual RMS (mm): " + ", ".join(
+        f"{j} {v:.1f}" for j, v in r["residuals"].items()))
+    print("segments defined (fraction of frames): " + ", ".join(
+        f"{s} {v:.3f}" for s, v in r["defined"].items()))
+    ok = r["corr"] > 0.99 and max(r["jumps"].values()) < 10.0
+    ok &= 0.0 <= np.nanmin(model) and np.nanmax(model) <= 160.0
+    ok &= 25 <= r["lengths"]["humerus"] <= 38 and 20 <= r["lengths"]["forearm"] <= 32
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    t = r["t"]
+    ax[0].plot(t, model, label="from the reconstructed joint centres")
+    ax[0].plot(t, raw, "--", label="from raw markers ACRO_tip-EPICl-STYLr")
+    ax[0].set_ylabel("elbow flexion (deg)")
+    ax[0].legend(fontsize=8)
+    q = np.degrees(r["trial"].kin.planar)
+    ax[1].plot(t, q[:, 0], label="q1 (shoulder)")
+    ax[1].plot(t, q[:, 1], label="q2 (elbow)")
+    ax[1].set_ylabel("planar angles (deg)")
+    ax[1].legend(fontsize=8)
+    names = r["trial"].kin.angle_names
+    for i, n in enumerate(names):
+        if n.startswith("shoulder"):
+            ax[2].plot(t, r["angles"][:, i], label=n)
+    ax[2].set_ylabel("shoulder angles (deg)")
+    ax[2].set_xlabel("time (s)")
+    ax[2].legend(fontsize=8)
+    fig.suptitle("Vicon.c3d reconstructed with protocol vicon_upper")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"figure: {out}")
+    print(("PASS" if ok else "FAIL") + ": correlation > 0.99, frame-to-frame < 10 deg, elbow "
+          "0-160 deg, humerus 25-38 cm, forearm 20-32 cm")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
