@@ -4,6 +4,7 @@
     arm-mocap convert --markers MARKER_FILE --analog ANALOG_FILE -o OUT
     arm-mocap info BAG [--json]
     arm-mocap synth --seed N -o DIR [--order random|thesis] [--naming numbered|thesis]
+                    [--format ndi|c3d]
     arm-mocap read FILE [--json]
 
 convert: INPUT is a session directory (Table B.3's names: c#*.tsk, o#*.tsk, c#*.cal, c#*.end,
@@ -106,6 +107,14 @@ def _synth(args):
     session = generate_session(args.seed, order=args.order, noise_mm=args.noise,
                                occlusion=not args.no_occlusion, sta_scale=args.sta_scale,
                                naming=args.naming)
+    if args.format == "c3d":
+        from .synth.c3d import write_c3d_session
+        files = write_c3d_session(session, args.output)
+        print(f"synthetic session seed {args.seed}: {len(session.trials)} trials as "
+              f"{len(files)} C3D files (technical markers M1..M18, ISB landmarks EL EM RS US), "
+              f"truth.json/truth.yaml in {args.output}; convert with --protocol thesis18_isb "
+              f"--static {files[0]}")
+        return 0
     files = write_session(session, args.output)
     print(f"synthetic session seed {args.seed}: {len(session.trials)} trials, {len(files)} "
           f"NDI files, truth.json/truth.yaml in {args.output} "
@@ -151,9 +160,10 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True)
     c = sub.add_parser("convert", help="recordings -> one MCAP bag per trial + session.yaml")
     c.add_argument("inputs", nargs="*", metavar="INPUT")
-    c.add_argument("--protocol", default="thesis18", metavar="NAME|FILE",
-                   help="the marker protocol of a session (built-in: thesis18, the thesis's 18 "
-                        "Optotrak markers; or a protocol YAML file)")
+    c.add_argument("--protocol", default=None, metavar="NAME|FILE",
+                   help="the marker protocol (built-in: thesis18, the thesis's 18 markers, the "
+                        "default for NDI sessions; vicon_upper for Vicon.c3d's set; or a "
+                        "protocol YAML file); named with C3D files, they are reconstructed")
     c.add_argument("--static", metavar="C3D_FILE",
                    help="the static trial of C3D recordings reconstructed with a C3D protocol "
                         "(default: the first recording's frames)")
@@ -185,6 +195,8 @@ def build_parser():
     s.add_argument("--noise", type=float, default=0.4, help="marker noise SD (mm)")
     s.add_argument("--sta-scale", type=float, default=1.0, help="soft-tissue artefact scale")
     s.add_argument("--no-occlusion", action="store_true")
+    s.add_argument("--format", choices=["ndi", "c3d"], default="ndi",
+                   help="NDI files (default) or one C3D file per trial with ISB landmarks")
     s.add_argument("--naming", choices=["numbered", "thesis"], default="numbered",
                    help="file names: c#001.cal ... (numbered) or Table B.3 in full: c#.cal, "
                         "a range-of-motion trial c#rom.tsk, c#001.tsk ..., o#.0mg (thesis)")

@@ -96,13 +96,17 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
                 raise MocapError("no such file", source=str(p))
     session_dir, only, standalone = _classify(inputs) if inputs else (None, None, [])
     result = None
-    if proto.is_c3d:
+    c3d_files = [p for p in standalone if sniff(p) == "c3d"]
+    if proto.for_c3d and not proto.for_ndi and not c3d_files:
+        what = str(session_dir) if session_dir is not None else "no C3D recording"
+        raise MocapError(f"protocol {proto.name} reconstructs C3D recordings; given {what}",
+                         source=proto.source)
+    if protocol is not None and c3d_files:      # named: reconstruct the C3D recordings
         not_c3d = [p for p in standalone if sniff(p) != "c3d"]
-        if session_dir is not None or not_c3d or not standalone:
-            what = str(session_dir) if session_dir is not None else \
-                ", ".join(map(str, not_c3d)) or "no C3D recording"
-            raise MocapError(f"protocol {proto.name} reconstructs C3D recordings; given "
-                             f"{what}", source=proto.source)
+        if session_dir is not None or not_c3d:
+            what = str(session_dir) if session_dir is not None else ", ".join(map(str, not_c3d))
+            raise MocapError(f"convert C3D recordings with protocol {proto.name} on their own; "
+                             f"given {what} too", source=proto.source)
         if static is not None and not Path(static).is_file():
             raise MocapError("no such static trial", source=str(static))
         result = process_c3d_recordings(standalone, proto, static=static,

@@ -224,6 +224,10 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
 
     proto = protocol if isinstance(protocol, Protocol) else load_protocol(protocol or
                                                                           "thesis18")
+    if not proto.for_ndi:
+        raise MocapError(f"protocol {proto.name} places its markers by C3D label only; an "
+                         "NDI session needs each marker's index (its item in the 3D files)",
+                         source=proto.source)
     d = Path(directory)
     groups, background = discover(d)
     if not groups:
@@ -340,9 +344,9 @@ def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fra
     from .protocols import Protocol, load_protocol
 
     proto = protocol if isinstance(protocol, Protocol) else load_protocol(protocol)
-    if not proto.is_c3d:
-        raise MocapError(f"protocol {proto.name} places markers by NDI index; a C3D recording "
-                         "needs a protocol with c3d labels (built-in: vicon_upper)",
+    if not proto.for_c3d:
+        raise MocapError(f"protocol {proto.name} does not give every marker a c3d label; a "
+                         "C3D recording needs them (built-in: vicon_upper, thesis18)",
                          source=proto.source)
     angle_names(sequences)
     files = ([Path(static)] if static else []) + [Path(p) for p in paths

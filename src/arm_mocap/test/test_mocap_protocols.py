@@ -7,13 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from arm_mocap.convert import convert
 from arm_mocap.errors import MocapError
 from arm_mocap.io import read_ndi, write_ndi
 from arm_mocap.protocol import JOINTS, SEGMENTS
 from arm_mocap.protocols import ProtocolError, load_protocol
-from arm_mocap.session import process_session
+from arm_mocap.session import process_c3d_recordings, process_session
 
 from mocap_testutil import processed, written_session
 
@@ -204,3 +205,42 @@ def test_vicon_c3d_converts_with_the_builtin_protocol(tmp_path):
     with pytest.raises(MocapError, match="reconstructs C3D recordings"):
         convert([written_session(1)], tmp_path / "x", protocol="vicon_upper")
     assert not (tmp_path / "x").exists()
+
+
+def test_synthetic_c3d_session_against_truth(tmp_path):
+    """Issue 10: the synthetic subject written as C3D (technical markers and ISB landmarks)
+    goes through `arm-mocap convert *.c3d --protocol thesis18_isb --static ...`; against the
+    generator's truth: functional GH centre within 15 mm, the landmark elbow and wrist
+    within 5 mm, the planar angles within 3 deg RMS (bench/mocap_accuracy.py --runs c3d_isb
+    measures several seeds)."""
+    import subprocess
+    import sys
+
+    from arm_mocap.synth import generate_session
+
+    d = tmp_path / "c3d"
+    r = subprocess.run([sys.executable, "-m", "arm_mocap.cli", "synth", "--seed", "2", "-o",
+                        str(d), "--format", "c3d"], capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    files = sorted(d.glob("*.c3d"))
+    assert len(files) == 47
+    r = subprocess.run([sys.executable, "-m", "arm_mocap.cli", "convert", *map(str, files),
+                        "--protocol", "thesis18_isb", "--static",
+                        str(d / "calibration_001.c3d"), "-o", str(tmp_path / "bags"), "-q"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    res = process_c3d_recordings(files, "thesis18_isb", static=d / "calibration_001.c3d")
+    truth = {t.name: t for t in generate_session(2).trials}
+    for joint, limit in (("shoulder", 15.0), ("elbow", 5.0), ("wrist", 5.0)):
+        err = np.concatenate([np.linalg.norm(tr.kin.joint_positions[joint]
+                                             - truth[tr.file_id].pose.joints[joint], axis=1)
+                              for tr in res.trials])
+        assert np.sqrt(np.nanmean(err ** 2)) < limit, (joint, np.sqrt(np.nanmean(err ** 2)))
+    for tr in res.trials:
+        t = truth[tr.file_id]
+        if t.planar is not None:
+            rms = np.sqrt(np.nanmean(np.degrees(tr.kin.planar - t.planar) ** 2, axis=0))
+            assert (rms < 3.0).all(), (tr.name, rms)
+    summary = yaml.safe_load((tmp_path / "bags" / "session.yaml").read_text())
+    assert summary["protocol"]["name"] == "thesis18_isb" and len(summary["trials"]) == 47
+    assert summary["joint_centres"]["elbow"]["method"] == "landmarks"

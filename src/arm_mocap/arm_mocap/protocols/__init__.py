@@ -12,6 +12,8 @@ Layout (see thesis18.yaml)::
     joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional | landmarks,
                       markers: [LABEL, ...]}}                 # markers: for landmarks
     hand_marker: LABEL                                    # movement start/end (5.6.2)
+    extends: NAME|FILE      # optional: a base protocol; markers, segments and joints given
+                            # here add to or replace the base's by name
 
 Joint method ``landmarks`` (``markers: [LABEL, ...]``): the centre is the mean of those
 markers in the calibration trial (the elbow between the epicondyles, the wrist between the
@@ -39,6 +41,7 @@ from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..errors import MocapError
@@ -48,7 +51,7 @@ FRAME_RULES = ("thesis",)
 JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
-BUILTIN = ("thesis18", "vicon_upper")
+BUILTIN = ("thesis18", "thesis18_isb", "vicon_upper")
 
 
 class ProtocolError(MocapError):
@@ -79,28 +82,34 @@ class Protocol:
     frames: dict = field(default_factory=dict)     # segment -> frame rule
     lines: dict = field(default_factory=dict)      # ("segments", name) -> line (1-based)
     c3d_labels: dict = field(default_factory=dict)  # label -> C3D point label (C3D protocols)
+    ndi_indices: bool = True           # the numbers are NDI items (else the protocol's order)
 
     @property
-    def is_c3d(self):
-        """Markers found by C3D label (their numbers: the order in the protocol)."""
-        return bool(self.c3d_labels)
+    def for_c3d(self):
+        """Every marker has a C3D label."""
+        return bool(self.c3d_labels) and len(self.c3d_labels) == len(self.markers)
+
+    @property
+    def for_ndi(self):
+        """Every marker has an NDI index (else the numbers are the protocol's order)."""
+        return self.ndi_indices
 
     def select(self, labels, markers, source):
-        """(F, K, 3) the protocol's markers, in its order, from a C3D recording's
-        ``markers`` (F, N, 3) with point ``labels`` (a ``Subject:`` prefix is ignored). A
-        label the recording lacks raises ProtocolError naming it, the protocol line and the
-        recording."""
+        """(F, K, 3) the protocol's markers from a C3D recording's ``markers`` (F, N, 3)
+        with point ``labels`` (a ``Subject:`` prefix is ignored), marker number n in column
+        n - 1 (the numbers of the protocol). A label the recording lacks raises
+        ProtocolError naming it, the protocol line and the recording."""
         plain = {}
         for i, lab in enumerate(labels):
             plain.setdefault(str(lab), i)
             plain.setdefault(str(lab).split(":")[-1], i)
-        cols = []
+        out = np.full((markers.shape[0], max(self.markers.values()), 3), np.nan)
         for label, c3d in self.c3d_labels.items():
             if c3d not in plain:
                 raise ProtocolError(f"{source} has no marker labelled {c3d!r} (marker {label}, "
                                     f"{self.where('markers', label)})", source=self.source)
-            cols.append(plain[c3d])
-        return markers[:, cols]
+            out[:, self.markers[label] - 1] = markers[:, plain[c3d]]
+        return out
 
     def where(self, *item):
         """``FILE, line N`` of an item (``("segments", "humerus")``), for messages."""
@@ -113,6 +122,14 @@ class Protocol:
 
 def load_protocol(name_or_path):
     """The :class:`Protocol` of a built-in name (``thesis18``) or a YAML file."""
+    data, lines, source = _load(name_or_path, depth=0)
+    return _build(data, lines, source)
+
+
+def _load(name_or_path, depth):
+    """(data, lines, source) of a protocol file, ``extends`` resolved: the base protocol's
+    markers, segments and joints with this file's added or replacing them by name, its
+    other keys replacing the base's."""
     text, source = _read(name_or_path)
     try:
         root = yaml.compose(text)
@@ -122,7 +139,27 @@ def load_protocol(name_or_path):
         line = f", line {mark.line + 1}" if mark is not None else ""
         raise ProtocolError(f"not YAML ({getattr(exc, 'problem', exc)})",
                             source=f"{source}{line}") from None
-    return _build(data, _lines(root), source)
+    lines = _lines(root)
+    if isinstance(data, dict) and "extends" in data:
+        base_name = data.pop("extends")
+        where = f"{source}, line {lines.get(('extends',), '?')}"
+        if depth > 4:
+            raise ProtocolError("extends: more than 5 levels (a loop?)", source=where)
+        if not isinstance(base_name, str):
+            raise ProtocolError(f"extends: a protocol name or file, got {base_name!r}",
+                                source=where)
+        if base_name not in BUILTIN and not Path(base_name).is_absolute():
+            base_name = str(Path(str(name_or_path)).parent / base_name)
+        base, _, _ = _load(base_name, depth + 1)
+        merged = dict(base)
+        for key, value in data.items():
+            if key in ("markers", "segments", "joints") and isinstance(value, dict) \
+                    and isinstance(base.get(key), dict):
+                merged[key] = {**base[key], **value}
+            else:
+                merged[key] = value
+        data = merged
+    return data, lines, source
 
 
 def _read(name_or_path):
@@ -174,7 +211,7 @@ def _build(data, lines, source):
     if data.get("format") != PROTOCOL_FORMAT:
         fail(f"format must be {PROTOCOL_FORMAT!r}, got {data.get('format')!r}", "format")
     known = {"format", "name", "description", "markers", "segments", "chain", "joints",
-             "hand_marker"}
+             "hand_marker", "extends"}
     for k in data:
         if k not in known:
             fail(f"unknown key (a protocol has {', '.join(sorted(known))})", k)
@@ -182,25 +219,32 @@ def _build(data, lines, source):
     if not isinstance(markers, dict) or not markers:
         fail("a mapping of marker labels to {index: N}", "markers")
     numbers, c3d = {}, {}
-    kinds = {("c3d" in s) for s in markers.values() if isinstance(s, dict)}
-    if kinds == {True, False}:
-        fail("give every marker an index (NDI files) or every marker a c3d label, not both",
+    keys = {frozenset(k for k in s if k in ("index", "c3d")) for s in markers.values()
+            if isinstance(s, dict)}
+    if len(keys) > 1:
+        fail("every marker gives the same of index (NDI files) and c3d (C3D labels)",
              "markers")
+    by_index = any("index" in k for k in keys)
     for k, (label, spec) in enumerate(markers.items()):
-        if isinstance(spec, dict) and "c3d" in spec:
+        if not isinstance(spec, dict) or not ({"index", "c3d"} & set(spec)):
+            fail("needs {index: N} (the marker's item in an NDI file) and/or {c3d: LABEL}",
+                 "markers", label)
+        for key in spec:
+            if key not in ("index", "c3d", "description"):
+                fail("unknown key (a marker has index, c3d, description)", "markers", label,
+                     key)
+        if "c3d" in spec:
             name = spec["c3d"]
             if not isinstance(name, str) or not name.strip():
                 fail(f"c3d must be the marker's C3D label, got {name!r}", "markers", label,
                      "c3d")
             if name in c3d.values():
-                fail(f"C3D label {name} is also marker {next(a for a, b in c3d.items() if b == name)}'s",
-                     "markers", label, "c3d")
+                other = next(a for a, b in c3d.items() if b == name)
+                fail(f"C3D label {name} is also marker {other}'s", "markers", label, "c3d")
             c3d[str(label)] = name
+        if not by_index:
             numbers[str(label)] = k + 1          # its column in the selected markers
             continue
-        if not isinstance(spec, dict) or "index" not in spec:
-            fail("needs {index: N} (the marker's item in an NDI file) or {c3d: LABEL}",
-                 "markers", label)
         idx = spec["index"]
         if isinstance(idx, bool) or not isinstance(idx, int) or idx < 1:
             fail(f"index must be a marker number 1, 2, ..., got {idx!r}", "markers", label,
@@ -309,7 +353,7 @@ def _build(data, lines, source):
     return Protocol(name=str(data.get("name") or Path(str(source)).stem), source=str(source),
                     markers=numbers, segments=segs, chain=list(chain), joints=out_joints,
                     hand_marker=numbers[str(hand)], frames=frames, lines=line_of,
-                    c3d_labels=c3d)
+                    c3d_labels=c3d, ndi_indices=by_index)
 
 
 def seg_pos(chain, seg):
