@@ -11,7 +11,8 @@ range-of-motion trial ``c#rom.tsk`` without a task, the numbered tasks, ``c#.end
 same sessions as C3D files (arm_mocap.synth.c3d) and reconstructs them with the C3D path and
 thesis18, ``c3d_isb`` with thesis18_isb (the elbow between the ISB epicondyle landmarks, the
 wrist between the styloids; issue 10's targets: functional GH within 15 mm, landmark centres
-within 5 mm, planar angles within 3 deg RMS):
+within 5 mm, planar angles and the ISB elbow flexion within 3 deg RMS, the latter against
+the ISB flexion of the generator's own landmarks, arm_mocap.synth.c3d.isb_elbow_flexion):
 
 * joint centres: RMS over every frame of every trial of |estimated - true| global position
   (mm), per joint (target < 10 mm);
@@ -41,7 +42,7 @@ from scipy.signal import butter, filtfilt
 from arm_mocap.io import read_c3d, read_ndi
 from arm_mocap.session import process_c3d_recordings, process_session
 from arm_mocap.synth import generate_session, write_session
-from arm_mocap.synth.c3d import write_c3d_session
+from arm_mocap.synth.c3d import isb_elbow_flexion, write_c3d_session
 
 # (label, file format, naming, protocol)
 RUNS = {"numbered": ("ndi", "numbered", "thesis18"), "thesis": ("ndi", "thesis", "thesis18"),
@@ -51,9 +52,17 @@ RUNS = {"numbered": ("ndi", "numbered", "thesis18"), "thesis": ("ndi", "thesis",
 def evaluate(seed, base, naming="numbered", fmt="ndi", protocol="thesis18"):
     s = generate_session(seed, naming=naming)
     d = Path(base) / f"s{seed}_{naming}_{fmt}_{protocol}"
+    isb = None
     if fmt == "c3d":
         paths = write_c3d_session(s, d)
-        res = process_c3d_recordings(paths, protocol, static=d / f"{s.trials[0].name}.c3d")
+        static = d / f"{s.trials[0].name}.c3d"
+        res = process_c3d_recordings(paths, protocol, static=static)
+        if protocol == "thesis18_isb":          # ISB elbow flexion against the ISB truth
+            isb_res = process_c3d_recordings(paths, protocol, static=static, sequences="isb")
+            truth_by = {t.name: t for t in s.trials}
+            isb = max(float(np.sqrt(np.nanmean(np.degrees(
+                tr.kin.angles[:, tr.kin.angle_names.index("elbow_flexion")]
+                - isb_elbow_flexion(truth_by[tr.file_id])) ** 2))) for tr in isb_res.trials)
     else:
         write_session(s, d)
         res = process_session(d, protocol=protocol)
@@ -95,7 +104,7 @@ def evaluate(seed, base, naming="numbered", fmt="ndi", protocol="thesis18"):
             "planar": np.max(planar, axis=0), "start": max(start), "end": max(end),
             "onset": (float(np.mean(onset)), float(np.std(onset, ddof=1))),
             "offset": (float(np.mean(offset)), float(np.std(offset, ddof=1))),
-            "env": env, "lengths": lengths, "trials": len(res.trials),
+            "env": env, "lengths": lengths, "trials": len(res.trials), "isb": isb,
             "functional": functional}
 
 
@@ -134,6 +143,11 @@ def run(seeds, name):
                   f"({r['offset'][1]:4.2f})  | {r['env']:.1e}  | {r['lengths']:5.2f}")
             ok &= max(j.values()) < 10.0 and r["planar"].max() < 3.0
             ok &= r["start"] <= 3 and r["end"] <= 8 and r["env"] <= 1e-9
+            if r["isb"] is not None:
+                print(f"       ISB elbow flexion (Wu et al. frames from the landmarks) vs the "
+                      f"ISB flexion of the true landmarks: worst trial {r['isb']:.2f} deg RMS")
+                ok &= r["isb"] < 3.0 and j["elbow"] < 5.0 and j["wrist"] < 5.0
+                ok &= j["shoulder"] < 15.0
     print(f"     ({r['trials']} trials per session; functional, converted, in no task's "
           f"statistics: {', '.join(r['functional']) or 'none'})")
     return ok

@@ -306,7 +306,8 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
                                      segments=segments or proto.segments,
                                      end_calibration=end.markers if end is not None else None,
                                      rate=rate, joints=proto.joints,
-                                     hand_marker=proto.hand_marker)
+                                     hand_marker=proto.hand_marker,
+                                     isb_landmarks=proto.isb_landmarks)
     except ValueError as exc:
         seg = re.match(r"segment (\w+):", str(exc))
         where = f" ({proto.where('segments', seg.group(1))})" if seg else ""
@@ -378,7 +379,8 @@ def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fra
     try:
         model = KinematicModel.build(cal.markers, [t.markers for t in trials[1:]],
                                      segments=proto.segments, rate=rate, joints=proto.joints,
-                                     hand_marker=proto.hand_marker)
+                                     hand_marker=proto.hand_marker,
+                                     isb_landmarks=proto.isb_landmarks)
     except ValueError as exc:
         seg = re.match(r"segment (\w+):", str(exc))
         where = f" ({proto.where('segments', seg.group(1))})" if seg else ""

@@ -211,8 +211,8 @@ def test_synthetic_c3d_session_against_truth(tmp_path):
     """Issue 10: the synthetic subject written as C3D (technical markers and ISB landmarks)
     goes through `arm-mocap convert *.c3d --protocol thesis18_isb --static ...`; against the
     generator's truth: functional GH centre within 15 mm, the landmark elbow and wrist
-    within 5 mm, the planar angles within 3 deg RMS (bench/mocap_accuracy.py --runs c3d_isb
-    measures several seeds)."""
+    within 5 mm, the planar angles and the ISB elbow flexion within 3 deg RMS in every
+    trial (bench/mocap_accuracy.py --runs c3d_isb measures several seeds)."""
     import subprocess
     import sys
 
@@ -241,6 +241,15 @@ def test_synthetic_c3d_session_against_truth(tmp_path):
         if t.planar is not None:
             rms = np.sqrt(np.nanmean(np.degrees(tr.kin.planar - t.planar) ** 2, axis=0))
             assert (rms < 3.0).all(), (tr.name, rms)
+    # ISB elbow flexion (Wu et al. 2005 frames from the landmarks) against the ISB flexion of
+    # the generator's own landmarks (arm_mocap.synth.c3d.isb_elbow_flexion)
+    from arm_mocap.synth.c3d import isb_elbow_flexion
+    res = process_c3d_recordings(files, "thesis18_isb", static=d / "calibration_001.c3d",
+                                 sequences="isb")
+    for tr in res.trials:
+        i = tr.kin.angle_names.index("elbow_flexion")
+        err = np.degrees(tr.kin.angles[:, i] - isb_elbow_flexion(truth[tr.file_id]))
+        assert np.sqrt(np.nanmean(err ** 2)) < 3.0, (tr.name, np.sqrt(np.nanmean(err ** 2)))
     summary = yaml.safe_load((tmp_path / "bags" / "session.yaml").read_text())
     assert summary["protocol"]["name"] == "thesis18_isb" and len(summary["trials"]) == 47
     assert summary["joint_centres"]["elbow"]["method"] == "landmarks"

@@ -12,6 +12,7 @@ Layout (see thesis18.yaml)::
     joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional | landmarks,
                       markers: [LABEL, ...]}}                 # markers: for landmarks
     hand_marker: LABEL                                    # movement start/end (5.6.2)
+    isb_landmarks: {EL: LABEL, EM: LABEL, RS: LABEL, US: LABEL}   # optional: ISB frames
     extends: NAME|FILE      # optional: a base protocol; markers, segments and joints given
                             # here add to or replace the base's by name
 
@@ -51,6 +52,8 @@ FRAME_RULES = ("thesis",)
 JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
+ISB_ROLES = {"EL": "lateral epicondyle", "EM": "medial epicondyle", "RS": "radial styloid",
+             "US": "ulnar styloid"}
 BUILTIN = ("thesis18", "thesis18_isb", "vicon_upper")
 
 
@@ -83,6 +86,7 @@ class Protocol:
     lines: dict = field(default_factory=dict)      # ("segments", name) -> line (1-based)
     c3d_labels: dict = field(default_factory=dict)  # label -> C3D point label (C3D protocols)
     ndi_indices: bool = True           # the numbers are NDI items (else the protocol's order)
+    isb_landmarks: dict = field(default_factory=dict)   # EL/EM/RS/US -> marker number
 
     @property
     def for_c3d(self):
@@ -211,7 +215,7 @@ def _build(data, lines, source):
     if data.get("format") != PROTOCOL_FORMAT:
         fail(f"format must be {PROTOCOL_FORMAT!r}, got {data.get('format')!r}", "format")
     known = {"format", "name", "description", "markers", "segments", "chain", "joints",
-             "hand_marker", "extends"}
+             "hand_marker", "extends", "isb_landmarks"}
     for k in data:
         if k not in known:
             fail(f"unknown key (a protocol has {', '.join(sorted(known))})", k)
@@ -345,6 +349,22 @@ def _build(data, lines, source):
         fail(f"this version reconstructs the joints {', '.join(THESIS_JOINTS)}; got "
              f"{', '.join(j.name for j in out_joints)}", "joints")
     out_joints.sort(key=lambda j: seg_pos(chain, j.proximal))
+    isb = data.get("isb_landmarks") or {}
+    if not isinstance(isb, dict):
+        fail("a mapping of ISB landmark roles (EL, EM, RS, US) to marker labels",
+             "isb_landmarks")
+    isb_numbers = {}
+    for role, lab in isb.items():
+        if role not in ISB_ROLES:
+            fail(f"unknown landmark role {role!r} (known: {', '.join(ISB_ROLES)})",
+                 "isb_landmarks", role)
+        if str(lab) not in numbers:
+            fail(f"marker {lab!r} is not in the protocol's markers", "isb_landmarks", role)
+        isb_numbers[role] = numbers[str(lab)]
+    if isb_numbers and not {"EL", "EM"} <= set(isb_numbers):
+        fail("the humerus's ISB frame needs both epicondyles, EL and EM", "isb_landmarks")
+    if ({"RS", "US"} & set(isb_numbers)) and not {"RS", "US"} <= set(isb_numbers):
+        fail("the forearm's ISB frame needs both styloids, RS and US", "isb_landmarks")
     hand = data.get("hand_marker")
     if str(hand) not in numbers:
         fail(f"{hand!r} is not in the protocol's markers", "hand_marker")
@@ -353,7 +373,7 @@ def _build(data, lines, source):
     return Protocol(name=str(data.get("name") or Path(str(source)).stem), source=str(source),
                     markers=numbers, segments=segs, chain=list(chain), joints=out_joints,
                     hand_marker=numbers[str(hand)], frames=frames, lines=line_of,
-                    c3d_labels=c3d, ndi_indices=by_index)
+                    c3d_labels=c3d, ndi_indices=by_index, isb_landmarks=isb_numbers)
 
 
 def seg_pos(chain, seg):

@@ -4,6 +4,8 @@
 # the midpoint of the epicondyles, the wrist of the styloids (landmarks, from the static
 # trial: a palpated landmark is needed there only, and the segments are tracked by their
 # technical markers); the shoulder and sternoclavicular centres stay functional (eq. 5.9).
+# With --sequences isb the humerus and forearm angles are those of Wu et al.'s anatomical
+# frames built from these landmarks (and the GH centre).
 format: arm_mocap.protocol/1
 name: thesis18_isb
 extends: thesis18
@@ -15,3 +17,4 @@ markers:
 joints:
   elbow: {between: [humerus, forearm], method: landmarks, markers: [EL, EM]}
   wrist: {between: [forearm, hand], method: landmarks, markers: [RS, US]}
+isb_landmarks: {EL: EL, EM: EM, RS: RS, US: US}   # the humerus and forearm frames of Wu et al.

@@ -79,7 +79,7 @@ class KinematicModel:
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, calibration, trials, segments=None, end_calibration=None, rate=80.0,
-              joints=None, hand_marker=1):
+              joints=None, hand_marker=1, isb_landmarks=None):
         """From the calibration trial (F, N, 3) and all trials (list of (F, N, 3)) used for
         the joint centres (the calibration trial is added to them); ``segments`` (marker
         numbers) and ``joints`` (name, proximal, distal) of a protocol, by default the
@@ -126,6 +126,9 @@ class KinematicModel:
                 [m[j.distal] for m in motions])
         model.lengths = model._segment_lengths()
         model.alignment = model._anatomical_alignment(motions[0])
+        if isb_landmarks:
+            model.alignment.update(model._isb_landmark_alignment(
+                np.asarray(calibration, float), motions[0], isb_landmarks))
         fm = motions[0]["forearm"]
         cal = np.asarray(calibration, float)
         if cal.shape[1] >= model.hand_number:
@@ -182,6 +185,44 @@ class KinematicModel:
             z = _unit(Z - np.dot(Z, y) * y)
             axes[seg] = np.column_stack([np.cross(y, z), y, z])
         return {s: Gm[s].T @ axes[s] for s in CHAIN if np.isfinite(axes[s]).all()}
+
+    def _isb_landmark_alignment(self, cal, calib_motions, roles):
+        """Anatomical frames of Wu et al. (2005) from landmarks in the calibration trial,
+        where the protocol names them (``roles``: EL, EM, RS, US -> marker numbers):
+
+        * humerus: origin GH; Y from the epicondyles' midpoint E to GH; X perpendicular to
+          the plane of GH, EL and EM, forward (Y x (EL - EM)); Z = X x Y;
+        * forearm: Y from the ulnar styloid to E; X perpendicular to the plane of US, RS
+          and E (Y x (RS - US)); Z = X x Y.
+
+        Returned as the constant C of each segment (its anatomical axes in the segment's
+        technical frame, averaged over the calibration frames), as _anatomical_alignment."""
+        def pos(role):
+            return cal[:, roles[role] - 1] if role in roles else None
+
+        def frame(y, lateral):
+            y = y / np.linalg.norm(y, axis=1, keepdims=True)
+            x = np.cross(y, lateral)
+            x /= np.linalg.norm(x, axis=1, keepdims=True)
+            return np.stack([x, y, np.cross(x, y)], axis=2)          # columns X, Y, Z
+
+        out = {}
+        EL, EM, RS, US = (pos(r) for r in ("EL", "EM", "RS", "US"))
+        if EL is None or EM is None:
+            return out
+        E = 0.5 * (EL + EM)
+        gh = joint_centre_positions(self.joints["shoulder"], calib_motions["clavicle"],
+                                    calib_motions["humerus"])
+        axes = {"humerus": frame(gh - E, EL - EM)}
+        if RS is not None and US is not None:
+            axes["forearm"] = frame(E - US, RS - US)
+        for seg, A in axes.items():
+            G = calib_motions[seg].G                                   # (F, 3, 3) columns
+            C = np.einsum("fji,fjk->fik", G, A)                        # G^T A per frame
+            ok = np.isfinite(C).all(axis=(1, 2))
+            if ok.any():
+                out[seg] = angles_mod.mean_rotation(C[ok])
+        return out
 
     # ------------------------------------------------------------------ trials
     def joint_positions(self, motions):

@@ -72,3 +72,28 @@ def write_c3d_session(session, directory):
     (d / "truth.yaml").write_text(yaml.safe_dump(truth_dict(session, arrays=False),
                                                  sort_keys=False))
     return written
+
+
+def isb_elbow_flexion(trial):
+    """(F,) rad: the elbow flexion of Wu et al. (2005) of the generator's own landmarks (no
+    noise) and GH centre: humerus frame Y from the epicondyles' midpoint E to GH, X = Y x
+    (EL - EM), Z = X x Y; forearm frame Y from the ulnar styloid to E, X = Y x (RS - US),
+    Z = X x Y; flexion the first angle of the Z-X-Y decomposition of the forearm frame in
+    the humerus frame. The truth of an ISB elbow flexion (it differs from the generator's
+    rotation about its own elbow axis by the ISB axes' definitions, about 2 deg RMS)."""
+    from scipy.spatial.transform import Rotation
+
+    pose = trial.pose
+    lm = {k: pose.joints[j] + half * pose.G[b][:, :, 2] for k, (b, j, half) in LANDMARKS.items()}
+    E = 0.5 * (lm["EL"] + lm["EM"])
+
+    def frame(y, lateral):
+        y = y / np.linalg.norm(y, axis=1, keepdims=True)
+        x = np.cross(y, lateral)
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        return np.stack([x, y, np.cross(x, y)], axis=2)
+
+    Ah = frame(pose.joints["shoulder"] - E, lm["EL"] - lm["EM"])
+    Af = frame(E - lm["US"], lm["RS"] - lm["US"])
+    O = np.einsum("fji,fjk->fik", Ah, Af)
+    return np.unwrap(Rotation.from_matrix(O).as_euler("ZXY")[:, 0])
