@@ -10,8 +10,12 @@ of plausibility, each against something the reconstruction did not produce:
 * elbow flexion from the reconstructed joint centres (GH, elbow, wrist) against the angle
   of three raw markers (acromion tip, lateral epicondyle, radial styloid): correlation and
   offset (target: correlation > 0.99);
-* continuity: the largest frame-to-frame change of every joint angle (target < 10 deg at
-  100 Hz);
+* continuity: the largest frame-to-frame change of every ISB joint angle (Wu et al. 2005
+  frames from the protocol's landmarks; target < 10 deg at 100 Hz). The thesis's sequences
+  are reported too: its sternum sequence (X, Y, z against the laboratory) has its middle
+  angle near -90 deg whenever the sternum frame's z axis is vertical (-80 deg on the
+  synthetic subject, -65 to -90 deg here), so sternum_Y and sternum_z jump in gimbal lock;
+  they are not judged;
 * ranges: elbow flexion within 0-160 deg, segment lengths within adult ranges (humerus
   25-38 cm, forearm 20-32 cm);
 * joint-centre residuals (the distance between a centre as carried by its two segments).
@@ -51,10 +55,20 @@ def evaluate(path=VICON):
     ok = np.isfinite(model) & np.isfinite(raw)
     ang = np.degrees(k.angles)
     jumps = np.nanmax(np.abs(np.diff(ang, axis=0)), axis=0)
+    isb = process_c3d_recordings([path], "vicon_upper", sequences="isb").trials[0].kin
+    isb_ang = np.degrees(isb.angles)
+    isb_jumps = np.nanmax(np.abs(np.diff(isb_ang, axis=0)), axis=0)
+    isb_flex = isb_ang[:, isb.angle_names.index("elbow_flexion")]
+    okf = ok & np.isfinite(isb_flex)
     return {"res": res, "trial": tr, "t": np.arange(len(model)) / tr.rate, "model": model,
             "raw": raw, "corr": float(np.corrcoef(model[ok], raw[ok])[0, 1]),
             "offset": float(np.mean(model[ok] - raw[ok])), "angles": ang,
             "jumps": dict(zip(k.angle_names, map(float, jumps))),
+            "isb_jumps": dict(zip(isb.angle_names, map(float, isb_jumps))),
+            "isb_ranges": {n: (float(np.nanmin(isb_ang[:, i])), float(np.nanmax(isb_ang[:, i])))
+                           for i, n in enumerate(isb.angle_names)},
+            "isb_flexion": isb_flex,
+            "isb_corr": float(np.corrcoef(isb_flex[okf], raw[okf])[0, 1]),
             "lengths": {s: v / 10.0 for s, v in res.model.lengths.items()},
             "residuals": {j: c.residual_rms for j, c in res.model.joints.items()},
             "defined": k.defined_fraction}
@@ -69,14 +83,20 @@ def main():
     print(f"elbow flexion from the joint centres: {np.nanmin(model):.1f}-{np.nanmax(model):.1f} "
           f"deg; from raw markers {np.nanmin(raw):.1f}-{np.nanmax(raw):.1f} deg; correlation "
           f"{r['corr']:.4f}, mean offset {r['offset']:+.1f} deg")
-    print("largest frame-to-frame change (deg): " + ", ".join(
-        f"{n} {v:.1f}" for n, v in r["jumps"].items()))
+    print(f"ISB elbow flexion {np.nanmin(r['isb_flexion']):.1f}-"
+          f"{np.nanmax(r['isb_flexion']):.1f} deg, correlation with the raw markers' angle "
+          f"{r['isb_corr']:.4f}")
+    print("ISB angles, range and largest frame-to-frame change (deg):")
+    for n, (lo, hi) in r["isb_ranges"].items():
+        print(f"  {n:34s} {lo:7.1f} .. {hi:6.1f}   {r['isb_jumps'][n]:4.1f}")
+    print("thesis sequences, largest frame-to-frame change (deg; sternum_Y/z in gimbal "
+          "lock, not judged): " + ", ".join(f"{n} {v:.1f}" for n, v in r["jumps"].items()))
     print("segment lengths (cm): " + ", ".join(f"{s} {v:.1f}" for s, v in r["lengths"].items()))
     print("joint-centre residual RMS (mm): " + ", ".join(
         f"{j} {v:.1f}" for j, v in r["residuals"].items()))
     print("segments defined (fraction of frames): " + ", ".join(
         f"{s} {v:.3f}" for s, v in r["defined"].items()))
-    ok = r["corr"] > 0.99 and max(r["jumps"].values()) < 10.0
+    ok = r["corr"] > 0.99 and r["isb_corr"] > 0.98 and max(r["isb_jumps"].values()) < 10.0
     ok &= 0.0 <= np.nanmin(model) and np.nanmax(model) <= 160.0
     ok &= 25 <= r["lengths"]["humerus"] <= 38 and 20 <= r["lengths"]["forearm"] <= 32
     import matplotlib
@@ -106,8 +126,8 @@ def main():
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     print(f"figure: {out}")
-    print(("PASS" if ok else "FAIL") + ": correlation > 0.99, frame-to-frame < 10 deg, elbow "
-          "0-160 deg, humerus 25-38 cm, forearm 20-32 cm")
+    print(("PASS" if ok else "FAIL") + ": correlation > 0.99 (ISB flexion > 0.98), ISB "
+          "frame-to-frame < 10 deg, elbow 0-160 deg, humerus 25-38 cm, forearm 20-32 cm")
     return 0 if ok else 1
 
 

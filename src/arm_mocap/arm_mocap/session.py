@@ -301,17 +301,16 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
     cal = next(t for t in trials if t.kind == "calibration")
     end = next((t for t in trials if t.kind == "end_calibration"), None)
     motion_trials = [t.markers for t in trials if t.kind != "calibration"]
+    motion_names = [t.name for t in trials if t.kind != "calibration"]
     try:
-        model = KinematicModel.build(cal.markers, motion_trials,
+        model = KinematicModel.build(cal.markers, motion_trials, trial_names=motion_names,
                                      segments=segments or proto.segments,
                                      end_calibration=end.markers if end is not None else None,
                                      rate=rate, joints=proto.joints,
                                      hand_marker=proto.hand_marker,
                                      isb_landmarks=proto.isb_landmarks)
     except ValueError as exc:
-        seg = re.match(r"segment (\w+):", str(exc))
-        where = f" ({proto.where('segments', seg.group(1))})" if seg else ""
-        raise MocapError(f"{exc}{where}", source=cal.source) from None
+        raise MocapError(f"{exc}{_protocol_line(proto, exc)}", source=cal.source) from None
     for tr in trials:
         tr.kin = model.reconstruct(tr.markers, sequences=sequences)
         if tr.kind == "task":
@@ -330,6 +329,14 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
                            warnings=warnings)
     result.task_stats = session_task_statistics(result)
     return result
+
+
+def _protocol_line(proto, exc):
+    """`` (FILE, line N)`` of the protocol item a reconstruction error names."""
+    m = re.match(r"(segment|joint) (\w+):", str(exc))
+    if not m:
+        return ""
+    return f" ({proto.where('segments' if m.group(1) == 'segment' else 'joints', m.group(2))})"
 
 
 def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fraction=0.05,
@@ -371,20 +378,21 @@ def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fra
                          markers=proto.select(rec.labels, rec.markers, rec.path),
                          labels=list(labels), file_id=name, warnings=list(rec.warnings))
         if rec.analog.shape[1] and rec.analog_rate:
+            index = (proto.emg_index(rec.analog_labels, rec.path) if proto.emg_channels
+                     else rec.emg_channels())
             attach_emg(tr, rec.analog, rec.analog_rate, rec.path,
                        [lab.replace(",", "_") for lab in rec.analog_labels],
-                       envelope_index=rec.emg_channels())
+                       envelope_index=index)
         trials.append(tr)
     cal = trials[0]
     try:
         model = KinematicModel.build(cal.markers, [t.markers for t in trials[1:]],
+                                     trial_names=[t.name for t in trials[1:]],
                                      segments=proto.segments, rate=rate, joints=proto.joints,
                                      hand_marker=proto.hand_marker,
                                      isb_landmarks=proto.isb_landmarks)
     except ValueError as exc:
-        seg = re.match(r"segment (\w+):", str(exc))
-        where = f" ({proto.where('segments', seg.group(1))})" if seg else ""
-        raise MocapError(f"{exc}{where}", source=cal.source) from None
+        raise MocapError(f"{exc}{_protocol_line(proto, exc)}", source=cal.source) from None
     for tr in trials:
         tr.kin = model.reconstruct(tr.markers, sequences=sequences)
         if tr.kind == "task":

@@ -186,8 +186,8 @@ def test_vicon_c3d_converts_with_the_builtin_protocol(tmp_path):
     from vicon_plausibility import VICON, evaluate
 
     r = evaluate(VICON)
-    assert r["corr"] > 0.99 and abs(r["offset"]) < 15.0
-    assert max(r["jumps"].values()) < 10.0
+    assert r["corr"] > 0.99 and abs(r["offset"]) < 15.0 and r["isb_corr"] > 0.98
+    assert max(r["isb_jumps"].values()) < 10.0       # (the thesis's sternum angles gimbal)
     assert 0.0 <= np.nanmin(r["model"]) and np.nanmax(r["model"]) <= 160.0
     assert 25 <= r["lengths"]["humerus"] <= 38 and 20 <= r["lengths"]["forearm"] <= 32
     assert min(r["defined"].values()) > 0.95
@@ -196,11 +196,19 @@ def test_vicon_c3d_converts_with_the_builtin_protocol(tmp_path):
     info = bag_info(bags[0])
     assert {"/mocap/markers", "/mocap/planar_angles", "/mocap/joint_angles",
             "/mocap/emg/raw", "/mocap/emg/envelope", "/mocap/session"} == set(info["topics"])
-    assert info["layouts"]["/mocap/emg/envelope"][1]["size"] == 32     # 16 EMG + 16 IM EMG
+    assert info["layouts"]["/mocap/emg/envelope"][1]["size"] == 16     # the surface EMG
+    assert info["layouts"]["/mocap/emg/envelope"][1]["label"].startswith(
+        "channel:Delt_ant.EMG1,Delt_med.EMG2")
     assert summary["protocol"]["name"] == "vicon_upper"
     jc = summary["joint_centres"]
     assert jc["elbow"]["method"] == "landmarks" and jc["shoulder"]["method"] == "functional"
     assert all(0 < jc[j]["residual_rms"] < 0.03 for j in jc)            # metres
+    # ISB angles (Wu et al. frames from the landmarks, the lab turned Y up): plausible
+    flex = r["isb_flexion"]
+    assert 0.0 <= np.nanmin(flex) and np.nanmax(flex) <= 160.0
+    lo, hi = r["isb_ranges"]["thorax_flexion"]
+    assert -30.0 < lo < hi < 45.0                          # an upright, seated subject
+    assert set(r["res"].model.alignment) >= {"sternum", "humerus", "forearm"}
     # an NDI protocol for a C3D file, or a C3D protocol for an NDI session: refused
     with pytest.raises(MocapError, match="reconstructs C3D recordings"):
         convert([written_session(1)], tmp_path / "x", protocol="vicon_upper")

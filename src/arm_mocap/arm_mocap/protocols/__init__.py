@@ -10,7 +10,11 @@ Layout (see thesis18.yaml)::
     segments: {NAME: {frame: thesis, markers: [LABEL, LABEL, LABEL, ...], borrowed: [LABEL]}}
     chain:    [NAME, ...]                                 # proximal to distal
     joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional | landmarks,
-                      markers: [LABEL, ...]}}                 # markers: for landmarks
+                      markers: [LABEL, ...],                  # markers: for landmarks
+                      trials: [TRIAL, ...]}}                  # functional: which trials
+    emg_channels: [ANALOG_LABEL, ...]     # optional (C3D): the analog channels that are EMG
+    laboratory: {forward: -X, up: +Z}     # optional (C3D): the recording's axes, turned into
+                                          # the suite's X forward, Y up, Z right
     hand_marker: LABEL                                    # movement start/end (5.6.2)
     isb_landmarks: {EL: LABEL, EM: LABEL, RS: LABEL, US: LABEL}   # optional: ISB frames
     extends: NAME|FILE      # optional: a base protocol; markers, segments and joints given
@@ -53,7 +57,8 @@ JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
 ISB_ROLES = {"EL": "lateral epicondyle", "EM": "medial epicondyle", "RS": "radial styloid",
-             "US": "ulnar styloid"}
+             "US": "ulnar styloid", "IJ": "incisura jugularis", "PX": "processus xiphoideus",
+             "C7": "7th cervical vertebra", "T8": "8th thoracic vertebra"}
 BUILTIN = ("thesis18", "thesis18_isb", "vicon_upper")
 
 
@@ -68,6 +73,7 @@ class ProtocolJoint:
     distal: str
     method: str = "functional"
     landmarks: tuple = ()          # marker numbers whose mean is the centre ("landmarks")
+    trials: tuple = ()             # functional: the trials whose frames it uses (all if empty)
 
 
 @dataclass
@@ -86,7 +92,24 @@ class Protocol:
     lines: dict = field(default_factory=dict)      # ("segments", name) -> line (1-based)
     c3d_labels: dict = field(default_factory=dict)  # label -> C3D point label (C3D protocols)
     ndi_indices: bool = True           # the numbers are NDI items (else the protocol's order)
-    isb_landmarks: dict = field(default_factory=dict)   # EL/EM/RS/US -> marker number
+    isb_landmarks: dict = field(default_factory=dict)   # EL/EM/RS/US/IJ/PX/C7/T8 -> number
+    emg_channels: list = field(default_factory=list)    # analog labels that are EMG (C3D)
+    lab_rotation: np.ndarray = None    # recording axes -> the suite's (X forward, Y up, Z right)
+
+    def emg_index(self, analog_labels, source):
+        """Indices of the protocol's EMG channels among a recording's analog labels (a
+        ``Subject:`` or device prefix before the last ':' is ignored); a label the recording
+        lacks raises ProtocolError naming it."""
+        plain = {}
+        for i, lab in enumerate(analog_labels):
+            plain.setdefault(str(lab), i)
+        out = []
+        for c in self.emg_channels:
+            if c not in plain:
+                raise ProtocolError(f"{source} has no analog channel labelled {c!r} "
+                                    f"({self.where('emg_channels')})", source=self.source)
+            out.append(plain[c])
+        return out
 
     @property
     def for_c3d(self):
@@ -113,6 +136,8 @@ class Protocol:
                 raise ProtocolError(f"{source} has no marker labelled {c3d!r} (marker {label}, "
                                     f"{self.where('markers', label)})", source=self.source)
             out[:, self.markers[label] - 1] = markers[:, plain[c3d]]
+        if self.lab_rotation is not None:
+            out = out @ self.lab_rotation.T
         return out
 
     def where(self, *item):
@@ -215,7 +240,7 @@ def _build(data, lines, source):
     if data.get("format") != PROTOCOL_FORMAT:
         fail(f"format must be {PROTOCOL_FORMAT!r}, got {data.get('format')!r}", "format")
     known = {"format", "name", "description", "markers", "segments", "chain", "joints",
-             "hand_marker", "extends", "isb_landmarks"}
+             "hand_marker", "extends", "isb_landmarks", "emg_channels", "laboratory"}
     for k in data:
         if k not in known:
             fail(f"unknown key (a protocol has {', '.join(sorted(known))})", k)
@@ -329,8 +354,15 @@ def _build(data, lines, source):
             fail(f"unknown method {method!r} (known: {', '.join(JOINT_METHODS)})", "joints",
                  name, "method")
         for k in spec:
-            if k not in ("between", "method", "markers"):
-                fail("unknown key (a joint has between, method, markers)", "joints", name, k)
+            if k not in ("between", "method", "markers", "trials"):
+                fail("unknown key (a joint has between, method, markers, trials)", "joints",
+                     name, k)
+        trials = spec.get("trials")
+        if trials is not None and (method != "functional" or not isinstance(trials, list)
+                                   or not trials or not all(isinstance(t, str)
+                                                            for t in trials)):
+            fail("trials: a list of trial names whose frames the functional fit uses",
+                 "joints", name, "trials")
         landmarks = ()
         if method == "landmarks":
             labs = spec.get("markers")
@@ -344,7 +376,8 @@ def _build(data, lines, source):
             landmarks = tuple(numbers[str(lab)] for lab in labs)
         elif "markers" in spec:
             fail("markers belong to method landmarks", "joints", name, "markers")
-        out_joints.append(ProtocolJoint(str(name), a, b, method, landmarks))
+        out_joints.append(ProtocolJoint(str(name), a, b, method, landmarks,
+                                        tuple(trials or ())))
     if tuple(sorted(j.name for j in out_joints)) != tuple(sorted(THESIS_JOINTS)):
         fail(f"this version reconstructs the joints {', '.join(THESIS_JOINTS)}; got "
              f"{', '.join(j.name for j in out_joints)}", "joints")
@@ -365,15 +398,38 @@ def _build(data, lines, source):
         fail("the humerus's ISB frame needs both epicondyles, EL and EM", "isb_landmarks")
     if ({"RS", "US"} & set(isb_numbers)) and not {"RS", "US"} <= set(isb_numbers):
         fail("the forearm's ISB frame needs both styloids, RS and US", "isb_landmarks")
+    thorax = {"IJ", "PX", "C7", "T8"}
+    if (thorax & set(isb_numbers)) and not thorax <= set(isb_numbers):
+        fail("the thorax's ISB frame needs IJ, PX, C7 and T8", "isb_landmarks")
+    emg = data.get("emg_channels")
+    if emg is not None and (not isinstance(emg, list) or not emg
+                            or not all(isinstance(c, str) for c in emg)):
+        fail("a list of the analog channel labels that are EMG", "emg_channels")
+    lab = data.get("laboratory")
+    lab_rotation = None
+    if lab is not None:
+        axes = {"+X": (1, 0, 0), "-X": (-1, 0, 0), "+Y": (0, 1, 0), "-Y": (0, -1, 0),
+                "+Z": (0, 0, 1), "-Z": (0, 0, -1)}
+        if not isinstance(lab, dict) or set(lab) != {"forward", "up"} or \
+                any(lab[k] not in axes for k in lab):
+            fail("laboratory: {forward: AXIS, up: AXIS}, each one of +X -X +Y -Y +Z -Z (the "
+                 "recording's axes that point forward and up)", "laboratory")
+        fwd, up = np.array(axes[lab["forward"]], float), np.array(axes[lab["up"]], float)
+        if abs(fwd @ up) > 0:
+            fail("forward and up must be different axes", "laboratory")
+        lab_rotation = np.vstack([fwd, up, np.cross(fwd, up)])    # rows: the suite's X, Y, Z
     hand = data.get("hand_marker")
     if str(hand) not in numbers:
         fail(f"{hand!r} is not in the protocol's markers", "hand_marker")
     line_of = {("segments", s): lines.get(("segments", s)) for s in segs}
+    line_of.update({("joints", j.name): lines.get(("joints", j.name)) for j in out_joints})
+    line_of[("emg_channels",)] = lines.get(("emg_channels",))
     line_of.update({("markers", m): lines.get(("markers", m)) for m in numbers})
     return Protocol(name=str(data.get("name") or Path(str(source)).stem), source=str(source),
                     markers=numbers, segments=segs, chain=list(chain), joints=out_joints,
                     hand_marker=numbers[str(hand)], frames=frames, lines=line_of,
-                    c3d_labels=c3d, ndi_indices=by_index, isb_landmarks=isb_numbers)
+                    c3d_labels=c3d, ndi_indices=by_index, isb_landmarks=isb_numbers,
+                    emg_channels=list(emg or []), lab_rotation=lab_rotation)
 
 
 def seg_pos(chain, seg):

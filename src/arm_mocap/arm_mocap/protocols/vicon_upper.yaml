@@ -42,7 +42,7 @@ markers:
   LASTC: {c3d: LASTC}
   LATH: {c3d: LATH}
 segments:
-  sternum: {frame: thesis, markers: [STER, XIPH, T1, T10, STERr, STERl]}
+  sternum: {frame: thesis, markers: [XIPH, STER, T10, T1, STERr, STERl]}
   clavicle: {frame: thesis, markers: [CLAV_SC, CLAV_AC, CLAV_ant, CLAVm, CLAV_post, CLAVl]}
   humerus: {frame: thesis, markers: [EPICl, ARMp_up, EPICm, DELT, ARMl, ARMm, ARMp_do]}
   forearm: {frame: thesis, markers: [LARM_elb, STYLr, STYLu, LARMm, LARMl, LARM_ant, STYLr_up]}
@@ -54,3 +54,14 @@ joints:
   elbow: {between: [humerus, forearm], method: landmarks, markers: [EPICl, EPICm]}
   wrist: {between: [forearm, hand], method: landmarks, markers: [STYLr, STYLu]}
 hand_marker: INDEX
+laboratory: {forward: -X, up: +Z}   # Vicon's lab: Z up, the subject facing -X
+# ISB anatomical frames (Wu et al. 2005) for --sequences isb: the humerus from GH and the
+# epicondyles, the forearm from the epicondyles and the styloids, the thorax from IJ (STER),
+# PX (XIPH) and the spinous processes this set has, T1 and T10, standing in for ISB's C7 and
+# T8 (an approximation: one vertebra off at the top, two at the bottom).
+isb_landmarks: {EL: EPICl, EM: EPICm, RS: STYLr, US: STYLu, IJ: STER, PX: XIPH, C7: T1, T8: T10}
+# the 16 surface EMG channels (the 16 "IM EMG" channels and the force-plate voltages are not)
+emg_channels: [Delt_ant.EMG1, Delt_med.EMG2, Delt_post.EMG3, Biceps.EMG4, Triceps.EMG5,
+               Trap_sup.EMG6, Trap_inf.EMG7, Gd_dent.EMG8, Supra.EMG9, Infra.EMG10,
+               Subscap.EMG11, Sensor 12.EMG12, Sensor 13.EMG13, Sensor 14.EMG14,
+               Sensor 15.EMG15, Sensor 16.EMG16]

@@ -79,7 +79,7 @@ class KinematicModel:
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, calibration, trials, segments=None, end_calibration=None, rate=80.0,
-              joints=None, hand_marker=1, isb_landmarks=None):
+              joints=None, hand_marker=1, isb_landmarks=None, trial_names=None):
         """From the calibration trial (F, N, 3) and all trials (list of (F, N, 3)) used for
         the joint centres (the calibration trial is added to them); ``segments`` (marker
         numbers) and ``joints`` (name, proximal, distal) of a protocol, by default the
@@ -121,9 +121,17 @@ class KinematicModel:
                     motions[0][j.proximal], motions[0][j.distal],
                     [m[j.proximal] for m in motions], [m[j.distal] for m in motions])
                 continue
+            use = motions
+            if getattr(j, "trials", ()):
+                names = ["calibration"] + list(trial_names or [])
+                use = [m for m, n in zip(motions, names) if n in j.trials]
+                if not use:
+                    raise ValueError(f"joint {j.name}: none of its trials "
+                                     f"{', '.join(j.trials)} is among the session's "
+                                     f"({', '.join(names[1:])})")
             model.joints[j.name] = fit_joint_centre(
-                j.name, j.proximal, j.distal, [m[j.proximal] for m in motions],
-                [m[j.distal] for m in motions])
+                j.name, j.proximal, j.distal, [m[j.proximal] for m in use],
+                [m[j.distal] for m in use])
         model.lengths = model._segment_lengths()
         model.alignment = model._anatomical_alignment(motions[0])
         if isb_landmarks:
@@ -193,7 +201,10 @@ class KinematicModel:
         * humerus: origin GH; Y from the epicondyles' midpoint E to GH; X perpendicular to
           the plane of GH, EL and EM, forward (Y x (EL - EM)); Z = X x Y;
         * forearm: Y from the ulnar styloid to E; X perpendicular to the plane of US, RS
-          and E (Y x (RS - US)); Z = X x Y.
+          and E (Y x (RS - US)); Z = X x Y;
+        * thorax (the sternum segment): Y from the midpoint of PX and T8 to the midpoint of
+          IJ and C7; Z perpendicular to the plane of IJ, C7 and mid(PX, T8), to the right;
+          X = Y x Z (forward).
 
         Returned as the constant C of each segment (its anatomical axes in the segment's
         technical frame, averaged over the calibration frames), as _anatomical_alignment."""
@@ -209,12 +220,24 @@ class KinematicModel:
         out = {}
         EL, EM, RS, US = (pos(r) for r in ("EL", "EM", "RS", "US"))
         if EL is None or EM is None:
-            return out
-        E = 0.5 * (EL + EM)
-        gh = joint_centre_positions(self.joints["shoulder"], calib_motions["clavicle"],
-                                    calib_motions["humerus"])
-        axes = {"humerus": frame(gh - E, EL - EM)}
-        if RS is not None and US is not None:
+            EL = EM = None
+        axes = {}
+        if EL is not None:
+            E = 0.5 * (EL + EM)
+            gh = joint_centre_positions(self.joints["shoulder"], calib_motions["clavicle"],
+                                        calib_motions["humerus"])
+            axes["humerus"] = frame(gh - E, EL - EM)
+        IJ, PX, C7, T8 = (pos(r) for r in ("IJ", "PX", "C7", "T8"))
+        if IJ is not None:       # thorax: Y from mid(PX, T8) to mid(IJ, C7), Z right
+            low = 0.5 * (PX + T8)
+            y = 0.5 * (IJ + C7) - low
+            z = np.cross(C7 - IJ, low - IJ)
+            z /= np.linalg.norm(z, axis=1, keepdims=True)
+            yn = y / np.linalg.norm(y, axis=1, keepdims=True)
+            x = np.cross(yn, z)
+            x /= np.linalg.norm(x, axis=1, keepdims=True)
+            axes["sternum"] = np.stack([x, yn, np.cross(x, yn)], axis=2)
+        if EL is not None and RS is not None and US is not None:
             axes["forearm"] = frame(E - US, RS - US)
         for seg, A in axes.items():
             G = calib_motions[seg].G                                   # (F, 3, 3) columns
