@@ -261,3 +261,33 @@ def test_synthetic_c3d_session_against_truth(tmp_path):
     summary = yaml.safe_load((tmp_path / "bags" / "session.yaml").read_text())
     assert summary["protocol"]["name"] == "thesis18_isb" and len(summary["trials"]) == 47
     assert summary["joint_centres"]["elbow"]["method"] == "landmarks"
+
+
+def test_functional_joint_centre_from_chosen_trials(tmp_path):
+    """A functional joint fitted over named trials only (here the range-of-motion trial of a
+    session in the thesis's full naming): still within 15 mm of the true GH centre; a trial
+    the session does not have is refused naming the joint's protocol line."""
+    from arm_mocap.synth import generate_session, write_session
+
+    s = generate_session(1, naming="thesis")
+    d = tmp_path / "session"
+    write_session(s, d)
+    text = _thesis18_text().replace(
+        "shoulder: {between: [clavicle, humerus], method: functional}",
+        "shoulder: {between: [clavicle, humerus], method: functional, "
+        "trials: [functional_rom]}")
+    proto = tmp_path / "rom_only.yaml"
+    proto.write_text(text)
+    res = process_session(d, protocol=str(proto))
+    assert res.model.joints["shoulder"].frames == next(
+        t.n_frames for t in res.trials if t.name == "functional_rom")
+    truth = {t.name: t for t in s.trials}
+    err = np.concatenate([np.linalg.norm(tr.kin.joint_positions["shoulder"]
+                                         - truth[tr.file_id].pose.joints["shoulder"], axis=1)
+                          for tr in res.trials])
+    assert np.sqrt(np.nanmean(err ** 2)) < 15.0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("trials: [functional_rom]", "trials: [warmup]"))
+    with pytest.raises(MocapError, match="joint shoulder: none of its trials warmup") as ei:
+        process_session(d, protocol=str(bad))
+    assert f"line {_line_of(text, '  shoulder: ')})" in str(ei.value)
