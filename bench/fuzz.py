@@ -4,7 +4,8 @@
     python bench/fuzz.py --list
 
 Targets (tests/fuzz_targets.py): ndi, c3d, dynaflex, yaml_graph, problem, eval_json,
-session_summary, result_summary (the YAML records a bag carries, issue 11). The
+session_summary, result_summary (the YAML records a bag carries, issue 11), protocol (marker
+protocol files, issue 10). The
 inputs are seeded mutations of real inputs (the same generator as the normal test run's
 ``tests/test_fuzz.py``, which runs a few hundred per target). Every input runs in a worker
 process: an input that raises anything but the reader's own error, that kills the worker

@@ -267,6 +267,23 @@ def _eval_run(data):
     return evaluate_request(_planar_model(), data)
 
 
+def _protocol_errors():
+    from arm_mocap.errors import MocapError
+    return (MocapError,)
+
+
+def _protocol_seeds():
+    from importlib.resources import files
+    root = files("arm_mocap.protocols")
+    return [(root / f"{n}.yaml").read_bytes() for n in ("thesis18", "vicon_upper",
+                                                        "thesis18_isb")]
+
+
+def _protocol_run(data):
+    from arm_mocap.protocols import load_protocol
+    return load_protocol(_tmpfile(data, ".yaml"))
+
+
 def _record_errors():
     from arm_records.bagio import RecordError
     return (RecordError,)
@@ -324,6 +341,7 @@ TARGETS = {t.name: t for t in (
     Target("eval_json", _eval_seeds, _eval_run, _graph_errors, text=True),
     Target("session_summary", _session_seeds, _record_run("session"), _record_errors,
            text=True),
+    Target("protocol", _protocol_seeds, _protocol_run, _protocol_errors, text=True),
     Target("result_summary", _result_seeds, _record_run("result"), _record_errors, text=True),
 )}
 

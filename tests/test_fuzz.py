@@ -9,7 +9,8 @@ import fuzz_targets as ft
 # cases per target in the normal run (a case of the problem loader costs 0.3 s: it loads
 # the model; the others 1-70 ms)
 CASES = {"ndi": 400, "c3d": 300, "dynaflex": 200, "yaml_graph": 200, "problem": 80,
-         "eval_json": 400, "session_summary": 300, "result_summary": 300}
+         "eval_json": 400, "session_summary": 300, "result_summary": 300,
+         "protocol": 300}
 
 
 @pytest.mark.parametrize("name", sorted(ft.TARGETS))

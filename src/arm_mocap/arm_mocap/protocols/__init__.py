@@ -287,6 +287,8 @@ def _build(data, lines, source):
         fail("a mapping of segment names to {frame, markers}", "segments")
     segs, frames, owner = {}, {}, {}
     for seg, spec in segments.items():
+        if not isinstance(seg, str):
+            fail(f"a segment name is text, got {seg!r}", "segments")
         if not isinstance(spec, dict):
             fail("needs {frame: thesis, markers: [...]}", "segments", seg)
         for k in spec:
@@ -327,7 +329,7 @@ def _build(data, lines, source):
     if not isinstance(chain, list) or not chain:
         fail("the segments from proximal to distal, a list", "chain")
     for i, seg in enumerate(chain):
-        if seg not in segs:
+        if not isinstance(seg, str) or seg not in segs:
             fail(f"unknown segment {seg!r} (segments: {', '.join(segs)})", "chain", i)
     if tuple(chain) != THESIS_CHAIN:
         fail(f"this version reconstructs the chain {', '.join(THESIS_CHAIN)}; got "
@@ -337,12 +339,14 @@ def _build(data, lines, source):
         fail("a mapping of joint names to {between: [proximal, distal], method}", "joints")
     out_joints = []
     for name, spec in joints.items():
+        if not isinstance(name, str):
+            fail(f"a joint name is text, got {name!r}", "joints")
         if not isinstance(spec, dict) or not isinstance(spec.get("between"), list) \
                 or len(spec["between"]) != 2:
             fail("needs between: [proximal, distal]", "joints", name)
         a, b = spec["between"]
         for k, seg in enumerate((a, b)):
-            if seg not in segs:
+            if not isinstance(seg, str) or seg not in segs:
                 fail(f"unknown segment {seg!r} (segments: {', '.join(segs)})", "joints",
                      name, "between", k)
         if seg_pos(chain, b) - seg_pos(chain, a) != 1:
@@ -388,7 +392,7 @@ def _build(data, lines, source):
              "isb_landmarks")
     isb_numbers = {}
     for role, lab in isb.items():
-        if role not in ISB_ROLES:
+        if not isinstance(role, str) or role not in ISB_ROLES:
             fail(f"unknown landmark role {role!r} (known: {', '.join(ISB_ROLES)})",
                  "isb_landmarks", role)
         if str(lab) not in numbers:
