@@ -357,8 +357,9 @@ def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fra
                          "C3D recording needs them (built-in: vicon_upper, thesis18)",
                          source=proto.source)
     angle_names(sequences)
-    files = ([Path(static)] if static else []) + [Path(p) for p in paths
-                                                  if not static or Path(p) != Path(static)]
+    same = (lambda p: Path(p).resolve() == Path(static).resolve()) if static else \
+        (lambda p: False)
+    files = ([Path(static)] if static else []) + [Path(p) for p in paths if not same(p)]
     trials, rate, used = [], None, set()
     labels = sorted(proto.markers, key=proto.markers.get)
     for i, p in enumerate(files):
