@@ -94,6 +94,8 @@ def _line_of(text, needle):
     (("format: arm_mocap.protocol/1", "format: arm_mocap.protocol/9"), "format:",
      "format must be 'arm_mocap.protocol/1'"),
     (("  M7: {index: 7,", "  M7: {index: 3,"), "  M7: ", "index 3 is also marker M3's"),
+    (("  M7: {index: 7,", "  M7: {index: 1000000000,"), "  M7: ", "index must be a marker "
+     "number 1 ... 32767"),
     (("wrist: {between: [forearm, hand]", "wrist: {between: [forearm, [hand, 2]]"),
      "  wrist: ", "unknown segment \\['hand', 2\\]"),             # found by bench/fuzz.py
 ])

@@ -52,6 +52,7 @@ import yaml
 from ..errors import MocapError
 
 PROTOCOL_FORMAT = "arm_mocap.protocol/1"
+MAX_INDEX = 32767
 FRAME_RULES = ("thesis",)
 JOINT_METHODS = ("functional", "landmarks")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
@@ -275,9 +276,9 @@ def _build(data, lines, source):
             numbers[str(label)] = k + 1          # its column in the selected markers
             continue
         idx = spec["index"]
-        if isinstance(idx, bool) or not isinstance(idx, int) or idx < 1:
-            fail(f"index must be a marker number 1, 2, ..., got {idx!r}", "markers", label,
-                 "index")
+        if isinstance(idx, bool) or not isinstance(idx, int) or not 1 <= idx <= MAX_INDEX:
+            fail(f"index must be a marker number 1 ... {MAX_INDEX} (an NDI file's items are "
+                 f"an int16), got {idx!r}", "markers", label, "index")
         if idx in numbers.values():
             other = next(k for k, v in numbers.items() if v == idx)
             fail(f"index {idx} is also marker {other}'s", "markers", label, "index")
