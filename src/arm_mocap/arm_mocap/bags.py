@@ -172,20 +172,15 @@ def open_bag_messages(path):
 
     Raises :class:`MocapError` naming the bag for a missing, incomplete or corrupt bag.
     """
-    return _read_checked(path)[0]
-
-
-def _read_checked(path):
-    """(open_bag_messages' list, the bag's CRC integrity, its rosbag2 metadata): one read
-    (arm_records.bagio.read_bag)."""
-    bag = bagio.read_bag(path, MocapError)
-    return bag.messages, bag.integrity, bag.metadata
+    return bagio.read_bag(path, MocapError).messages
 
 
 def bag_info(path):
-    """Summary of a bag as plain data (``arm-mocap info BAG --json``)."""
+    """Summary of a bag as plain data (``arm-mocap info BAG --json``), from one read
+    (arm_records.bagio.read_bag: messages, CRC integrity, rosbag2 metadata)."""
     p = Path(path)
-    msgs, checked, meta = _read_checked(p)
+    bag = bagio.read_bag(p, MocapError)
+    msgs, checked, meta = bag.messages, bag.integrity, bag.metadata
     per_topic = {}
     for topic, typ, t, _ in msgs:
         d = per_topic.setdefault(topic, {"type": typ, "count": 0, "first": t, "last": t})

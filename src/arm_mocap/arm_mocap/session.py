@@ -300,10 +300,25 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
 
     cal = next(t for t in trials if t.kind == "calibration")
     end = next((t for t in trials if t.kind == "end_calibration"), None)
-    motion_trials = [t.markers for t in trials if t.kind != "calibration"]
-    motion_names = [t.name for t in trials if t.kind != "calibration"]
+    model = _reconstruct(trials, cal, [t for t in trials if t.kind != "calibration"], proto,
+                         rate, sequences, fraction, threshold, end=end, segments=segments)
+    result = SessionResult(source=str(d.resolve()), trials=trials, model=model, protocol=proto,
+                           sequences=sequences, emg_offset=offset, emg_offset_source=offset_src,
+                           calibration=cal.name, end_calibration=end.name if end else None,
+                           warnings=warnings)
+    result.task_stats = session_task_statistics(result)
+    return result
+
+
+def _reconstruct(trials, cal, motion, proto, rate, sequences, fraction, threshold=None,
+                 end=None, segments=None):
+    """The kinematic model of the calibration trial ``cal`` and the ``motion`` trials as the
+    protocol places the markers (KinematicModel.build; an error names the protocol line),
+    then every trial reconstructed and each task trial's movement detected from the
+    protocol's hand marker (section 5.6.2). Returns the model."""
     try:
-        model = KinematicModel.build(cal.markers, motion_trials, trial_names=motion_names,
+        model = KinematicModel.build(cal.markers, [t.markers for t in motion],
+                                     trial_names=[t.name for t in motion],
                                      segments=segments or proto.segments,
                                      end_calibration=end.markers if end is not None else None,
                                      rate=rate, joints=proto.joints,
@@ -323,12 +338,7 @@ def process_session(directory, sequences="thesis", fraction=0.05, threshold=None
             if tr.movement is None:
                 tr.warnings.append(f"{tr.source}: the hand marker never moves faster than the "
                                    "threshold; no start/end")
-    result = SessionResult(source=str(d.resolve()), trials=trials, model=model, protocol=proto,
-                           sequences=sequences, emg_offset=offset, emg_offset_source=offset_src,
-                           calibration=cal.name, end_calibration=end.name if end else None,
-                           warnings=warnings)
-    result.task_stats = session_task_statistics(result)
-    return result
+    return model
 
 
 def _protocol_line(proto, exc):
@@ -386,22 +396,7 @@ def process_c3d_recordings(paths, protocol, static=None, sequences="thesis", fra
                        envelope_index=index)
         trials.append(tr)
     cal = trials[0]
-    try:
-        model = KinematicModel.build(cal.markers, [t.markers for t in trials[1:]],
-                                     trial_names=[t.name for t in trials[1:]],
-                                     segments=proto.segments, rate=rate, joints=proto.joints,
-                                     hand_marker=proto.hand_marker,
-                                     isb_landmarks=proto.isb_landmarks)
-    except ValueError as exc:
-        raise MocapError(f"{exc}{_protocol_line(proto, exc)}", source=cal.source) from None
-    for tr in trials:
-        tr.kin = model.reconstruct(tr.markers, sequences=sequences)
-        if tr.kind == "task":
-            try:
-                tr.movement = detect_movement(model.hand_marker(tr.markers, tr.kin), tr.rate,
-                                              fraction=fraction)
-            except ValueError as exc:
-                tr.warnings.append(f"{tr.source}: no movement detected ({exc})")
+    model = _reconstruct(trials, cal, trials[1:], proto, rate, sequences, fraction)
     return SessionResult(source=str(Path(files[0]).resolve().parent), trials=trials,
                          model=model, protocol=proto, sequences=sequences,
                          calibration=cal.name, warnings=[])

@@ -26,6 +26,20 @@ def _thesis18_text():
     return (files("arm_mocap.protocols") / "thesis18.yaml").read_text()
 
 
+def _session_with_markers(tmp_path, change):
+    """Synthetic session 1 copied to ``tmp_path/session`` with every 3D file's markers
+    (F, 18, 3) replaced by ``change(markers)``."""
+    d = tmp_path / "session"
+    d.mkdir()
+    for p in written_session(1).iterdir():
+        if p.name.startswith("c#"):
+            rec = read_ndi(p)
+            write_ndi(d / p.name, change(rec.markers), rec.rate, kind="3d", header=rec.header)
+        else:
+            (d / p.name).write_bytes(p.read_bytes())
+    return d
+
+
 def test_thesis18_is_the_thesis_protocol():
     p = load_protocol("thesis18")
     assert p.segments == SEGMENTS and p.hand_marker == 1
@@ -39,16 +53,7 @@ def test_a_users_own_protocol_with_another_marker_numbering(tmp_path):
     converted with a protocol file that says so: the same joint centres and angles."""
     rng = np.random.default_rng(5)
     perm = rng.permutation(18)                 # new item j holds the thesis's marker perm[j]+1
-    src = written_session(1)
-    d = tmp_path / "session"
-    d.mkdir()
-    for p in src.iterdir():
-        if p.name.startswith("c#"):
-            rec = read_ndi(p)
-            write_ndi(d / p.name, rec.markers[:, perm], rec.rate, kind="3d",
-                      header=rec.header)
-        else:
-            (d / p.name).write_bytes(p.read_bytes())
+    d = _session_with_markers(tmp_path, lambda X: X[:, perm])
     index = {int(m) + 1: j + 1 for j, m in enumerate(perm)}     # thesis number -> new item
     text = _thesis18_text()
     for m in range(18, 0, -1):                 # relabel M1.. as the other lab's names
@@ -118,17 +123,11 @@ def test_bad_protocol_files_are_refused_naming_file_line_and_item(tmp_path, edit
 def test_collinear_frame_markers_are_named_with_the_protocol_line(tmp_path):
     """Markers that cannot make a frame show in the calibration trial: the error names the
     segment and its line in the protocol; nothing is written."""
-    src = written_session(1)
-    d = tmp_path / "session"
-    d.mkdir()
-    for p in src.iterdir():
-        if p.name.startswith("c#"):
-            rec = read_ndi(p)
-            X = rec.markers.copy()
-            X[:, 0] = 0.5 * (X[:, 2] + X[:, 1])      # marker 1 between 3 and 2: collinear
-            write_ndi(d / p.name, X, rec.rate, kind="3d", header=rec.header)
-        else:
-            (d / p.name).write_bytes(p.read_bytes())
+    def collinear(X):
+        X = X.copy()
+        X[:, 0] = 0.5 * (X[:, 2] + X[:, 1])          # marker 1 between 3 and 2: collinear
+        return X
+    d = _session_with_markers(tmp_path, collinear)
     text = _thesis18_text()
     out = tmp_path / "out"
     with pytest.raises(MocapError, match="segment hand: frame markers \\[1, 3, 2\\] are "
