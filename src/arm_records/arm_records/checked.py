@@ -168,27 +168,20 @@ class Checked:
         for n, f in names.items():
             if f.metadata["required"] and n not in data:
                 _fail(cls, n, "is missing", source)
-        kw = {}
-        for n, v in data.items():
-            kind = names[n].metadata["kind"]
-            if isinstance(kind, type) and issubclass(kind, Checked) and isinstance(v, dict):
-                v = kind.from_dict(v, source=source)
-            kw[n] = v
-        try:
-            obj = cls.__new__(cls)
-            for n, f in names.items():
-                if n in kw:
-                    val = kw[n]
-                elif f.default is not MISSING:
-                    val = f.default
-                elif f.default_factory is not MISSING:
-                    val = f.default_factory()
-                else:
-                    val = None
-                object.__setattr__(obj, n, val)
-            obj._check(source)
-        except RecordError:
-            raise
+        # built without __init__ so that the checks (and nested records, via _coerce) name
+        # ``source``; absent fields take their defaults
+        obj = cls.__new__(cls)
+        for n, f in names.items():
+            if n in data:
+                val = data[n]
+            elif f.default is not MISSING:
+                val = f.default
+            elif f.default_factory is not MISSING:
+                val = f.default_factory()
+            else:
+                val = None
+            object.__setattr__(obj, n, val)
+        obj._check(source)
         return obj
 
 
