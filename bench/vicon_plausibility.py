@@ -18,7 +18,11 @@ of plausibility, each against something the reconstruction did not produce:
   they are not judged;
 * ranges: elbow flexion within 0-160 deg, segment lengths within adult ranges (humerus
   25-38 cm, forearm 20-32 cm);
-* joint-centre residuals (the distance between a centre as carried by its two segments).
+* joint-centre residuals (the distance between a centre as carried by its two segments);
+* the glenohumeral centre by the published regression of Meskers et al. (1998) on the
+  scapula markers (protocol vicon_upper_meskers) beside the functional one: where each lies
+  from the acromioclavicular marker, how far apart they are (reported, not judged: neither
+  is the truth), and that the regression's lies 20-70 mm below AC in every frame.
 
 Writes a figure (elbow flexion both ways, the planar angles, the shoulder angles) and exits
 1 if a target is missed.
@@ -60,7 +64,18 @@ def evaluate(path=VICON):
     isb_jumps = np.nanmax(np.abs(np.diff(isb_ang, axis=0)), axis=0)
     isb_flex = isb_ang[:, isb.angle_names.index("elbow_flexion")]
     okf = ok & np.isfinite(isb_flex)
-    return {"res": res, "trial": tr, "t": np.arange(len(model)) / tr.rate, "model": model,
+    # the glenohumeral centre by Meskers et al. (1998)'s regression on the scapula markers
+    reg = process_c3d_recordings([path], "vicon_upper_meskers")
+    rt = reg.trials[0]
+    ac = rt.markers[:, rt.labels.index("CLAV_AC")]
+    gh_reg, gh_fun = rt.kin.joint_positions["shoulder"], jp["shoulder"]
+    gh = {"distance": np.linalg.norm(gh_reg - gh_fun, axis=1),
+          "regression_from_ac": np.nanmean(gh_reg - ac, axis=0),
+          "functional_from_ac": np.nanmean(gh_fun - ac, axis=0),
+          "below_ac": ac[:, 1] - gh_reg[:, 1],
+          "residual": reg.model.joints["shoulder"].residual_rms,
+          "humerus": reg.model.lengths["humerus"] / 10.0}
+    return {"res": res, "trial": tr, "gh": gh, "t": np.arange(len(model)) / tr.rate, "model": model,
             "raw": raw, "corr": float(np.corrcoef(model[ok], raw[ok])[0, 1]),
             "offset": float(np.mean(model[ok] - raw[ok])), "angles": ang,
             "jumps": dict(zip(k.angle_names, map(float, jumps))),
@@ -96,9 +111,18 @@ def main():
         f"{j} {v:.1f}" for j, v in r["residuals"].items()))
     print("segments defined (fraction of frames): " + ", ".join(
         f"{s} {v:.3f}" for s, v in r["defined"].items()))
+    g = r["gh"]
+    print("glenohumeral centre, functional (vicon_upper) and by the regression of Meskers et "
+          "al. 1998 (vicon_upper_meskers), from CLAV_AC (mm; X forward, Y up, Z right): "
+          f"functional {np.round(g['functional_from_ac'], 1)}, regression "
+          f"{np.round(g['regression_from_ac'], 1)}; apart by {np.nanmean(g['distance']):.1f} "
+          f"mm (max {np.nanmax(g['distance']):.1f}); the regression's residual RMS "
+          f"{g['residual']:.1f} mm, humerus {g['humerus']:.1f} cm; below AC by "
+          f"{np.nanmin(g['below_ac']):.1f}-{np.nanmax(g['below_ac']):.1f} mm")
     ok = r["corr"] > 0.99 and r["isb_corr"] > 0.98 and max(r["isb_jumps"].values()) < 10.0
     ok &= 0.0 <= np.nanmin(model) and np.nanmax(model) <= 160.0
     ok &= 25 <= r["lengths"]["humerus"] <= 38 and 20 <= r["lengths"]["forearm"] <= 32
+    ok &= 20.0 < np.nanmin(g["below_ac"]) and np.nanmax(g["below_ac"]) < 70.0
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -127,7 +151,8 @@ def main():
     fig.savefig(out, dpi=110)
     print(f"figure: {out}")
     print(("PASS" if ok else "FAIL") + ": correlation > 0.99 (ISB flexion > 0.98), ISB "
-          "frame-to-frame < 10 deg, elbow 0-160 deg, humerus 25-38 cm, forearm 20-32 cm")
+          "frame-to-frame < 10 deg, elbow 0-160 deg, humerus 25-38 cm, forearm 20-32 cm, "
+          "regression GH 20-70 mm below AC")
     return 0 if ok else 1
 
 

@@ -9,9 +9,12 @@ Layout (see thesis18.yaml)::
     markers:  {LABEL: {index: N, description: ...}}     # N: the marker's item in an NDI file
     segments: {NAME: {frame: thesis, markers: [LABEL, LABEL, LABEL, ...], borrowed: [LABEL]}}
     chain:    [NAME, ...]                                 # proximal to distal
-    joints:   {NAME: {between: [PROXIMAL, DISTAL], method: functional | landmarks,
+    joints:   {NAME: {between: [PROXIMAL, DISTAL],
+                      method: functional | landmarks | regression,
                       markers: [LABEL, ...],                  # markers: for landmarks
                       trials: [TRIAL, ...]}}                  # functional: which trials
+              # regression: {regression: meskers1998, side: right | left,
+              #              markers: {AC: LABEL, AA: LABEL, TS: LABEL, AI: LABEL, PC: LABEL}}
     emg_channels: [ANALOG_LABEL, ...]     # optional (C3D): the analog channels that are EMG
     laboratory: {forward: -X, up: +Z}     # optional (C3D): the recording's axes, turned into
                                           # the suite's X forward, Y up, Z right
@@ -23,6 +26,12 @@ Layout (see thesis18.yaml)::
 Joint method ``landmarks`` (``markers: [LABEL, ...]``): the centre is the mean of those
 markers in the calibration trial (the elbow between the epicondyles, the wrist between the
 styloids; ISB, Wu et al. 2005), fixed in both segments' frames.
+
+Joint method ``regression``: a published regression on bony landmarks, where neither a
+functional fit nor landmarks around the joint suit the data; ``meskers1998`` gives the
+glenohumeral centre from the scapular landmarks AC, AA, TS, AI and PC (Meskers et al. 1998,
+arm_mocap.reconstruction.regression). It is computed in every frame of the calibration trial
+and fixed in both segments' frames, like a landmark centre.
 
 Frame ``thesis`` (section 5.3.2): first marker the origin, second minus first the z axis,
 third in the yz plane, every other marker carried. A marker belongs to the bone it lies on;
@@ -50,17 +59,18 @@ import numpy as np
 import yaml
 
 from ..errors import MocapError
+from ..reconstruction.regression import REGRESSIONS, SIDES
 
 PROTOCOL_FORMAT = "arm_mocap.protocol/1"
 MAX_INDEX = 32767
 FRAME_RULES = ("thesis",)
-JOINT_METHODS = ("functional", "landmarks")
+JOINT_METHODS = ("functional", "landmarks", "regression")
 THESIS_CHAIN = ("sternum", "clavicle", "humerus", "forearm", "hand")
 THESIS_JOINTS = ("sternoclavicular", "shoulder", "elbow", "wrist")
 ISB_ROLES = {"EL": "lateral epicondyle", "EM": "medial epicondyle", "RS": "radial styloid",
              "US": "ulnar styloid", "IJ": "incisura jugularis", "PX": "processus xiphoideus",
              "C7": "7th cervical vertebra", "T8": "8th thoracic vertebra"}
-BUILTIN = ("thesis18", "thesis18_isb", "vicon_upper")
+BUILTIN = ("thesis18", "thesis18_isb", "vicon_upper", "vicon_upper_meskers")
 
 
 class ProtocolError(MocapError):
@@ -73,8 +83,11 @@ class ProtocolJoint:
     proximal: str
     distal: str
     method: str = "functional"
-    landmarks: tuple = ()          # marker numbers whose mean is the centre ("landmarks")
+    landmarks: tuple = ()          # marker numbers whose mean is the centre ("landmarks"), or
+    #                                the regression's landmarks in its order ("regression")
     trials: tuple = ()             # functional: the trials whose frames it uses (all if empty)
+    regression: str = ""           # regression: its name (reconstruction.regression)
+    side: str = "right"            # regression: the body side of the landmarks
 
 
 @dataclass
@@ -359,9 +372,9 @@ def _build(data, lines, source):
             fail(f"unknown method {method!r} (known: {', '.join(JOINT_METHODS)})", "joints",
                  name, "method")
         for k in spec:
-            if k not in ("between", "method", "markers", "trials"):
-                fail("unknown key (a joint has between, method, markers, trials)", "joints",
-                     name, k)
+            if k not in ("between", "method", "markers", "trials", "regression", "side"):
+                fail("unknown key (a joint has between, method, markers, trials, regression, "
+                     "side)", "joints", name, k)
         trials = spec.get("trials")
         if trials is not None and (method != "functional" or not isinstance(trials, list)
                                    or not trials or not all(isinstance(t, str)
@@ -379,10 +392,18 @@ def _build(data, lines, source):
                     fail(f"marker {lab!r} is not in the protocol's markers", "joints", name,
                          "markers", i)
             landmarks = tuple(numbers[str(lab)] for lab in labs)
+        elif method == "regression":
+            landmarks = _regression_landmarks(spec, numbers, fail, name)
         elif "markers" in spec:
-            fail("markers belong to method landmarks", "joints", name, "markers")
+            fail("markers belong to methods landmarks and regression", "joints", name,
+                 "markers")
+        for k in ("regression", "side"):
+            if k in spec and method != "regression":
+                fail(f"{k} belongs to method regression", "joints", name, k)
         out_joints.append(ProtocolJoint(str(name), a, b, method, landmarks,
-                                        tuple(trials or ())))
+                                        tuple(trials or ()),
+                                        regression=str(spec.get("regression", "")),
+                                        side=str(spec.get("side", "right"))))
     if tuple(sorted(j.name for j in out_joints)) != tuple(sorted(THESIS_JOINTS)):
         fail(f"this version reconstructs the joints {', '.join(THESIS_JOINTS)}; got "
              f"{', '.join(j.name for j in out_joints)}", "joints")
@@ -435,6 +456,38 @@ def _build(data, lines, source):
                     hand_marker=numbers[str(hand)], frames=frames, lines=line_of,
                     c3d_labels=c3d, ndi_indices=by_index, isb_landmarks=isb_numbers,
                     emg_channels=list(emg or []), lab_rotation=lab_rotation)
+
+
+def _regression_landmarks(spec, numbers, fail, name):
+    """The marker numbers of a regression joint's landmarks, in the regression's order:
+    ``regression: NAME``, ``markers: {ROLE: LABEL, ...}`` with every role it takes,
+    ``side: right|left``."""
+    model = spec.get("regression")
+    if model not in REGRESSIONS:
+        fail(f"regression must name a published regression (known: "
+             f"{', '.join(REGRESSIONS)}), got {model!r}", "joints", name, "regression")
+    roles = REGRESSIONS[model]
+    side = spec.get("side", "right")
+    if side not in SIDES:
+        fail(f"side must be one of {', '.join(SIDES)}, got {side!r}", "joints", name, "side")
+    labs = spec.get("markers")
+    if not isinstance(labs, dict):
+        fail(f"method regression needs markers: {{ROLE: LABEL}} for the roles "
+             f"{', '.join(roles)} of {model}", "joints", name, "markers")
+    for role in labs:
+        if role not in roles:
+            fail(f"{model} has no landmark {role!r} (its landmarks: {', '.join(roles)})",
+                 "joints", name, "markers", role)
+    out = []
+    for role in roles:
+        if role not in labs:
+            fail(f"{model} needs landmark {role} (its landmarks: {', '.join(roles)})",
+                 "joints", name, "markers")
+        if str(labs[role]) not in numbers:
+            fail(f"marker {labs[role]!r} is not in the protocol's markers", "joints", name,
+                 "markers", role)
+        out.append(numbers[str(labs[role])])
+    return tuple(out)
 
 
 def seg_pos(chain, seg):

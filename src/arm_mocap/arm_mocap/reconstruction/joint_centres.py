@@ -75,20 +75,30 @@ def landmark_joint_centre(name, proximal, distal, landmarks, calib_p, calib_d, m
     """A joint centre from anatomical landmarks: the mean of the landmark markers'
     positions ``landmarks`` (F, K, 3) in the calibration trial (e.g. the elbow as the
     midpoint of the two epicondyles, the wrist between the styloids; ISB, Wu et al. 2005),
-    fixed in both segments' frames as the mean over its frames of R (C - o); then carried
-    by the segments like a functional centre (eq. 5.6). ``residual_*``: the distance
-    between the two carried positions over every frame of every trial (``motions_*``)."""
+    fixed in both segments' frames (:func:`fixed_joint_centre`)."""
     C = np.nanmean(np.asarray(landmarks, float), axis=1)                 # (F, 3)
+    return fixed_joint_centre(name, proximal, distal, C, calib_p, calib_d, motions_p,
+                              motions_d, method="landmarks")
+
+
+def fixed_joint_centre(name, proximal, distal, C, calib_p, calib_d, motions_p, motions_d,
+                       method):
+    """A joint centre given as a point ``C`` (F, 3) in every frame of the calibration trial
+    (from landmarks, or a regression on them), fixed in both segments' frames as the mean
+    over its frames of R (C - o); then carried by the segments like a functional centre
+    (eq. 5.6). ``residual_*``: the distance between the two carried positions over every
+    frame of every trial (``motions_*``)."""
+    C = np.asarray(C, float)
     cp = np.einsum("fij,fj->fi", calib_p.R, C - calib_p.o)
     cd = np.einsum("fij,fj->fi", calib_d.R, C - calib_d.o)
     ok = np.isfinite(cp).all(axis=1) & np.isfinite(cd).all(axis=1)
     if not ok.any():
-        raise ValueError(f"joint {name}: its landmarks and segments {proximal} and {distal} "
-                         "are never all visible in the calibration trial")
+        raise ValueError(f"joint {name} ({method}): its landmarks and segments {proximal} and "
+                         f"{distal} are never all visible in the calibration trial")
     jc = JointCentre(name=name, proximal=proximal, distal=distal,
                      c_proximal=cp[ok].mean(axis=0), c_distal=cd[ok].mean(axis=0),
                      frames=int(ok.sum()), residual_rms=float("nan"),
-                     residual_max=float("nan"), condition=float("nan"), method="landmarks")
+                     residual_max=float("nan"), condition=float("nan"), method=method)
     gaps = []
     for mp, md in zip(motions_p, motions_d):
         a = mp.o + np.einsum("fji,j->fi", mp.R, jc.c_proximal)

@@ -22,7 +22,9 @@ import numpy as np
 from ..protocol import CHAIN, JOINTS, SEGMENTS, SEGMENT_LENGTH_ENDS
 from . import angles as angles_mod
 from .frames import best_rotation, calibrate_segment, recreate_markers
-from .joint_centres import fit_joint_centre, joint_centre_positions, landmark_joint_centre
+from .joint_centres import (fit_joint_centre, fixed_joint_centre, joint_centre_positions,
+                            landmark_joint_centre)
+from .regression import regression_centre
 from .planar import Plane, best_plane, planar_angles
 
 LAB_AXES = np.eye(3)
@@ -114,6 +116,14 @@ class KinematicModel:
         all_trials = [np.asarray(calibration, float)] + [np.asarray(t, float) for t in trials]
         motions = [model.segment_motions(t) for t in all_trials]
         for j in model.joint_defs:
+            if getattr(j, "method", "functional") == "regression":
+                C = regression_centre(j.regression, _columns(calibration, j.landmarks,
+                                                             "calibration trial"), j.side)
+                model.joints[j.name] = fixed_joint_centre(
+                    j.name, j.proximal, j.distal, C, motions[0][j.proximal],
+                    motions[0][j.distal], [m[j.proximal] for m in motions],
+                    [m[j.distal] for m in motions], method=f"regression {j.regression}")
+                continue
             if getattr(j, "method", "functional") == "landmarks":
                 model.joints[j.name] = landmark_joint_centre(
                     j.name, j.proximal, j.distal, _columns(calibration, j.landmarks,
