@@ -22,6 +22,8 @@ import casadi as ca
 import sympy as sp
 
 from .errors import ModelError
+from .mechanics.wrap_functions import (WRAP_FUNCTIONS, WrapGrad, WrapHess, WrapLength,
+                                       casadi_expand)
 
 ABS_POWER_FLOOR = 1e-24
 
@@ -66,6 +68,8 @@ def _convert(expr, env):
             return ca.constpow(base, float(e)) if int(e) != -1 else 1.0 / base
         return ca.power(base, exponent)
     func = expr.func
+    if isinstance(expr, (WrapLength, WrapGrad, WrapHess)):
+        return casadi_expand(expr, args[-6:], _convert)
     if func in _UNARY:
         return _UNARY[func](args[0])
     if func is sp.atan2:
@@ -140,7 +144,7 @@ class CasadiModel:
                              "clear the model cache (ARM_MODEL_CACHE)")
 
         def parse(texts):
-            return [sp.sympify(t) for t in texts]
+            return [sp.sympify(t, locals=WRAP_FUNCTIONS) for t in texts]
 
         n, m = model.n_q, model.n_u
         q, qd, qdd, u, p = (parse(ex[k]) for k in ("q", "qd", "qdd", "u", "p"))

@@ -12,11 +12,28 @@ import numpy as np
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
+from .mechanics import wrap_functions
+
 
 class _Printer(NumPyPrinter):
     def __init__(self):
         super().__init__({"fully_qualified_modules": False, "inline": True,
                           "allow_unknown_functions": False})
+
+    # the wrapped-segment functions (arm_model.mechanics.wrap_functions): calls of the
+    # helper functions generate() puts in front of the source
+    def _print_WrapLength(self, expr):
+        k, *x = expr.args
+        return f"_wrapL_{int(k)}({', '.join(self._print(a) for a in x)})"
+
+    def _print_WrapGrad(self, expr):
+        k, i, *x = expr.args
+        return f"_wrapG_{int(k)}({', '.join(self._print(a) for a in x)})[{int(i)}]"
+
+    def _print_WrapHess(self, expr):
+        k, i, j, *x = expr.args
+        return (f"_wrapH_{int(k)}({', '.join(self._print(a) for a in x)})"
+                f"[({int(i)}, {int(j)})]")
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.as_base_exp()
@@ -75,7 +92,9 @@ def generate(name, inputs, outputs, cse=True):
             target = f"{out}[..., {sub}]" if sub else f"{out}[...]"
             lines.append(f"    {target} = {printer.doprint(expr)}")
     lines.append(f"    return ({', '.join(names)},)")
-    return "\n".join(lines) + "\n"
+    helpers = [wrap_functions.numpy_source(k, printer)
+               for k in wrap_functions.used_surfaces(flat)]
+    return "".join(helpers) + "\n".join(lines) + "\n"
 
 
 def compile_source(source, name):

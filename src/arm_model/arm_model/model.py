@@ -25,11 +25,13 @@ from .errors import GraphError, ModelError
 from .graph.muscle_laws import muscle_law, with_law
 from .graph.dynaflex import parse_dynaflex
 from .graph.expressions import to_sympy
+from .graph.wrapping import surface_from_dict
 from .graph.yaml_format import _strip_lines, load_yaml_document, parse_yaml_graph
+from .mechanics import wrap_functions
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 
 def detect_format(text):
@@ -128,6 +130,9 @@ class ArmModel:
         self.n_u = len(self.controls)
         self.derivation_time = artefacts.get("derivation_time", 0.0)
         self.coordinate_ranges = dict(spec.coordinate_ranges)
+        # the wrapping surfaces its expressions name (for the CasADi backend's expansion)
+        for d in artefacts.get("wraps", []):
+            wrap_functions.register(surface_from_dict(d))
         self._functions = {}
         self._definitions = {k: v for k, v in spec.parameters.items()}
         self._default = None
@@ -422,7 +427,9 @@ def generate_artefacts(eom, graph, end_effector=None):
         "end_effector": ([sp.srepr(e) for e in eom.node_positions[int(end_effector)]]
                          if end_effector is not None else None),
     }
+    used = wrap_functions.used_surfaces(list(M) + list(F) + list(reactions))
     return {
+        "wraps": [wrap_functions.registered(k).to_dict() for k in used],
         "expressions": expressions,
         "coordinates": [c.name for c in eom.coordinates],
         "controls": [s.name for s in u],

@@ -224,7 +224,9 @@ class SpringDamperActuator(Component):
     The path runs from the start node through the ``via`` nodes (in order) to the end node;
     its length is the sum of the straight segments between them (the thesis's Figure 6.1
     "3 pt" geometry with one via node). A via node is any node of the graph, so a via point
-    fixed on a body is a node placed on it by an arm element.
+    fixed on a body is a node placed on it by an arm element. ``wraps`` are the surfaces
+    (:class:`.wrapping.WrapSurface`) a straight segment of the path runs around when it
+    would cut through them.
     """
 
     stiffness: sp.Expr = sp.Integer(0)
@@ -232,6 +234,7 @@ class SpringDamperActuator(Component):
     actuator: object = sp.Integer(0)  # sympy expression (control) or a muscle law
     slack_length: sp.Expr = sp.Integer(0)
     via: tuple = ()
+    wraps: tuple = ()
     kind = "force"
     code = "LSD"
 
@@ -243,7 +246,9 @@ class SpringDamperActuator(Component):
 
     def describe(self):
         via = f" via={list(self.via)}" if self.via else ""
-        return f"FDE LSD k={self.stiffness} d={self.damping} actuator={self.actuator}{via}"
+        wraps = f" wraps={[w.name for w in self.wraps]}" if self.wraps else ""
+        return (f"FDE LSD k={self.stiffness} d={self.damping} actuator={self.actuator}{via}"
+                f"{wraps}")
 
 
 @dataclass

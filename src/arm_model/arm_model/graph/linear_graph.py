@@ -132,6 +132,15 @@ class LinearGraph:
             for node in getattr(e.component, "via", ()):
                 if not 1 <= node <= self.n_nodes:
                     raise self._error(f"via node {node} out of range 1..{self.n_nodes}", e)
+            n_segments = len(getattr(e.component, "via", ())) + 1
+            for w in getattr(e.component, "wraps", ()):
+                if not 1 <= w.node <= self.n_nodes:
+                    raise self._error(f"wrap surface {w.name!r}: node {w.node} out of range "
+                                      f"1..{self.n_nodes}", e)
+                for k in w.segments:
+                    if k > n_segments:
+                        raise self._error(f"wrap surface {w.name!r}: segment {k}, but the "
+                                          f"path has {n_segments}", e)
             if e.kind == "body" and self.datum not in (e.start, e.end):
                 raise self._error("a body (mass) edge must connect the datum to the body's "
                                   "node", e)

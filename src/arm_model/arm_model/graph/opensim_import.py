@@ -131,9 +131,13 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
             raise b.error(f"{where}: negative mass {mass}")
         com = _numbers(body.findtext("mass_center") or "0 0 0", 3, f"{where} mass_center", b)
         inertia = _numbers(body.findtext("inertia") or "0 0 0 0 0 0", 6, f"{where} inertia", b)
-        wraps = [w.get("name") for w in body.iterfind("./WrapObjectSet/objects/*")]
+        wraps = [_wrap_object(w, bname, b) for w in body.iterfind("./WrapObjectSet/objects/*")]
         bodies[bname] = {"mass": mass, "com": com, "inertia": inertia, "wraps": wraps}
-    wrap_objects = {w: bn for bn, d in bodies.items() for w in d["wraps"]}
+    ground = model.find("Ground")
+    ground_wraps = [] if ground is None else [
+        _wrap_object(w, "ground", b) for w in ground.iterfind("./WrapObjectSet/objects/*")]
+    wrap_objects = {w["name"]: w for d in bodies.values() for w in d["wraps"]}
+    wrap_objects.update({w["name"]: w for w in ground_wraps})
 
     coordinate_ranges, coordinates = {}, []
     joints = list(model.iterfind("./JointSet/objects/*"))
@@ -214,20 +218,45 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
             nodes.append(node)
         if len(nodes) < 2:
             raise b.error(f"{where}: a path needs at least 2 path points, got {len(nodes)}")
-        wraps = [w.findtext("wrap_object") for w in path.iterfind("./PathWrapSet/objects/*")]
-        for w in wraps:
+        surfaces = []
+        for pw in path.iterfind("./PathWrapSet/objects/*"):
+            w = pw.findtext("wrap_object")
+            pwhere = f"{where} {pw.tag} {pw.get('name')}"
             if w not in wrap_objects:
-                raise b.error(f"{where}: wrap object {w!r} does not exist")
-        if wraps:
-            if wrap != "ignore":
-                raise b.error(f"{where}: wraps over {', '.join(wraps)}; wrapping surfaces are "
-                              "not supported (osim_options wrap: ignore, or arm-model convert "
-                              "--wrap ignore, imports the path without them)")
-            ignored_wraps += [f"{fname}/{w}" for w in wraps]
+                raise b.error(f"{pwhere}: wrap object {w!r} does not exist")
+            obj = wrap_objects[w]
+            if wrap == "ignore":
+                ignored_wraps.append(f"{fname}/{w}")
+                continue
+            if obj.get("refused"):
+                raise b.error(f"{pwhere}: {obj['refused']} (osim_options wrap: ignore, or "
+                              "arm-model convert --wrap ignore, imports the path without "
+                              "its wrapping surfaces)")
+            if not obj["active"]:
+                b.notes.append(f"{fname}/{w}: inactive in the model, not imported")
+                continue
+            first, last = (int(v) for v in _numbers(pw.findtext("range") or "-1 -1", 2,
+                                                    f"{pwhere} range", b))
+            segments = []
+            if (first, last) != (-1, -1):
+                first = 1 if first == -1 else first
+                last = len(nodes) if last == -1 else last
+                if not 1 <= first < last <= len(nodes):
+                    raise b.error(f"{pwhere}: range {first} {last} is not a span of the "
+                                  f"path's {len(nodes)} points")
+                segments = list(range(first, last))
+            fields = {k: v for k, v in obj.items() if k not in ("active", "refused", "body")}
+            fields["node"] = b.frames[obj["body"]]
+            if segments:
+                fields["segments"] = segments
+            surfaces.append(fields)
         symbol = f"f{fname}"
-        number = b.edge(**{"from": nodes[0], "to": nodes[-1], "tree": False,
-                           "type": "spring_damper_actuator", "stiffness": 0, "damping": 0,
-                           "actuator": f"{symbol}(t)", "via": nodes[1:-1]})
+        fields = {"from": nodes[0], "to": nodes[-1], "tree": False,
+                  "type": "spring_damper_actuator", "stiffness": 0, "damping": 0,
+                  "actuator": f"{symbol}(t)", "via": nodes[1:-1]}
+        if surfaces:
+            fields["wraps"] = surfaces
+        number = b.edge(**fields)
         law = {"law": "degroote2016", "activation": fname}
         for key, tag in (("max_force", "max_isometric_force"),
                          ("optimal_fiber_length", "optimal_fiber_length"),
@@ -277,6 +306,44 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
         section["end_effector"] = end_node
     return {"name": model_name, "nodes": b.n_nodes, "datum": 1, "edges": b.edges,
             "model": section}
+
+
+WRAP_TYPES = {"WrapCylinder": "cylinder", "WrapEllipsoid": "ellipsoid",
+              "WrapSphere": "ellipsoid"}
+
+
+def _wrap_object(el, body, b):
+    """A WrapObject of a body as the fields of a wrap surface (arm_model.graph.wrapping) on
+    the body's node; types the importer cannot represent are kept with the reason, refused
+    only if a path uses them."""
+    name = el.get("name") or "?"
+    where = f"{el.tag} {name} on {body}"
+    out = {"name": name, "body": body,
+           "active": (el.findtext("active") or "true").strip().lower() != "false"}
+    if el.tag not in WRAP_TYPES:
+        out["refused"] = (f"{where}: wrap type {el.tag} is not supported (WrapCylinder, "
+                          "WrapEllipsoid, WrapSphere)")
+        return out
+    out["surface"] = WRAP_TYPES[el.tag]
+    out["translation"] = _numbers(el.findtext("translation") or "0 0 0", 3,
+                                  f"{where} translation", b)
+    out["rotation"] = _numbers(el.findtext("xyz_body_rotation") or "0 0 0", 3,
+                               f"{where} xyz_body_rotation", b)
+    if el.tag == "WrapCylinder":
+        out["radius"] = _number(el, "radius", where, b)
+        size = [out["radius"]]
+    elif el.tag == "WrapSphere":
+        r = _number(el, "radius", where, b)
+        out["radii"] = size = [r, r, r]
+    else:
+        out["radii"] = size = _numbers(el.findtext("dimensions"), 3, f"{where} dimensions", b)
+    if any(v <= 0 for v in size):
+        raise b.error(f"{where}: its size must be positive, got {size}")
+    quadrant = (el.findtext("quadrant") or "all").strip().lower().lstrip("+")
+    if quadrant not in ("all", "x", "-x", "y", "-y", "z", "-z"):
+        raise b.error(f"{where}: quadrant {quadrant!r} (all, x, -x, y, -y, z, -z)")
+    out["quadrant"] = quadrant
+    return out
 
 
 def _joint(b, joint, jname, frames, parent_frame, child_frame, parent_body, child_body,

@@ -16,7 +16,10 @@ Example (the planar manipulator of section 2.3.3, abridged)::
          stiffness: k20, damping: d20, actuator: "f20(t)", via: [9]}
       - {number: 25, from: 1, to: 3, type: point_force, force: [0, W1, 0], frame: global}
 
-``via`` (optional) lists the nodes the muscle path runs through between its two end nodes.
+``via`` (optional) lists the nodes the muscle path runs through between its two end nodes;
+``wraps`` (optional) the surfaces its segments wrap over (arm_model.graph.wrapping), e.g.
+``{name: TRI, surface: cylinder, node: 5, radius: 0.016, translation: [..], rotation: [..],
+quadrant: all, segments: [2]}``.
 ``tree`` may be omitted (chosen automatically, joints first). Time functions ``name(t)`` are
 the controls, as in DynaFlex; a ``controls:`` list may name them instead. A ``model:`` section
 (parameters, actuator laws, names) may follow, in the form of the model files in
@@ -32,6 +35,7 @@ from .components import (ArmElement, JointDriver, PointForce, RevoluteJoint, Rig
                          SphericalJoint, SpringDamperActuator, UniversalJoint, WeldJoint)
 from .expressions import to_sympy
 from .linear_graph import Edge, LinearGraph
+from .wrapping import surface_from_dict
 
 TYPES = {"arm": "AE_R", "revolute": "RV", "universal": "UJ", "spherical": "SPH",
          "weld": "WELD", "body": "BE_R",
@@ -189,8 +193,17 @@ def _component(raw, number, line, controls, source):
                                                 for v in via):
             raise GraphError(f"via must be a list of node numbers, not {via!r}", edge=number,
                              line=line, source=source)
+        raw_wraps = raw.get("wraps", [])
+        if not isinstance(raw_wraps, list):
+            raise GraphError(f"wraps must be a list of wrap surfaces, not {raw_wraps!r}",
+                             edge=number, line=line, source=source)
+        try:
+            wraps = tuple(surface_from_dict(w, f"wraps[{i}]")
+                          for i, w in enumerate(raw_wraps))
+        except GraphError as exc:
+            raise GraphError(exc.reason, edge=number, line=line, source=source) from None
         return SpringDamperActuator(
-            via=tuple(via),
+            via=tuple(via), wraps=wraps,
             stiffness=_expr(raw.get("stiffness", 0), number, line, controls, source,
                             "stiffness"),
             damping=_expr(raw.get("damping", 0), number, line, controls, source, "damping"),
@@ -240,6 +253,8 @@ def graph_to_yaml(graph, controls=()):
                      damping=str(c.damping), actuator=_text(c.actuator, controls))
             if c.via:
                 d["via"] = list(c.via)
+            if c.wraps:
+                d["wraps"] = [w.to_dict() for w in c.wraps]
         elif isinstance(c, PointForce):
             d.update(type="point_force", force=[str(x) for x in c.force], frame=c.frame)
         edges.append(d)

@@ -20,7 +20,12 @@ import sympy as sp
 
 from ..graph.components import (Joint, JointDriver, PointForce, RevoluteJoint, RigidBody,
                                 SpringDamperActuator, WeldJoint)
+from . import wrap_functions
 from .kinematics import branch_transformations, joint_coordinates
+from .wrap_functions import WrapGrad, WrapLength
+
+#: a surface wraps a segment where its path is longer than the straight line by this much (m)
+WRAP_MARGIN = 1e-12
 
 
 @dataclass
@@ -127,6 +132,52 @@ def _tidy(expr):
     return sp.trigsimp(sp.expand(expr))
 
 
+def _wrapped_segment(frames, a, b, wraps, straight):
+    """The length of the path segment from node ``a`` to node ``b`` over its wrapping
+    surfaces, and the unit pulls of the tension on the nodes.
+
+    Each surface's length is WrapLength(k, p, s) of the end points in its frame
+    (arm_model.mechanics.wrap_functions; the straight length where the surface does not
+    wrap); with several, the first that wraps applies (its length exceeds the straight one).
+    The pulls: a and b along -dL/dx (for a cylinder's geodesic, the tangents), the surface's
+    node the balance dL/dx_a + dL/dx_b (the length does not change when everything
+    translates), each only where that surface is the one wrapping."""
+    pieces = []
+    for w in wraps:
+        k = wrap_functions.register(w)
+        frame = frames[w.node]
+        Rw, tw = w.placement()
+        centre = frame.position + frame.rotation * tw
+        Rs = frame.rotation * Rw
+        x = list(Rs.T * (frames[a].position - centre)) + \
+            list(Rs.T * (frames[b].position - centre))
+        L = WrapLength(sp.Integer(k), *x)
+        g = [WrapGrad(sp.Integer(k), sp.Integer(i), *x) for i in range(6)]
+        pull_a = -Rs * sp.Matrix(g[:3])
+        pull_b = -Rs * sp.Matrix(g[3:])
+        pieces.append((L, L > straight + WRAP_MARGIN, pull_a, pull_b, w.node))
+    if len(pieces) == 1:
+        L, _, pa, pb, node = pieces[0]
+        return L, [(a, pa), (b, pb), (node, -(pa + pb))]
+    d = frames[b].position - frames[a].position
+    ua = d / straight
+
+    def choose(values, otherwise):
+        return sp.Piecewise(*[(v, c) for v, (_, c, *_) in zip(values, pieces)],
+                            (otherwise, True))
+
+    length = choose([pc[0] for pc in pieces], straight)
+    pull_a = sp.Matrix([choose([pc[2][i] for pc in pieces], ua[i]) for i in range(3)])
+    pull_b = sp.Matrix([choose([pc[3][i] for pc in pieces], -ua[i]) for i in range(3)])
+    pull = [(a, pull_a), (b, pull_b)]
+    for n_, (L, cond, pa, pb, node) in enumerate(pieces):
+        # this surface takes the balance where it is the first that wraps
+        first = sp.And(cond, *[sp.Not(c) for (_, c, *_) in pieces[:n_]])
+        pull.append((node, sp.Matrix([sp.Piecewise((-(pa[i] + pb[i]), first), (0, True))
+                                      for i in range(3)])))
+    return length, pull
+
+
 def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=None,
            simplify="auto"):
     """Equations of motion of ``graph`` (a :class:`LinearGraph`) by virtual work.
@@ -194,13 +245,21 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
         elif isinstance(comp, SpringDamperActuator):
             # the path start -> via nodes -> end: straight segments (Figure 6.1, "3 pt")
             points = [e.start, *comp.via, e.end]
-            length, dl_dq, units = sp.Integer(0), sp.zeros(1, n), []
-            for a, b in zip(points[:-1], points[1:]):
+            length, dl_dq, pulls = sp.Integer(0), sp.zeros(1, n), []
+            for k, (a, b) in enumerate(zip(points[:-1], points[1:]), start=1):
                 d = frames[b].position - frames[a].position
                 seg = sp.sqrt(tidy((d.T * d)[0, 0]))
-                length += seg
-                dl_dq += (d.T * (jv[b] - jv[a])).applyfunc(tidy) / seg
-                units.append(d / seg)
+                wraps = [w for w in comp.wraps if w.applies_to(k)]
+                if not wraps:
+                    length += seg
+                    dl_dq += (d.T * (jv[b] - jv[a])).applyfunc(tidy) / seg
+                    # the tension pulls a toward b and b toward a
+                    pulls.append([(a, d / seg), (b, -d / seg)])
+                    continue
+                wrapped, pull = _wrapped_segment(frames, a, b, wraps, seg)
+                length += wrapped
+                dl_dq += sp.Matrix([wrapped]).jacobian(q) if n else sp.zeros(1, 0)
+                pulls.append(pull)
             velocity_l = (dl_dq * qd_vec)[0, 0]
             tension = comp.tension(length, velocity_l)
             symbol = sp.Symbol(f"_tension{e.number}", real=True)
@@ -218,15 +277,12 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
             muscles.append(Muscle(name, e.number, length, velocity_l, tension, arms, symbol,
                                   gradient))
             tension = symbol
-            # each path point is pulled along its segments: +T u_k toward the next point,
-            # -T u_(k-1) toward the previous one
-            for k, node in enumerate(points):
-                f = sp.zeros(3, 1)
-                if k < len(units):
-                    f += tension * units[k]
-                if k > 0:
-                    f -= tension * units[k - 1]
-                applied.append((node, f))
+            # each path point is pulled along its segments toward its neighbours (over a
+            # wrap: along the tangent), a wrapping surface's body by the rest (eq. 2.4's
+            # virtual work of the tension, -T dl, split over the points it moves)
+            for pull in pulls:
+                for node, direction in pull:
+                    applied.append((node, tension * direction))
     M = M.applyfunc(tidy)
     F = F.applyfunc(tidy) + F_muscle
 
