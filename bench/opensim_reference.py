@@ -44,7 +44,9 @@ class OpenSimReference:
     """
 
     def __init__(self, path, wraps=False):
-        self.path, self.wraps = str(path), bool(wraps)
+        """``wraps``: True (the model's), False (none) or a list of wrap object names."""
+        self.path = str(path)
+        self.wraps = wraps if isinstance(wraps, (list, tuple)) else bool(wraps)
         info = _run({"kind": "info", "path": self.path, "wraps": self.wraps})
         self.coordinate_names = info["coordinates"]
         self.muscle_names = info["muscles"]
@@ -104,14 +106,14 @@ class _Model:
         with _quiet():
             osim.Logger.setLevelString("error")
             model = osim.Model(str(path))
-            if not wraps:
-                for body in model.getBodySet():
+            if wraps is not True:
+                # False: none; a list: only the wrap objects it names
+                keep = set(wraps or ())
+                for body in list(model.getBodySet()) + [model.getGround()]:
                     ws = body.getWrapObjectSet()
                     for i in range(ws.getSize()):
-                        ws.get(i).set_active(False)
-                ground_ws = model.getGround().getWrapObjectSet()
-                for i in range(ground_ws.getSize()):
-                    ground_ws.get(i).set_active(False)
+                        w = ws.get(i)
+                        w.set_active(w.getName() in keep)
             osim.DeGrooteFregly2016Muscle.replaceMuscles(model)
             muscles = model.getMuscles()
             for i in range(muscles.getSize()):

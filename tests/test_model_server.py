@@ -99,9 +99,12 @@ def test_model_server_rejects_bad_requests_and_keeps_serving(server, ros_node):
         name="my_arm26", graph_text=osim.replace("<inertia>0.019281", "<inertia>nan"),
         format="osim"), timeout=30)
     assert not r.success and "Body r_ulna_radius_hand inertia" in r.message
+    torus = osim.replace('<WrapCylinder name="TRI">', '<WrapTorus name="TRI">')
+    end = torus.index("</WrapCylinder>", torus.index('<WrapTorus name="TRI">'))
+    torus = torus[:end] + "</WrapTorus>" + torus[end + len("</WrapCylinder>"):]
     r = ros_node.call(LoadGraph, _srv("load_graph"), LoadGraph.Request(
-        name="my_arm26", graph_text=osim, format=""), timeout=30)
-    assert not r.success and "TRIlong: wraps over TRI" in r.message
+        name="my_arm26", graph_text=torus, format=""), timeout=30)
+    assert not r.success and "WrapTorus TRI on r_humerus: wrap type WrapTorus" in r.message
 
     r = ros_node.call(DescribeModel, _srv("describe_model"),
                       DescribeModel.Request(name="tripod"), timeout=30)

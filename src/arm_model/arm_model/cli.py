@@ -4,7 +4,7 @@
     arm-model derive GRAPH_FILE [--json]          equations of motion M q'' = F
     arm-model eval MODEL < {"x": [[..]], "u": [[..]], "params": {..}}   -> {"xdot": [[..]]}
     arm-model simulate MODEL --final-time T --controls FILE.json [--x0 ...] [--samples S]
-    arm-model convert GRAPH_FILE|MODEL.osim [--wrap ignore] [--end-effector BODY X Y Z]
+    arm-model convert GRAPH_FILE|MODEL.osim [--wrap import|ignore|refuse] [--end-effector BODY X Y Z]
                                                    the graph in the YAML form
     arm-model demo [-o DIR]                        derive and simulate the built-in models
 
@@ -176,9 +176,9 @@ def main(argv=None):
     p = sub.add_parser("convert", help="print a graph file (DynaFlex or OpenSim .osim) in "
                                        "the YAML form")
     p.add_argument("graph")
-    p.add_argument("--wrap", choices=("refuse", "ignore"), default="refuse",
-                   help=".osim: a muscle path with wrapping surfaces is refused (default) or "
-                        "imported without them (recorded in the description)")
+    p.add_argument("--wrap", choices=("import", "ignore", "refuse"), default="import",
+                   help=".osim: a muscle path's wrapping surfaces are imported (default), "
+                        "left out (recorded in the description) or refused")
     p.add_argument("--end-effector", nargs=4, metavar=("BODY", "X", "Y", "Z"),
                    help=".osim: a point on BODY that becomes the end-effector node (carries "
                         "the load eff_load)")

@@ -43,10 +43,15 @@ def test_arm26_becomes_a_graph_with_its_muscles_and_ranges():
     assert graph.spanning_tree() is not None
 
 
-def test_wrapping_is_refused_unless_asked_to_ignore():
-    with pytest.raises(GraphError, match=r"Thelen2003Muscle TRIlong: wraps over TRI, "
-                                         r"TRIlonghh, TRIlongglen"):
-        osim_to_document(ARM26, source="arm26.osim")
+def test_wrap_objects_are_imported_on_their_segments():
+    doc = osim_to_document(ARM26, source="arm26.osim")
+    wraps = {e["wraps"][0]["name"]: e["wraps"] for e in doc["edges"] if e.get("wraps")}
+    tri = next(e for e in doc["edges"] if e.get("wraps") and len(e["wraps"]) == 3)
+    assert [w["name"] for w in tri["wraps"]] == ["TRI", "TRIlonghh", "TRIlongglen"]
+    assert tri["wraps"][0]["surface"] == "cylinder" and tri["wraps"][0]["length"] == 0.05
+    assert "segments" not in tri["wraps"][0]                 # range -1 -1: every segment
+    assert wraps["BIClonghh"][0]["segments"] == [2]           # range 2 3
+    assert "wrapping ignored" not in doc["model"]["description"]
 
 
 def _second(text, old, new):

@@ -26,11 +26,19 @@ What becomes what (section 2.3.1's components):
   Thelen's (their parameters of curve shape, e.g. KshapeActive, are not used; say so in the
   note of a cross-check).
 
+* Wrapping: ``WrapCylinder``, ``WrapEllipsoid`` and ``WrapSphere`` (an ellipsoid with equal
+  semi-axes) become wrap surfaces (arm_model.graph.wrapping) on the LSD edge of every path
+  that names them in its PathWrapSet, on the body's node with the object's translation,
+  xyz_body_rotation, size, quadrant and (cylinders) length; a PathWrap's ``range`` i j
+  limits it to the segments between path points i and j. ``wrap='ignore'`` imports the paths
+  without them (recorded in the model description). OpenSim's ``method`` (hybrid,
+  midpoint, axial) is not used: the ellipsoid path is the module's own.
+
 Refused, with the element named, never dropped silently: joints of other types, translational
 or non-unit-slope transform axes, offset frames with an orientation, ConditionalPathPoint
-and MovingPathPoint, wrap objects on a muscle's path (unless ``wrap='ignore'`` is asked for,
-which is recorded in the model description), unknown bodies, non-finite numbers, forces of
-other types (unless ``other_forces='ignore'``).
+and MovingPathPoint, wrap objects of other types (WrapTorus) on a muscle's path, a
+PathWrap naming a wrap object that does not exist or a range outside the path, unknown
+bodies, non-finite numbers, forces of other types (unless ``other_forces='ignore'``).
 """
 from __future__ import annotations
 
@@ -101,7 +109,7 @@ def _frame_name(path):
     return (path or "").strip().rstrip("/").split("/")[-1]
 
 
-def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
+def osim_to_document(text, source="model.osim", name=None, wrap="import",
                      other_forces="refuse", end_effector=None):
     """The YAML graph document (a dict) of an OpenSim model's XML text.
 
@@ -225,6 +233,9 @@ def osim_to_document(text, source="model.osim", name=None, wrap="refuse",
             if w not in wrap_objects:
                 raise b.error(f"{pwhere}: wrap object {w!r} does not exist")
             obj = wrap_objects[w]
+            if wrap == "refuse":
+                raise b.error(f"{where}: wraps over {w} (wrap='import' imports its wrapping "
+                              "surfaces, wrap='ignore' the path without them)")
             if wrap == "ignore":
                 ignored_wraps.append(f"{fname}/{w}")
                 continue
@@ -331,6 +342,7 @@ def _wrap_object(el, body, b):
                                f"{where} xyz_body_rotation", b)
     if el.tag == "WrapCylinder":
         out["radius"] = _number(el, "radius", where, b)
+        out["length"] = _number(el, "length", where, b, default=0.0)
         size = [out["radius"]]
     elif el.tag == "WrapSphere":
         r = _number(el, "radius", where, b)

@@ -16,8 +16,8 @@ points P and S (so the equations stay symbolic and their derivatives exact):
     leaves P along a tangent to the circle, follows the circle, leaves it along the tangent to
     S; on the unrolled surface the whole path is one straight line, so with L_xy the planar
     length (two tangents and the arc R dtheta) the length is sqrt(L_xy^2 + (S_z - P_z)^2).
-    The cylinder is taken as infinite (OpenSim's ``length`` is for display and for an end
-    test that makes the length jump; not used here).
+    With a ``length`` (OpenSim's), the path does not wrap when both tangent points lie
+    beyond the cylinder's ends, as in OpenSim (the length jumps there); 0 = infinite.
 
 ``ellipsoid`` (semi-axes a, b, c): no closed form exists for its geodesics. The path is the
     shortest one in the plane through P, S and the centre: scaled by 1/a, 1/b, 1/c the
@@ -38,10 +38,12 @@ the switch: its gradient (moment arms) is continuous, its second derivative jump
 expressions are Piecewise and differentiated branch by branch: exact on either side. A
 point inside the surface gets the straight segment (OpenSim's "inside radius").
 
-With a ``quadrant`` the wrap goes the short way round if the middle of that arc lies on the
-active half, else the long way round (around the active half). OpenSim's cylinder also
-forces a wrap when the straight line misses the surface on its inactive side; that case is
-not reproduced (reported in the cross-check).
+With a ``quadrant`` the path must stay on the active half: the short way round if the
+middle of that arc lies on the active half, else the long way round (in the same plane
+for an ellipsoid). OpenSim differs in two cases: its constrained cylinder also wraps when
+the straight line misses the surface on its inactive side, and its constrained ellipsoid
+goes round the active half in a plane through a flipped contact point, not the long way in
+the centre's plane (bench/wrap_crosscheck.py measures both).
 
 One surface per segment: a segment that two surfaces would both wrap takes the first in the
 edge's order (OpenSim inserts the tangent points of one before it tests the next).
@@ -83,6 +85,7 @@ class WrapSurface:
     rotation: tuple = (0.0, 0.0, 0.0)   # body-fixed X-Y-Z angles (rad)
     quadrant: str = "all"
     segments: tuple = ()            # 1-based segment numbers it applies to; () = all
+    length: float = 0.0             # a cylinder's length (0: infinite)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -116,6 +119,13 @@ class WrapSurface:
             raise GraphError(f"{where}: segments must be a list of segment numbers (1 = "
                              f"first path point to second), got {self.segments!r}")
         self.segments = tuple(self.segments)
+        if isinstance(self.length, bool) or not isinstance(self.length, (int, float)) or \
+                not np.isfinite(self.length) or self.length < 0:
+            raise GraphError(f"{where}: length must be a finite number >= 0 (0: infinite), got "
+                             f"{self.length!r}")
+        if self.length and self.surface != "cylinder":
+            raise GraphError(f"{where}: only a cylinder has a length")
+        self.length = float(self.length)
         if not isinstance(self.node, int) or isinstance(self.node, bool):
             raise GraphError(f"{where}: node must be a node number, got {self.node!r}")
 
@@ -140,6 +150,8 @@ class WrapSurface:
             d["quadrant"] = self.quadrant
         if self.segments:
             d["segments"] = list(self.segments)
+        if self.length:
+            d["length"] = self.length
         return d
 
     def wrapped(self, p, s):
@@ -212,6 +224,15 @@ def _wrapped_length(surf, p, s):
         tangents = sp.sqrt(_floor(np2 - R ** 2, TINY)) + sp.sqrt(_floor(ns2 - R ** 2, TINY))
         dz = s[2] - p[2]
         short = sp.sqrt((tangents + R * (phi - ap - as_)) ** 2 + dz ** 2)
+        if surf.length:
+            # OpenSim's end test: no wrap if both tangent points lie beyond the cylinder's
+            # ends (the geodesic climbs evenly: a tangent point's height is the end point's
+            # plus its share of the planar length)
+            tp, ts = sp.sqrt(np2 - R ** 2), sp.sqrt(ns2 - R ** 2)
+            lp = tp + ts + R * (phi_c - ap_c - as_c)
+            z1, z2 = p[2] + tp / lp * dz, s[2] - ts / lp * dz
+            h = sp.Float(surf.length / 2)
+            wraps = wraps & ((z1 ** 2 < h ** 2) | (z2 ** 2 < h ** 2))
         if active is None:
             return [(short, wraps)]
         long_ = sp.sqrt((tangents + R * (2 * sp.pi - phi - ap - as_)) ** 2 + dz ** 2)
@@ -223,48 +244,66 @@ def _wrapped_length(surf, p, s):
         k, sign = active
         on_active = sign * m[k] > 0
         return [(short, wraps & on_active), (long_, wraps)]
-    # the ellipsoid: scaled by 1/a, 1/b, 1/c it is the unit sphere; the plane through P, S
-    # and the centre has the orthonormal (scaled) basis e1 = p'/|p'|, e2 (toward s'), and
-    # a vector x e1 + y e2 of that plane has the real length sqrt([x y] G [x y]^T) with the
-    # metric G = [[A, C], [C, B]] of the images D e1, D e2
+    return _ellipsoid(surf, p, s, active)
+
+
+def _ellipsoid(surf, p, s, active):
+    """The ellipsoid: scaled by 1/a, 1/b, 1/c it is the unit sphere, and the plane through P,
+    S and the centre cuts it in a great circle. The path is the shortest one in that plane:
+    the short way round, or with a quadrant whose active half the short arc misses, the
+    long way round. Tangents stay tangents under the scaling, so the mapped tangent points
+    are the real ones; the arc's real length is the quadrature of its speed under the
+    metric of the plane's images. (``planar`` takes any section circle, centre o and radius
+    r; OpenSim's constrained wrap uses a plane through its flipped contact point instead,
+    whose tape was measured too slow to build: more than 8 minutes.)"""
+    D = sp.diag(*[sp.Float(v) for v in surf.size])
     Dinv = sp.diag(*[1 / sp.Float(v) for v in surf.size])
     ps, ss = Dinv * p, Dinv * s                                 # unit-sphere space
     np2, ns2, pds = (ps.T * ps)[0], (ss.T * ss)[0], (ps.T * ss)[0]
-    # conditions
+    # whether it wraps (unguarded quantities: NaN compares false)
     cr_c = sp.sqrt(np2 * ns2 - pds ** 2)
     phi_c = sp.atan2(cr_c, pds)
     ap_c, as_c = sp.acos(1 / sp.sqrt(np2)), sp.acos(1 / sp.sqrt(ns2))
     wraps = (phi_c - ap_c - as_c > 0) & (np2 > 1) & (ns2 > 1)
-    # values
-    np_, ns_ = sp.sqrt(_floor(np2, TINY)), sp.sqrt(_floor(ns2, TINY))
-    cr = sp.sqrt(_floor(np2 * ns2 - pds ** 2, TINY))            # |p' x s'|
-    phi = sp.atan2(cr, pds)                                     # [0, pi]
-    ap, as_ = _acos_guarded(sp.Integer(1), np2), _acos_guarded(sp.Integer(1), ns2)
-    De1 = p / np_
-    De2 = (s - (pds / np_ ** 2) * p) * (np_ / cr)
-    A, B, C = (De1.T * De1)[0], (De2.T * De2)[0], (De1.T * De2)[0]
 
-    def metric(x, y):
-        return sp.sqrt(A * x ** 2 + 2 * C * x * y + B * y ** 2)
+    def planar(o, r2):
+        """The path in the plane through P', S' whose section circle has centre o (a point
+        of the plane) and squared radius r2, the short way (the angle from P'' to S'' seen
+        from o, in [0, pi]) and the long way."""
+        P, S = ps - o, ss - o
+        P2, S2, PS = (P.T * P)[0], (S.T * S)[0], (P.T * S)[0]
+        nP, nS = sp.sqrt(_floor(P2, TINY)), sp.sqrt(_floor(S2, TINY))
+        cr = sp.sqrt(_floor(P2 * S2 - PS ** 2, TINY))
+        phi = sp.atan2(cr, PS)
+        r = sp.sqrt(_floor(r2, TINY))
+        ap, as_ = _acos_guarded(r, P2), _acos_guarded(r, S2)
+        e1 = P / nP
+        e2 = (S - (PS / nP ** 2) * P) * (nP / cr)
+        De1, De2 = D * e1, D * e2
+        A, B, C = (De1.T * De1)[0], (De2.T * De2)[0], (De1.T * De2)[0]
 
-    s_plane = (ns_ * sp.cos(phi), ns_ * sp.sin(phi))            # S in the plane; P = (|p'|, 0)
+        def metric(x, y):
+            return sp.sqrt(A * x ** 2 + 2 * C * x * y + B * y ** 2)
 
-    def path(t1, t2, sense):
-        """P -> the tangent point at angle t1, the arc to angle t2 (sense +1: increasing
-        angle, -1: decreasing), -> S."""
-        arc = _arc_integral(lambda t: metric(-sp.sin(t), sp.cos(t)), t1, t2)
-        return (metric(sp.cos(t1) - np_, sp.sin(t1)) + sense * arc
-                + metric(s_plane[0] - sp.cos(t2), s_plane[1] - sp.sin(t2)))
+        def path(t1, t2, sense):
+            arc = r * _arc_integral(lambda t: metric(-sp.sin(t), sp.cos(t)), t1, t2)
+            return (metric(r * sp.cos(t1) - nP, r * sp.sin(t1)) + sense * arc
+                    + metric(nS * sp.cos(phi) - r * sp.cos(t2),
+                             nS * sp.sin(phi) - r * sp.sin(t2)))
 
-    short = path(ap, phi - as_, 1)
+        return (path(ap, phi - as_, 1), path(-ap, phi + as_ - 2 * sp.pi, -1),
+                (P, S, e1, e2, phi))
+
+    short, long_, _ = planar(sp.zeros(3, 1), sp.Integer(1))
     if active is None:
         return [(short, wraps)]
-    long_ = path(-ap, phi + as_ - 2 * sp.pi, -1)
     k, sign = active
+    # the middle of the short great-circle arc (conditions: unguarded)
+    e1_c = ps / sp.sqrt(np2)
+    e2_c = (ss - (pds / np2) * ps) * (sp.sqrt(np2) / cr_c)
     mid = (ap_c + phi_c - as_c) / 2
-    e1_c = p / sp.sqrt(np2)
-    e2_c = (s - (pds / np2) * p) * (sp.sqrt(np2) / cr_c)
-    on_active = sign * (sp.cos(mid) * e1_c[k] + sp.sin(mid) * e2_c[k]) > 0
+    m = sp.cos(mid) * e1_c + sp.sin(mid) * e2_c                 # on the unit sphere
+    on_active = sign * m[k] > 0
     return [(short, wraps & on_active), (long_, wraps)]
 
 
@@ -274,12 +313,15 @@ def surface_from_dict(raw, where="wrap"):
     if not isinstance(raw, dict):
         raise GraphError(f"{where}: a wrap surface is a mapping, got {raw!r}")
     known = {"name", "surface", "node", "radius", "radii", "translation", "rotation",
-             "quadrant", "segments", "__line__"}
+             "quadrant", "segments", "length", "__line__"}
     for k in raw:
         if k not in known:
             raise GraphError(f"{where}: unknown key {k!r} (a wrap surface has "
                              f"{', '.join(sorted(known - {'__line__'}))})")
     surface = raw.get("surface")
+    if surface not in SURFACES:
+        raise GraphError(f"{where}: surface must be one of {', '.join(SURFACES)}, got "
+                         f"{surface!r}")
     size = raw.get("radius") if surface == "cylinder" else raw.get("radii")
     if size is None:
         raise GraphError(f"{where}: a {surface} needs "
@@ -290,6 +332,7 @@ def surface_from_dict(raw, where="wrap"):
                            translation=raw.get("translation", (0.0, 0.0, 0.0)),
                            rotation=raw.get("rotation", (0.0, 0.0, 0.0)),
                            quadrant=str(raw.get("quadrant", "all")),
-                           segments=raw.get("segments", ()))
+                           segments=raw.get("segments", ()),
+                           length=raw.get("length", 0.0))
     except GraphError as exc:
         raise GraphError(f"{where}: {exc.reason}") from None

@@ -221,6 +221,9 @@ def numpy_source(k, printer):
         same = " and ".join(f"_memo[0][{i}] is {x}" for i, x in enumerate(t.inputs))
         lines.append(f"    if _memo and {same}:")       # (numpy's all() is in scope)
         lines.append("        return _memo[1]")
+        lines.append(f"    _in = ({args},)")
+        # a point fixed in the surface's frame is a number, not an array: broadcast
+        lines.append(f"    {args} = broadcast_arrays({args})")
         lines.append("    with errstate(all='ignore'):")
         for v, e in body:
             lines.append(f"        {v} = {printer.doprint(e)}")
@@ -232,7 +235,7 @@ def numpy_source(k, printer):
             result = "{" + ", ".join(f"{key!r}: {printer.doprint(h)}"
                                      for key, h in t.hessian.items()) + "}"
         lines.append(f"        _r = {result}")
-        lines.append(f"    _memo[:] = [({args},), _r]")
+        lines.append("    _memo[:] = [_in, _r]")
         lines.append("    return _r")
     return "\n".join(lines) + "\n"
 
