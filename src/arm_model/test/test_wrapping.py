@@ -9,18 +9,14 @@ import sys
 
 import numpy as np
 import pytest
-import sympy as sp
 from scipy.optimize import minimize
 
 from arm_model import codegen
 from arm_model.errors import GraphError
-from arm_model.graph.components import SpringDamperActuator
 from arm_model.graph.opensim_import import document_to_yaml, osim_to_document
 from arm_model.graph.wrapping import WrapSurface, surface_from_dict
 from arm_model.graph.yaml_format import graph_to_yaml, parse_yaml_graph
 from arm_model.mechanics import wrap_functions as wf
-from arm_model.mechanics.equations import _wrapped_segment
-from arm_model.mechanics.kinematics import branch_transformations, joint_coordinates
 from arm_model.model import MODELS_DIR
 
 ARM26 = (MODELS_DIR / "arm26.osim").read_text()
@@ -135,37 +131,13 @@ def test_tape_derivatives_equal_finite_differences(surface):
             assert np.percentile(np.abs(fdh - h[(a, b)]), 98) < 1e-6
 
 
-def _arm26_lengths(names_active):
-    """arm26's muscle lengths (numpy function of q) with only the named surfaces."""
-    doc = osim_to_document(ARM26, source="arm26.osim")
-    graph, _, section = parse_yaml_graph(document_to_yaml(doc))
-    tree = graph.spanning_tree()
-    coords = joint_coordinates(tree, section["coordinates"])
-    frames = branch_transformations(graph, tree, coords, simplify=False)
-    lengths = []
-    for e in graph.edges:
-        c = e.component
-        if not isinstance(c, SpringDamperActuator):
-            continue
-        pts, total = [e.start, *c.via, e.end], 0
-        for k, (a, b) in enumerate(zip(pts[:-1], pts[1:]), start=1):
-            d = frames[b].position - frames[a].position
-            seg = sp.sqrt((d.T * d)[0, 0])
-            ws = [w for w in c.wraps if w.applies_to(k) and w.name in names_active]
-            total += _wrapped_segment(frames, a, b, ws, seg)[0] if ws else seg
-        lengths.append(total)
-    q = [c.q for c in coords]
-    f = codegen.compile_source(codegen.generate("lengths", [("q", q)],
-                                                [((len(lengths),), lengths)]), "lengths")
-    return lambda Q: f(Q)[0]
-
-
 def test_arm26_tri_cylinder_equals_opensim():
     """arm26's TRI cylinder (on the humerus at the elbow, quadrant all) wraps TRIlat, TRImed
     and BRA: their lengths equal OpenSim's with only that surface active."""
     bench = pathlib.Path(__file__).resolve().parents[3] / "bench"
     sys.path.insert(0, str(bench))
     import opensim_reference as orf
+    from wrap_crosscheck import lengths_function
     if not orf.available():
         pytest.skip("opensim is in requirements.txt")
     rng = np.random.default_rng(26)
@@ -175,7 +147,7 @@ def test_arm26_tri_cylinder_equals_opensim():
         Q, np.zeros_like(Q), np.full((len(Q), 6), 0.5))
     ref0 = orf.OpenSimReference(MODELS_DIR / "arm26.osim", wraps=False).evaluate(
         Q, np.zeros_like(Q), np.full((len(Q), 6), 0.5))
-    ours = _arm26_lengths({"TRI"})(Q)
+    ours = lengths_function({"TRI"})[0](Q)
     cols = [1, 2, 5]                                   # TRIlat, TRImed, BRA
     assert (out["lengths"][:, cols] > ref0["lengths"][:, cols] + 1e-6).mean() > 0.2
     np.testing.assert_allclose(ours[:, cols], out["lengths"][:, cols], atol=1e-4)
