@@ -183,12 +183,19 @@ def tape(k):
 
 
 def used_surfaces(exprs):
-    """Ids of the surfaces whose wrap functions occur in ``exprs``."""
-    ids = set()
-    for e in exprs:
-        e = sp.sympify(e)
-        for f in e.atoms(WrapLength, WrapGrad, WrapHess):
-            ids.add(int(f.args[0]))
+    """Ids of the surfaces whose wrap functions occur in ``exprs``: a walk of the expression
+    DAG that visits each distinct subexpression once (sympy's atoms() walks the tree, which
+    for a derived model's shared subexpressions is exponentially larger)."""
+    ids, seen = set(), set()
+    stack = [sp.sympify(e) for e in exprs]
+    while stack:
+        e = stack.pop()
+        if e in seen or e.is_Atom:
+            continue
+        seen.add(e)
+        if isinstance(e, (WrapLength, WrapGrad, WrapHess)):
+            ids.add(int(e.args[0]))
+        stack.extend(e.args)
     return sorted(ids)
 
 
