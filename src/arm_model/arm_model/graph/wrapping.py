@@ -50,7 +50,7 @@ edge's order (OpenSim inserts the tangent points of one before it tests the next
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
@@ -86,7 +86,6 @@ class WrapSurface:
     quadrant: str = "all"
     segments: tuple = ()            # 1-based segment numbers it applies to; () = all
     length: float = 0.0             # a cylinder's length (0: infinite)
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
         where = f"wrap surface {self.name!r}"
