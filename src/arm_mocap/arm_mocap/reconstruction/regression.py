@@ -30,7 +30,6 @@ from __future__ import annotations
 import numpy as np
 
 MESKERS1998_ROLES = ("AC", "AA", "TS", "AI", "PC")
-REGRESSIONS = {"meskers1998": MESKERS1998_ROLES}
 SIDES = ("right", "left")
 
 
@@ -70,6 +69,10 @@ def meskers1998_glenohumeral(AC, AA, TS, AI, PC, side="right"):
     return gh * mirror
 
 
+REGRESSIONS = {"meskers1998": MESKERS1998_ROLES}           # name -> its landmark roles
+_ESTIMATES = {"meskers1998": meskers1998_glenohumeral}     # name -> the estimate
+
+
 def regression_centre(model, landmarks, side="right"):
     """The centre (F, 3) of regression ``model`` from the landmark positions (F, K, 3), K in
     the order of REGRESSIONS[model]."""
@@ -79,4 +82,4 @@ def regression_centre(model, landmarks, side="right"):
     if L.shape[-2] != len(REGRESSIONS[model]):
         raise ValueError(f"regression {model} takes {len(REGRESSIONS[model])} landmarks "
                          f"({', '.join(REGRESSIONS[model])}), got {L.shape[-2]}")
-    return meskers1998_glenohumeral(*(L[..., k, :] for k in range(L.shape[-2])), side=side)
+    return _ESTIMATES[model](*(L[..., k, :] for k in range(L.shape[-2])), side=side)

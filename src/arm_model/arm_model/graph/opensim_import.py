@@ -48,6 +48,7 @@ import xml.etree.ElementTree as ET
 import yaml
 
 from ..errors import GraphError
+from .wrapping import QUADRANTS
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle",
                 "DeGrooteFregly2016Muscle", "Millard2012AccelerationMuscle")
@@ -352,8 +353,8 @@ def _wrap_object(el, body, b):
     if any(v <= 0 for v in size):
         raise b.error(f"{where}: its size must be positive, got {size}")
     quadrant = (el.findtext("quadrant") or "all").strip().lower().lstrip("+")
-    if quadrant not in ("all", "x", "-x", "y", "-y", "z", "-z"):
-        raise b.error(f"{where}: quadrant {quadrant!r} (all, x, -x, y, -y, z, -z)")
+    if quadrant not in QUADRANTS:
+        raise b.error(f"{where}: quadrant {quadrant!r} ({', '.join(QUADRANTS)})")
     out["quadrant"] = quadrant
     return out
 

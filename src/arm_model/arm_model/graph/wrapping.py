@@ -27,7 +27,7 @@ points P and S (so the equations stay symbolic and their derivatives exact):
     between the tangent points by 8-point Gauss-Legendre quadrature of its speed. Exact for a
     sphere. OpenSim's WrapEllipsoid uses another plane (through P, S and a point near the
     surface found by its "hybrid" heuristics); the difference is measured in
-    bench/arm26_crosscheck.py.
+    bench/wrap_crosscheck.py.
 
 When the path wraps (piecewise, as OpenSim's): only if the straight segment P-S passes
 through the surface, i.e. the short wrap angle dtheta = phi - alpha_P - alpha_S is positive
@@ -290,10 +290,9 @@ def _ellipsoid(surf, p, s, active):
                     + metric(nS * sp.cos(phi) - r * sp.cos(t2),
                              nS * sp.sin(phi) - r * sp.sin(t2)))
 
-        return (path(ap, phi - as_, 1), path(-ap, phi + as_ - 2 * sp.pi, -1),
-                (P, S, e1, e2, phi))
+        return path(ap, phi - as_, 1), path(-ap, phi + as_ - 2 * sp.pi, -1)
 
-    short, long_, _ = planar(sp.zeros(3, 1), sp.Integer(1))
+    short, long_ = planar(sp.zeros(3, 1), sp.Integer(1))
     if active is None:
         return [(short, wraps)]
     k, sign = active

@@ -119,23 +119,21 @@ class Tape:
         repl, (out,) = sp.cse([L], symbols=names, order="none")
         self.assignments = [(v, e) for v, e in repl]
         self.length = out
-        d1 = self._forward(self.assignments, names)          # d/dx_i of every symbol
+        d1, grad_tape = self._forward(self.assignments, names)   # d/dx_i of every symbol
         self.gradient = [self._total(out, d1, i) for i in range(6)]
-        grad_tape = list(self._extra)
         # second pass: the gradient's assignments are part of the tape now
         tape2 = self.assignments + grad_tape
-        d2 = self._forward(tape2, names)
+        d2, hess_tape = self._forward(tape2, names)
         self.hessian = {}
         for i in range(6):
             for j in range(i, 6):
                 self.hessian[(i, j)] = self._total(self.gradient[i], d2, j)
-        self.assignments = tape2 + list(self._extra)
+        self.assignments = tape2 + hess_tape
 
     def _forward(self, tape, names):
         """Forward-mode derivatives of every assigned symbol in the 6 input directions:
-        {symbol: [d/dx_0, ..., d/dx_5]} (0 or a new symbol), the new assignments in
-        self._extra."""
-        self._extra = []
+        ({symbol: [d/dx_0, ..., d/dx_5]} (0 or a new symbol), the new assignments)."""
+        extra = []
         d = {x: [sp.Integer(1) if i == j else sp.Integer(0) for j in range(6)]
              for i, x in enumerate(self.inputs)}
         for v, e in tape:
@@ -153,10 +151,10 @@ class Tape:
                     row.append(de)
                 else:
                     name = next(names)
-                    self._extra.append((name, de))
+                    extra.append((name, de))
                     row.append(name)
             d[v] = row
-        return d
+        return d, extra
 
     def _total(self, expr, d, i):
         """d(expr)/dx_i by the chain rule over the tape's symbols (a new assignment)."""
