@@ -6,9 +6,11 @@
     arm-model simulate MODEL --final-time T --controls FILE.json [--x0 ...] [--samples S]
     arm-model convert GRAPH_FILE|MODEL.osim [--wrap import|ignore|refuse] [--end-effector BODY X Y Z]
                                                    the graph in the YAML form
+    arm-model moment-arms MODEL [MODEL ...] [--range COORD LO HI] [-o FILE.png]
+                                                   every muscle's moment arm over each range
     arm-model demo [-o DIR]                        derive and simulate the built-in models
 
-MODEL is a built-in model name (planar_manipulator, bio_arm, bio_arm_spatial, arm26) or a
+MODEL is a built-in model name (planar_manipulator, bio_arm, bio_arm_spatial, bio_arm_3pt, arm26) or a
 graph file (DynaFlex, YAML, or OpenSim .osim).
 Errors (bad graph, unknown model, wrong array sizes) print one line naming the problem on
 stderr and exit with status 2.
@@ -149,6 +151,29 @@ def _list_command(args):
     return 0
 
 
+def _moment_arms_command(args):
+    from . import moment_arms
+    from .model import load
+
+    fallback = {}
+    for name, lo, hi in args.range or []:
+        try:
+            fallback[name] = (float(lo), float(hi))
+        except ValueError:
+            raise ModelError(f"--range {name} takes two numbers, got {lo!r} {hi!r}") from None
+        if not fallback[name][0] < fallback[name][1]:
+            raise ModelError(f"--range {name}: lower {lo} is not below upper {hi}")
+    curve_sets = [moment_arms.sweep(load(m), fallback_ranges=fallback) for m in args.models]
+    for curves in curve_sets:
+        for line in moment_arms.summary_lines(curves):
+            print(line)
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    moment_arms.plot(curve_sets, out)
+    print(f"wrote {out}")
+    return 0
+
+
 def _demo_command(args):
     from .demo import run_demo
 
@@ -185,6 +210,14 @@ def main(argv=None):
     p.set_defaults(func=_convert_command)
     p = sub.add_parser("list", help="list the built-in models")
     p.set_defaults(func=_list_command)
+    p = sub.add_parser("moment-arms", help="plot every muscle's moment arm over each "
+                                           "coordinate's range (PNG) and print its extremes")
+    p.add_argument("models", nargs="+", metavar="MODEL")
+    p.add_argument("--range", nargs=3, action="append", metavar=("COORD", "LO", "HI"),
+                   help="range (rad) of a coordinate for models whose file gives none "
+                        "(default [-pi, pi])")
+    p.add_argument("-o", "--output", default="output/moment_arms.png")
+    p.set_defaults(func=_moment_arms_command)
     p = sub.add_parser("demo", help="derive and simulate the built-in models, with plots")
     p.add_argument("-o", "--output", default="output/demo")
     p.set_defaults(func=_demo_command)

@@ -494,7 +494,7 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     return ArmModel(spec, art)
 
 
-BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "arm26")
+BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
 
 
 def builtin_names():

@@ -37,7 +37,8 @@ equations of motion stay symbolic and their derivatives exact:
       * the fibre length along the tendon, l - l_ts, goes through a softplus of width
         0.01 l_opt before the pennation, so cos(a) > 0 even where l < l_ts (change below
         5e-7 l_opt once l - l_ts > 0.15 l_opt).
-    Fibre damping is zero (as OpenSim's default).
+    Fibre damping is zero (as OpenSim's default). ``passive`` scales f_PE: 1 as published, 0
+    for a muscle without parallel elasticity (the thesis's: eq. 2.1 has none, bio_arm_3pt).
 
 Every law names its ``activation`` symbol; which controls exist is the model file's business.
 """
@@ -137,7 +138,8 @@ class DeGroote2016:
     """Rigid-tendon Hill muscle that only pulls (De Groote et al. 2016; module docstring).
 
     ``max_velocity`` is in optimal fibre lengths per second (10 as in OpenSim);
-    ``pennation`` is the pennation angle at the optimal fibre length (rad).
+    ``pennation`` is the pennation angle at the optimal fibre length (rad); ``passive`` scales
+    the passive force-length curve (1 as published).
     """
 
     activation: sp.Symbol
@@ -146,6 +148,7 @@ class DeGroote2016:
     tendon_slack_length: sp.Expr = sp.Integer(0)
     pennation: sp.Expr = sp.Integer(0)
     max_velocity: sp.Expr = sp.Integer(10)
+    passive: sp.Expr = sp.Integer(1)
 
     law = "degroote2016"
 
@@ -171,7 +174,7 @@ class DeGroote2016:
         f_v = softplus(degroote_force_velocity(vt), FV_SOFTPLUS_WIDTH)
         return self.max_force * cos_pennation * (
             self.activation * degroote_active_force_length(lt) * f_v
-            + degroote_passive_force_length(lt))
+            + self.passive * degroote_passive_force_length(lt))
 
 
 #: law name -> record type
