@@ -138,6 +138,10 @@ class CasadiModel:
     _FUNCTIONS = ("dynamics", "reactions", "end_effector")
 
     def __init__(self, model):
+        if model.n_a:
+            raise ModelError(f"model {model.name}: the CasADi backend has no activation "
+                             "dynamics yet; load the model without it for the compiled "
+                             "transcriptions")
         ex = model._art.get("expressions")
         if ex is None:
             raise ModelError(f"model {model.name} was generated without expressions; "

@@ -28,6 +28,7 @@ from .graph.expressions import to_sympy
 from .graph.wrapping import surface_from_dict
 from .graph.yaml_format import _strip_lines, load_yaml_document, parse_yaml_graph
 from .mechanics import wrap_functions
+from .mechanics.activation import ActivationDynamics
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
@@ -69,12 +70,14 @@ class ModelSpec:
     end_effector: int | None = None
     coordinate_ranges: dict = field(default_factory=dict)   # coordinate -> [lower, upper]
     simplify: object = "auto"   # trigsimp the derived terms: True, False, or "auto" (planar)
+    activation_dynamics: object = None   # None/False, True or a mapping (mechanics.activation)
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
         known = {"name", "description", "graph", "extends", "coordinates", "controls", "parameters",
                  "actuators", "muscles", "control_bounds", "end_effector",
-                 "coordinate_ranges", "osim", "osim_options", "simplify"}
+                 "coordinate_ranges", "osim", "osim_options", "simplify",
+                 "activation_dynamics"}
         unknown = set(d) - known - {"__line__"}
         if unknown:
             raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
@@ -87,7 +90,13 @@ class ModelSpec:
                    end_effector=d.get("end_effector"),
                    coordinate_ranges={str(k): [float(x) for x in v] for k, v in
                                       (d.get("coordinate_ranges") or {}).items()},
-                   simplify=d.get("simplify", "auto"))
+                   simplify=d.get("simplify", "auto"),
+                   activation_dynamics=d.get("activation_dynamics") or None)
+
+    def muscle_activations(self):
+        """Names of the activation symbols of the muscle laws (``actuators``)."""
+        return [str(v["activation"]) for v in self.actuators.values()
+                if isinstance(v, dict) and "activation" in v]
 
 
 def build_equations(graph, graph_controls, spec, simplify=None, muscle_law_name=None):
@@ -124,9 +133,8 @@ class ArmModel:
         self.muscles = artefacts["muscles"]
         self.joints = artefacts["joints"]
         self.nodes = artefacts["nodes"]
-        self.parameter_names = artefacts["parameters"]
+        self.parameter_names = list(artefacts["parameters"])
         self.n_q = len(self.coordinates)
-        self.n_x = 2 * self.n_q
         self.n_u = len(self.controls)
         self.derivation_time = artefacts.get("derivation_time", 0.0)
         self.coordinate_ranges = dict(spec.coordinate_ranges)
@@ -136,6 +144,26 @@ class ArmModel:
         self._functions = {}
         self._definitions = {k: v for k, v in spec.parameters.items()}
         self._default = None
+        # first-order activation dynamics (arm_model.mechanics.activation): the muscle
+        # activations become states x = [q, q', a] and their controls become excitations
+        self.activation_states = []
+        self._act_cols = np.zeros(0, dtype=int)
+        self._sources = dict(artefacts["sources"])
+        if spec.activation_dynamics:
+            present = [c for c in spec.muscle_activations() if c in self.controls]
+            dyn = ActivationDynamics.from_spec(spec.activation_dynamics, present,
+                                               where=f"model {self.name}: activation_dynamics")
+            self._act_cols = np.array([self.controls.index(c) for c in dyn.controls], int)
+            self.activation_states = [f"{c}_activation" for c in dyn.controls]
+            for name, value in dyn.definitions.items():
+                self._definitions.setdefault(name, value)
+                if name not in self.parameter_names:
+                    self.parameter_names.append(name)
+            t0 = time.perf_counter()
+            self._sources["activation_dynamics"] = dyn.source(self.parameter_names)
+            self.activation_derivation_time = time.perf_counter() - t0
+        self.n_a = len(self.activation_states)
+        self.n_x = 2 * self.n_q + self.n_a
 
     # ---- construction helpers -------------------------------------------------------
     def __getstate__(self):
@@ -151,7 +179,7 @@ class ArmModel:
 
     def _fn(self, key):
         if key not in self._functions:
-            self._functions[key] = codegen.compile_source(self._art["sources"][key], key)
+            self._functions[key] = codegen.compile_source(self._sources[key], key)
         return self._functions[key]
 
     # ---- parameters -------------------------------------------------------------------
@@ -224,6 +252,20 @@ class ArmModel:
                 raise ModelError(f"x has {x.shape[0]} rows but u has {u.shape[0]}")
         return x, u
 
+    def _mechanical(self, x, u):
+        """q, q' and the inputs of the equations of motion: the controls, with the muscle
+        activations taken from the activation states when the model has them."""
+        n = self.n_q
+        if not self.n_a:
+            return x[:, :n], x[:, n:], u
+        um = np.array(u, dtype=float)
+        um[:, self._act_cols] = x[:, 2 * n:]
+        return x[:, :n], x[:, n:2 * n], um
+
+    def _activation_rates(self, x, u, p):
+        """da/dt and its diagonal partials d/da, d/de (B, k) each."""
+        return self._fn("activation_dynamics")(x[:, 2 * self.n_q:], u[:, self._act_cols], p)
+
     # ---- numerics ---------------------------------------------------------------------
     def mass_matrix(self, q, params=None):
         q = self._batch("q", q, self.n_q)
@@ -233,22 +275,31 @@ class ArmModel:
         return M
 
     def forcing(self, q, qd, u, params=None):
-        x, u = self._xu(np.hstack([self._batch("q", q, self.n_q),
-                                   self._batch("qd", qd, self.n_q)]), u)
-        _, F = self._fn("mass_forcing")(x[:, :self.n_q], x[:, self.n_q:], u, self._pvec(params))
+        """F(q, q', u) of eq. 2.6; ``u`` are the equations' inputs (with activation dynamics:
+        the activations, not the excitations)."""
+        q, qd = self._batch("q", q, self.n_q), self._batch("qd", qd, self.n_q)
+        u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((q.shape[0], 0))
+        if u.shape[0] == 1 and q.shape[0] > 1:
+            u = np.broadcast_to(u, (q.shape[0], self.n_u))
+        _, F = self._fn("mass_forcing")(q, qd, u, self._pvec(params))
         return F
 
     def accelerations(self, x, u, params=None, _p=None):
         x, u = self._xu(x, u)
         p = self._pvec(params) if _p is None else _p
-        M, F = self._fn("mass_forcing")(x[:, :self.n_q], x[:, self.n_q:], u, p)
+        M, F = self._fn("mass_forcing")(*self._mechanical(x, u), p)
         return _solve(M, F), M
 
-    def state_derivative(self, x, u, params=None):
-        """xdot = [q'; M^-1 F] at a batch of states (eq. 2.10). Shapes (B, 2n), (B, m)."""
+    def state_derivative(self, x, u, params=None, _p=None):
+        """xdot = [q'; M^-1 F] at a batch of states (eq. 2.10), with the activations' rates
+        appended when the model has activation dynamics. Shapes (B, n_x), (B, m)."""
         x, u = self._xu(x, u)
-        qdd, _ = self.accelerations(x, u, params)
-        return np.hstack([x[:, self.n_q:], qdd])
+        p = self._pvec(params) if _p is None else _p
+        qdd, _ = self.accelerations(x, u, _p=p)
+        parts = [x[:, self.n_q:2 * self.n_q], qdd]
+        if self.n_a:
+            parts.append(self._activation_rates(x, u, p)[0])
+        return np.hstack(parts)
 
     def jacobians(self, x, u, params=None):
         """State derivative and its exact Jacobians df/dx (B, 2n, 2n) and df/du (B, 2n, m).
@@ -258,24 +309,36 @@ class ArmModel:
         """
         x, u = self._xu(x, u)
         p = self._pvec(params)
-        n = self.n_q
+        n, nx = self.n_q, self.n_x
+        q, qd, um = self._mechanical(x, u)
         qdd, M = self.accelerations(x, u, _p=p)
-        dFdq, dFdqd, dFdu, dMw = self._fn("jacobian_terms")(x[:, :n], x[:, n:], u, qdd, p)
+        dFdq, dFdqd, dFdu, dMw = self._fn("jacobian_terms")(q, qd, um, qdd, p)
         B = x.shape[0]
         rhs = np.concatenate([dFdq - dMw, dFdqd, dFdu], axis=2)
         sol = _solve(M, rhs)
-        dfdx = np.zeros((B, 2 * n, 2 * n))
-        dfdx[:, :n, n:] = np.eye(n)
-        dfdx[:, n:, :] = sol[:, :, :2 * n]
-        dfdu = np.zeros((B, 2 * n, self.n_u))
-        dfdu[:, n:, :] = sol[:, :, 2 * n:]
-        return np.hstack([x[:, n:], qdd]), dfdx, dfdu
+        dfdx = np.zeros((B, nx, nx))
+        dfdx[:, :n, n:2 * n] = np.eye(n)
+        dfdx[:, n:2 * n, :2 * n] = sol[:, :, :2 * n]
+        dfdu = np.zeros((B, nx, self.n_u))
+        dqdd_du = sol[:, :, 2 * n:]
+        parts = [qd, qdd]
+        if self.n_a:
+            # q'' depends on the activation states, not on their excitations
+            dfdx[:, n:2 * n, 2 * n:] = dqdd_du[:, :, self._act_cols]
+            dqdd_du = dqdd_du.copy()
+            dqdd_du[:, :, self._act_cols] = 0.0
+            rate, d_a, d_e = self._activation_rates(x, u, p)
+            rows = 2 * n + np.arange(self.n_a)
+            dfdx[:, rows, rows] = d_a
+            dfdu[:, rows, self._act_cols] = d_e
+            parts.append(rate)
+        dfdu[:, n:2 * n, :] = dqdd_du
+        return np.hstack(parts), dfdx, dfdu
 
     def muscle_state(self, x, u, params=None):
         """Muscle lengths, lengthening velocities, tensions (B, k) and moment arms (B, k, n)."""
         x, u = self._xu(x, u)
-        n = self.n_q
-        L, V, T, R = self._fn("muscles")(x[:, :n], x[:, n:], u, self._pvec(params))
+        L, V, T, R = self._fn("muscles")(*self._mechanical(x, u), self._pvec(params))
         return {"lengths": L, "velocities": V, "forces": T, "moment_arms": R}
 
     def joint_reactions(self, x, u, params=None, qdd=None):
@@ -285,7 +348,8 @@ class ArmModel:
         p = self._pvec(params)
         if qdd is None:
             qdd, _ = self.accelerations(x, u, _p=p)
-        (R,) = self._fn("reactions")(x[:, :self.n_q], x[:, self.n_q:], qdd, u, p)
+        q, qd, um = self._mechanical(x, u)
+        (R,) = self._fn("reactions")(q, qd, qdd, um, p)
         return R
 
     def node_positions(self, q, params=None):
@@ -300,26 +364,33 @@ class ArmModel:
         the joint-reaction cost)."""
         x, u = self._xu(x, u)
         n = self.n_q
-        qdd_full, dfdx, dfdu = self.jacobians(x, u, params)
-        qdd = qdd_full[:, n:]
-        R, dq, dqd, dqdd, du = self._fn("reaction_jacobians")(
-            x[:, :n], x[:, n:], qdd, u, self._pvec(params))
-        dRdx = np.concatenate([dq, dqd], axis=3) + np.einsum("bjcn,bnx->bjcx", dqdd,
-                                                             dfdx[:, n:, :])
-        dRdu = du + np.einsum("bjcn,bnm->bjcm", dqdd, dfdu[:, n:, :])
+        xdot, dfdx, dfdu = self.jacobians(x, u, params)
+        qdd = xdot[:, n:2 * n]
+        q, qd, um = self._mechanical(x, u)
+        R, dq, dqd, dqdd, du = self._fn("reaction_jacobians")(q, qd, qdd, um,
+                                                              self._pvec(params))
+        direct = [dq, dqd]
+        if self.n_a:      # the activations enter the reactions through the states
+            direct.append(du[..., self._act_cols])
+            du = du.copy()
+            du[..., self._act_cols] = 0.0
+        dRdx = np.concatenate(direct, axis=3) + np.einsum("bjcn,bnx->bjcx", dqdd,
+                                                          dfdx[:, n:2 * n, :])
+        dRdu = du + np.einsum("bjcn,bnm->bjcm", dqdd, dfdu[:, n:2 * n, :])
         return R, dRdx, dRdu
 
     def end_effector_state(self, x, params=None):
         """End-effector position and velocity (B, 3) each, with their derivatives with respect
         to the state, (B, 3, 2n) each: the kinematic terminal conditions phi (eq. 4.6)."""
         x = self._batch("x", x, self.n_x)
-        if "end_effector" not in self._art["sources"]:
+        if "end_effector" not in self._sources:
             raise ModelError(f"model {self.name} names no end_effector node")
         n = self.n_q
-        pos, vel, dpos, dvel_dq = self._fn("end_effector")(x[:, :n], x[:, n:],
+        pos, vel, dpos, dvel_dq = self._fn("end_effector")(x[:, :n], x[:, n:2 * n],
                                                            self._pvec(params))
-        dpos_dx = np.concatenate([dpos, np.zeros_like(dpos)], axis=2)
-        dvel_dx = np.concatenate([dvel_dq, dpos], axis=2)
+        none = np.zeros(dpos.shape[:2] + (self.n_a,))
+        dpos_dx = np.concatenate([dpos, np.zeros_like(dpos), none], axis=2)
+        dvel_dx = np.concatenate([dvel_dq, dpos, none], axis=2)
         return pos, vel, dpos_dx, dvel_dx
 
     def end_effector(self, q, params=None):
@@ -344,6 +415,7 @@ class ArmModel:
             "mass_matrix": self._art["mass_matrix_text"],
             "forcing": self._art["forcing_text"],
             "control_bounds": self.spec.control_bounds,
+            "activation_states": list(self.activation_states),
         }
 
 
@@ -457,7 +529,10 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     if muscle_law_name is not None and muscle_law_name not in ("hill", "hill_smooth"):
         raise ModelError(f"muscle_law must be 'hill' (eq. 2.1) or 'hill_smooth', not "
                          f"{muscle_law_name!r}")
-    key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted((spec_dict or {}).items(),
+    # activation dynamics is generated over the derived mechanics at load time (cheap): the
+    # same cache entry serves the model with and without it
+    mechanics_spec = {k: v for k, v in (spec_dict or {}).items() if k != "activation_dynamics"}
+    key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted(mechanics_spec.items(),
                                                                   key=str), fmt,
                                muscle_law_name)).encode()
                          ).hexdigest()[:24]
@@ -470,13 +545,18 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     spec = ModelSpec.from_dict(spec_d, name=name, source=source)
     if muscle_law_name:
         spec.name = f"{spec.name}[{muscle_law_name}]" if muscle_law_name != "hill" else spec.name
+    if spec.activation_dynamics:    # a bad mapping is named before any derivation
+        ActivationDynamics.from_spec(spec.activation_dynamics, spec.muscle_activations(),
+                                     where=f"model {spec.name}: activation_dynamics")
+    art = None
     if use_cache and path.exists():
         try:
             with open(path, "rb") as fh:
                 art = pickle.load(fh)
-            return ArmModel(spec, art)
         except Exception:  # a stale or damaged cache entry is rebuilt
-            pass
+            art = None
+    if art is not None:
+        return ArmModel(spec, art)
     t0 = time.perf_counter()
     graph.spanning_tree()  # validates the tree before any symbolic work
     eom = build_equations(graph, controls, spec, muscle_law_name=muscle_law_name)
@@ -517,16 +597,21 @@ def _read_spec(name):
     return base
 
 
-def load_builtin(name, cache=True, muscle_law=None):
-    """One of the built-in models: 'planar_manipulator' or 'bio_arm'.
+def load_builtin(name, cache=True, muscle_law=None, activation_dynamics=None):
+    """One of the built-in models (:data:`BUILTIN`).
 
     ``muscle_law``: 'hill' (eq. 2.1, as the model file says for bio_arm) or 'hill_smooth'
     (its C-infinity form, :mod:`arm_model.graph.muscle_laws`) for every eq. 2.1 muscle.
+    ``activation_dynamics``: True (or a mapping of activation_time, deactivation_time,
+    smoothing) makes the muscle activations states driven by excitations
+    (:mod:`arm_model.mechanics.activation`); False leaves them controls.
     """
     if name not in BUILTIN:
         raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(BUILTIN)}")
     spec = _read_spec(name)
     spec["name"] = name
+    if activation_dynamics is not None:
+        spec["activation_dynamics"] = activation_dynamics
     if "osim" in spec:
         return load_osim_file(MODELS_DIR / spec.pop("osim"), spec, cache=cache,
                               options=spec.pop("osim_options", None))

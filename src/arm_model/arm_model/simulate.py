@@ -48,11 +48,9 @@ def integrate(model, x0, final_time, controls, steps_per_interval=8, params=None
     mid = interpolate_controls(controls, tau[:-1] + h / 2)
     at = interpolate_controls(controls, tau)
     p = model._pvec(params)
-    n = model.n_q
 
     def f(x, u):
-        qdd, _ = model.accelerations(x, u, _p=p)
-        return np.hstack([x[:, n:], qdd])
+        return model.state_derivative(x, u, _p=p)
 
     xs = np.empty((P, K, model.n_x))
     xds = np.empty((P, K, model.n_x))

@@ -205,8 +205,7 @@ class OptimalControlProblem:
         return np.concatenate([U.reshape(U.shape[0], -1), np.asarray(p, float)[:, None]], 1)
 
     def _f(self, x, u):
-        qdd, _ = self.model.accelerations(x, u, _p=self._p)
-        return np.hstack([x[:, self.n_q:], qdd])
+        return self.model.state_derivative(x, u, _p=self._p)
 
     # ---- forward pass ---------------------------------------------------------------------
     def _forward(self, U, p, keep_stages=False):
@@ -247,8 +246,8 @@ class OptimalControlProblem:
                 # at rest in every joint: at a singular target (the arm stretched, eq. 4.7)
                 # a zero end-effector velocity leaves one joint-rate combination free
                 n = self.n_q
-                vel = xK[:, n:]
-                dvel = np.broadcast_to(np.eye(self.n_x)[n:], (xK.shape[0], n, self.n_x))
+                vel = xK[:, n:2 * n]
+                dvel = np.broadcast_to(np.eye(self.n_x)[n:2 * n], (xK.shape[0], n, self.n_x))
                 S = np.concatenate([pos[:, :d] - t.target, vel], axis=1)
                 dS = np.concatenate([dpos[:, :d], dvel], axis=1)
             else:
@@ -510,9 +509,11 @@ class OptimalControlProblem:
         return q
 
     def _rest_terminal(self, xK, posture):
-        """S = (q - q*, q') and dS/dx = I: the joint-space terminal conditions at rest."""
-        S = np.concatenate([xK[:, :self.n_q] - posture, xK[:, self.n_q:]], axis=1)
-        return S, np.broadcast_to(np.eye(self.n_x), (xK.shape[0], self.n_x, self.n_x))
+        """S = (q - q*, q') and dS/dx = [I 0]: the joint-space terminal conditions at rest
+        (activation states, where the model has them, are free)."""
+        n = self.n_q
+        S = np.concatenate([xK[:, :n] - posture, xK[:, n:2 * n]], axis=1)
+        return S, np.broadcast_to(np.eye(self.n_x)[:2 * n], (xK.shape[0], 2 * n, self.n_x))
 
     def local_search_batch(self, Y, iterations, life="constrained"):
         """``iterations`` SQP iterations for every row of Y at once: the "life" of the

@@ -74,7 +74,7 @@ def result_records(result, coordinates, controls, t_start_ns=None):
             out.append((topics.OPTIMIZER_TRAJECTORY, ns, {
                 "frame_id": "datum", "name": list(coordinates),
                 "position": np.asarray(x[:n], dtype=np.float64),
-                "velocity": np.asarray(x[n:], dtype=np.float64)}))
+                "velocity": np.asarray(x[n:2 * n], dtype=np.float64)}))
             out.append((topics.OPTIMIZER_CONTROLS, ns,
                         {"data": np.asarray(u, dtype=np.float64)[None, :], "labels": labels}))
     return sorted(out, key=lambda r: r[1])

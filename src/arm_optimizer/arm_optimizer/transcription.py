@@ -97,7 +97,7 @@ class MultipleShooting:
         if t.kind == "end_effector":
             d = t.target.size
             pos, vel = cm.end_effector(xN, self._p)
-            rest = xN[n:] if t.rest == "joints" else vel[:d]
+            rest = xN[n:2 * n] if t.rest == "joints" else vel[:d]
             return ca.vertcat(pos[:d] - ca.DM(t.target), rest)
         mask = np.nonzero(~np.isnan(t.target))[0]
         return ca.vertcat(*[xN[i] - float(t.target[i]) for i in mask])
@@ -168,7 +168,8 @@ class MultipleShooting:
         if t.kind == "state":
             return np.where(np.isnan(t.target), self.problem.x0, t.target)
         if t.posture is not None:
-            return np.concatenate([t.posture, np.zeros(self.n_q)])
+            return np.concatenate([t.posture, np.zeros(self.n_q),
+                                   self.problem.x0[2 * self.n_q:]])
         return None
 
     def from_designs(self, Y, states="simulate"):
@@ -192,7 +193,7 @@ class MultipleShooting:
             out = []
             for Ui, pi in zip(U, p):
                 X = (1 - tau) * prob.x0 + tau * xT
-                X[1:-1, n:] = (xT[:n] - prob.x0[:n]) / pi
+                X[1:-1, n:2 * n] = (xT[:n] - prob.x0[:n]) / pi
                 out.append(self.join(X, Ui, pi))
             return np.array(out)
         xs, _, _, _ = prob._forward(U, p)
