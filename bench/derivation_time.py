@@ -1,6 +1,8 @@
-"""Derivation time of both built-in models from their graphs (target: bio_arm under 30 s).
+"""Derivation time of the built-in models from their graphs (target: bio_arm under 30 s),
+each without and with first-order activation dynamics.
 
-    python bench/derivation_time.py [--repeats 3] [--target 30]
+    python bench/derivation_time.py [--repeats 3] [--arm26-repeats 1] [--target 30]
+        [--models planar_manipulator bio_arm bio_arm_spatial bio_arm_3pt arm26]
 
 Each model is derived ``--repeats`` times, each time in a fresh Python process with the
 model cache off (ARM_MODEL_CACHE=off and ``load_builtin(name, cache=False)``), so neither
@@ -15,7 +17,18 @@ the disk cache nor sympy's in-process caches help. Per run it measures
   process          the whole subprocess, with Python start-up and imports
 
 and prints min/median over the runs. PASS/FAIL compares the median ``total`` with the
-target (bio_arm only; the planar manipulator is reported). Exits 1 if the target fails.
+target (bio_arm only; the others are reported). Exits 1 if the target fails.
+
+With activation dynamics (models with muscles; arm_model.mechanics.activation) the model is
+the same derived mechanics plus the activation layer, generated when the model is built
+(``load_builtin(name, activation_dynamics=True)`` shares the mechanics' cache entry). The
+child builds that layer over the mechanics it has just derived and reports
+
+  +activation      generating and compiling the activation layer, and compiling the
+                   model's functions again for the longer state (the extra cost of "on")
+
+so "on" = total + "+activation". arm26 takes minutes per derivation: ``--arm26-repeats``
+(default 1) runs it fewer times than the others.
 """
 import argparse
 import json
@@ -26,18 +39,14 @@ import sys
 import time
 
 TARGETS = {"bio_arm": 30.0}
-MODELS = ("planar_manipulator", "bio_arm")
+MODELS = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
 
 
-def child(name):
-    """Runs in the fresh subprocess: derive ``name`` once and print the timings as JSON."""
-    t_import = time.perf_counter()
+def compile_all(model):
+    """Call every numeric method once (compiles each generated function); seconds."""
     import numpy as np
 
-    from arm_model.model import load_builtin
     t0 = time.perf_counter()
-    model = load_builtin(name, cache=False)
-    t1 = time.perf_counter()
     x = np.zeros((1, model.n_x))
     x[0, 0], x[0, 1] = 0.3, 0.9
     u = np.full((1, model.n_u), 0.5)
@@ -46,11 +55,31 @@ def child(name):
     model.muscle_state(x, u)           # muscles
     model.joint_reactions(x, u)        # reactions
     model.node_positions(x[:, :model.n_q])
-    for key in model._art["sources"]:  # any further generated function (none is skipped)
+    for key in model._sources:         # any further generated function (none is skipped)
         model._fn(key)
+    return time.perf_counter() - t0
+
+
+def child(name):
+    """Runs in the fresh subprocess: derive ``name`` once and print the timings as JSON."""
+    t_import = time.perf_counter()
+    import dataclasses
+
+    from arm_model.model import ArmModel, load_builtin
+    t0 = time.perf_counter()
+    model = load_builtin(name, cache=False)
+    t1 = time.perf_counter()
+    compile_all(model)
     t2 = time.perf_counter()
-    print(json.dumps({"derivation_time": model.derivation_time, "load": t1 - t0,
-                      "total": t2 - t0, "imports": t0 - t_import}))
+    out = {"derivation_time": model.derivation_time, "load": t1 - t0, "total": t2 - t0,
+           "imports": t0 - t_import, "activation": None, "n_x": model.n_x}
+    if model.spec.muscle_activations():
+        t3 = time.perf_counter()
+        dyn = ArmModel(dataclasses.replace(model.spec, activation_dynamics=True), model._art)
+        compile_all(dyn)
+        out["activation"] = time.perf_counter() - t3
+        out["n_x_activation"] = dyn.n_x
+    print(json.dumps(out))
 
 
 def run(name):
@@ -69,6 +98,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--target", type=float, default=TARGETS["bio_arm"],
                     help="bio_arm target in seconds (median total)")
+    ap.add_argument("--arm26-repeats", type=int, default=1)
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -83,23 +113,28 @@ def main(argv=None):
     results = {}
     for name in args.models:
         results[name] = []
-        for i in range(args.repeats):
+        repeats = args.arm26_repeats if name == "arm26" else args.repeats
+        for i in range(repeats):
             r = run(name)
             results[name].append(r)
+            extra = (f", +activation {r['activation']:.2f} s" if r["activation"] is not None
+                     else "")
             print(f"  {name} run {i + 1}: derive+codegen {r['derivation_time']:.2f} s, "
-                  f"total {r['total']:.2f} s, process {r['process']:.2f} s", flush=True)
+                  f"total {r['total']:.2f} s{extra}, process {r['process']:.2f} s",
+                  flush=True)
 
-    cols = ("derivation_time", "load", "total", "process")
-    heads = ("derive+codegen", "load_builtin", "total", "process")
+    cols = ("derivation_time", "load", "total", "process", "activation")
+    heads = ("derive+codegen", "load_builtin", "total", "process", "+activation")
     print()
-    print(f"{'model':<20}" + "".join(f"{h + ' min/med (s)':>28}" for h in heads)
+    print(f"{'model':<20}{'runs':>5}" + "".join(f"{h + ' min/med (s)':>28}" for h in heads)
           + "   target")
     ok = True
     for name, runs in results.items():
         cells = ""
         for c in cols:
-            v = [r[c] for r in runs]
-            cells += f"{min(v):>17.2f} / {statistics.median(v):>6.2f}   "
+            v = [r[c] for r in runs if r[c] is not None]
+            cells += (f"{min(v):>17.2f} / {statistics.median(v):>6.2f}   " if v
+                      else f"{'-':>17}   {'':>6}   ")
         target = targets.get(name)
         if target is None:
             verdict = "(reported)"
@@ -108,7 +143,7 @@ def main(argv=None):
             passed = med < target
             ok &= passed
             verdict = f"{'PASS' if passed else 'FAIL'} (median total {med:.2f} < {target:g} s)"
-        print(f"{name:<20}{cells}{verdict}")
+        print(f"{name:<20}{len(runs):>5}{cells}{verdict}")
     print(f"\n{'PASS' if ok else 'FAIL'}")
     return 0 if ok else 1
 

@@ -1,5 +1,7 @@
 """Vectorised state-derivative throughput on one core (targets: >= 1e6 states/s for the
-planar manipulator and >= 2e5 states/s for bio_arm, batch of 1e4).
+planar manipulator and >= 2e5 states/s for bio_arm, batch of 1e4); bio_arm_spatial (4 DOF),
+bio_arm_3pt and arm26 reported, every muscle model also with activation dynamics
+(``+act``: x = [q, q', a], arm_model.mechanics.activation).
 
     python bench/throughput.py [--batch 10000] [--repeats 200] [--seconds 2]
 
@@ -27,6 +29,10 @@ import numpy as np  # noqa: E402
 from arm_model.model import load_builtin  # noqa: E402
 
 TARGETS = {"planar_manipulator": 1e6, "bio_arm": 2e5}   # state_derivative, states/s
+#: (name, activation dynamics) in the order reported
+MODELS = [("planar_manipulator", False)] + [
+    (name, dyn) for name in ("bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
+    for dyn in (False, True)]
 
 
 def pin_to_one_core():
@@ -43,7 +49,8 @@ def random_batch(model, batch, rng):
     bounds = model.spec.control_bounds
     lo = np.array([bounds.get(c, (-1.0, 1.0))[0] for c in model.controls], dtype=float)
     hi = np.array([bounds.get(c, (-1.0, 1.0))[1] for c in model.controls], dtype=float)
-    return np.hstack([q, qd]), lo + (hi - lo) * rng.uniform(size=(batch, model.n_u))
+    a = rng.uniform(size=(batch, model.n_a))      # activation states, if any
+    return np.hstack([q, qd, a]), lo + (hi - lo) * rng.uniform(size=(batch, model.n_u))
 
 
 def time_call(fn, repeats, seconds):
@@ -70,21 +77,22 @@ def main(argv=None):
     print(f"throughput, batch {args.batch}, numpy {np.__version__}, {pinned}, "
           f"OMP/OPENBLAS threads 1, load average {os.getloadavg()[0]:.2f} at start")
     rows, ok = [], True
-    for name in TARGETS:
-        model = load_builtin(name)
+    for name, dyn in MODELS:
+        model = load_builtin(name, activation_dynamics=dyn)
+        label = f"{name}+act" if dyn else name
         x, u = random_batch(model, args.batch, np.random.default_rng(args.seed))
         for what, fn in (("state_derivative", lambda: model.state_derivative(x, u)),
                          ("jacobians", lambda: model.jacobians(x, u))):
             med, best, n = time_call(fn, args.repeats, args.seconds)
             rate = args.batch / med
-            target = TARGETS[name] if what == "state_derivative" else None
+            target = TARGETS.get(name) if what == "state_derivative" and not dyn else None
             if target is None:
                 verdict = "(reported)"
             else:
                 passed = rate >= target
                 ok &= passed
                 verdict = f"{'PASS' if passed else 'FAIL'} (>= {target:.0e})"
-            rows.append((name, what, med * 1e3, best * 1e3, n, rate, args.batch / best,
+            rows.append((label, what, med * 1e3, best * 1e3, n, rate, args.batch / best,
                          verdict))
 
     print()

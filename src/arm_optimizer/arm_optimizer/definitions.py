@@ -77,7 +77,8 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
         raise ProblemError(f"{where}: muscle_law must be hill (eq. 2.1) or hill_smooth, not "
                            f"{law!r}")
     try:
-        model = load_builtin(str(model_name), muscle_law=law)
+        model = load_builtin(str(model_name), muscle_law=law,
+                             activation_dynamics=bool(spec.get("activation_dynamics")))
     except (ModelError, GraphError) as exc:
         raise ProblemError(f"{where}: {exc}") from None
     params = dict(spec.get("params") or {})

@@ -148,6 +148,9 @@ SCHEMA = Mapping({
     "task": number(lo=1, hi=9, integer=True),
     "model": string(),
     "muscle_law": string("hill", "hill_smooth"),
+    # first-order activation dynamics: the activations become states (x0 then has
+    # 2n + muscles values), the controls are the excitations (arm_model.mechanics.activation)
+    "activation_dynamics": boolean,
     "params": Mapping({}, other=number()),          # names are the model's (checked there)
     "nodes": number(lo=2, hi=MAX_NODES, integer=True),
     "x0": numbers(),

@@ -92,3 +92,27 @@ def test_batch_sqp_decreases_every_individual_and_keeps_bounds(planar):
 def test_bad_problems_are_problem_errors(kwargs, message):
     with pytest.raises(ProblemError, match=message):
         load_definition(**kwargs)
+
+
+def test_gradient_with_activation_dynamics_matches_finite_differences():
+    """bio_arm_3pt with activation dynamics: the state carries the activations, the
+    controls are excitations; the costates run through da/dt's partials."""
+    import yaml
+
+    from arm_optimizer.definitions import PROBLEMS_DIR, build_problem
+
+    spec = yaml.safe_load((PROBLEMS_DIR / "bio_reach.yaml").read_text())
+    spec.update(name="bio_reach_3pt_activation", model="bio_arm_3pt", activation_dynamics=True,
+                nodes=5, x0=list(spec["x0"]) + [0.0] * 5,
+                controls={"lower": 0.0, "upper": 1.0, "resolution": 0.1})
+    spec.pop("muscle_law")
+    problem = build_problem(spec)
+    assert problem.n_x == 9 and problem.n_u == 5
+    rng = np.random.default_rng(7)
+    y = rng.uniform(0.0, 1.0, problem.n_vars)
+    y[-1] = 0.4
+    ev = problem.evaluate(y)
+    assert ev.reaction_cost > 0 and ev.terminal_violation > 0
+    J, g = problem.cost_and_gradient(y)
+    fd = _central(problem.cost, y, 1e-6)
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
