@@ -211,6 +211,31 @@ class JointDriver(Component):
         return f"FDE JD torque={list(self.torque)}"
 
 
+@dataclass(frozen=True)
+class ConditionalVia:
+    """A via point that is on the path only while ``coordinate`` lies in ``range`` (closed,
+    rad), as OpenSim's ConditionalPathPoint: outside it the path runs straight past it."""
+
+    node: int
+    coordinate: str
+    range: tuple
+
+    def __post_init__(self):
+        lo, hi = self.range
+        if not lo <= hi:
+            raise ValueError(f"range {list(self.range)} of via node {self.node}: lower above "
+                             "upper")
+
+    def to_dict(self):
+        return {"node": self.node, "coordinate": self.coordinate,
+                "range": [float(v) for v in self.range]}
+
+
+def via_node(via):
+    """The node of a ``via`` entry: a node number or a :class:`ConditionalVia`."""
+    return via.node if isinstance(via, ConditionalVia) else via
+
+
 @dataclass
 class SpringDamperActuator(Component):
     """Linear spring-damper-actuator FDE LSD between two points (the muscle, Figure 2.2/2.3).
@@ -224,7 +249,8 @@ class SpringDamperActuator(Component):
     The path runs from the start node through the ``via`` nodes (in order) to the end node;
     its length is the sum of the straight segments between them (the thesis's Figure 6.1
     "3 pt" geometry with one via node). A via node is any node of the graph, so a via point
-    fixed on a body is a node placed on it by an arm element. ``wraps`` are the surfaces
+    fixed on a body is a node placed on it by an arm element; a :class:`ConditionalVia` is on
+    the path only over a coordinate's range. ``wraps`` are the surfaces
     (:class:`.wrapping.WrapSurface`) a straight segment of the path runs around when it
     would cut through them.
     """
@@ -245,7 +271,8 @@ class SpringDamperActuator(Component):
                 + self.damping * lengthening_velocity + f_a)
 
     def describe(self):
-        via = f" via={list(self.via)}" if self.via else ""
+        via = (f" via={[v if isinstance(v, int) else v.to_dict() for v in self.via]}"
+               if self.via else "")
         wraps = f" wraps={[w.name for w in self.wraps]}" if self.wraps else ""
         return (f"FDE LSD k={self.stiffness} d={self.damping} actuator={self.actuator}{via}"
                 f"{wraps}")

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import GraphError
-from .components import Component, Joint
+from .components import Component, Joint, via_node
 
 
 @dataclass
@@ -129,7 +129,7 @@ class LinearGraph:
                     raise self._error(f"node {node} out of range 1..{self.n_nodes}", e)
             if e.start == e.end:
                 raise self._error(f"edge starts and ends at the same node {e.start}", e)
-            for node in getattr(e.component, "via", ()):
+            for node in map(via_node, getattr(e.component, "via", ())):
                 if not 1 <= node <= self.n_nodes:
                     raise self._error(f"via node {node} out of range 1..{self.n_nodes}", e)
             n_segments = len(getattr(e.component, "via", ())) + 1

@@ -34,9 +34,13 @@ What becomes what (section 2.3.1's components):
   without them (recorded in the model description). OpenSim's ``method`` (hybrid,
   midpoint, axial) is not used: the ellipsoid path is the module's own.
 
+ConditionalPathPoints become conditional via points (components.ConditionalVia: on the path
+while their coordinate is in their range widened by 1e-5 each side, as OpenSim's isActive),
+except on a path with wrapping surfaces.
+
 Refused, with the element named, never dropped silently: joints of other types, translational
-or non-unit-slope transform axes, offset frames with an orientation, ConditionalPathPoint
-and MovingPathPoint, wrap objects of other types (WrapTorus) on a muscle's path, a
+or non-unit-slope transform axes, offset frames with an orientation, MovingPathPoint, a
+conditional first or last path point, wrap objects of other types (WrapTorus) on a muscle's path, a
 PathWrap naming a wrap object that does not exist or a range outside the path, unknown
 bodies, non-finite numbers, forces of other types (unless ``other_forces='ignore'``).
 """
@@ -52,6 +56,10 @@ from .wrapping import QUADRANTS
 
 MUSCLE_TYPES = ("Thelen2003Muscle", "Millard2012EquilibriumMuscle",
                 "DeGrooteFregly2016Muscle", "Millard2012AccelerationMuscle")
+
+
+#: OpenSim's ConditionalPathPoint is active over its range widened by this (rad) each side
+CONDITION_TOLERANCE = 1e-5
 
 
 class _Builder:
@@ -212,11 +220,29 @@ def osim_to_document(text, source="model.osim", name=None, wrap="import",
         path = force.find("GeometryPath")
         if path is None:
             raise b.error(f"{where}: no GeometryPath")
-        nodes = []
-        for point in path.iterfind("./PathPointSet/objects/*"):
+        nodes, conditions = [], []
+        points = list(path.iterfind("./PathPointSet/objects/*"))
+        for index, point in enumerate(points):
             pwhere = f"{where} {point.tag} {point.get('name')}"
-            if point.tag != "PathPoint":
-                raise b.error(f"{pwhere}: only fixed PathPoints are supported")
+            if point.tag not in ("PathPoint", "ConditionalPathPoint"):
+                raise b.error(f"{pwhere}: only PathPoint and ConditionalPathPoint are "
+                              "supported")
+            condition = None
+            if point.tag == "ConditionalPathPoint":
+                if index in (0, len(points) - 1):
+                    raise b.error(f"{pwhere}: a conditional point must lie between the "
+                                  "path's first and last points")
+                coord = (point.findtext("socket_coordinate") or point.findtext("coordinate")
+                         or "").strip().rstrip("/").split("/")[-1]
+                if coord not in coordinates:
+                    raise b.error(f"{pwhere}: coordinate {coord!r} does not exist")
+                lo, hi = _numbers(point.findtext("range"), 2, f"{pwhere} range", b)
+                if not lo <= hi:
+                    raise b.error(f"{pwhere}: range {lo} {hi} has its lower end above its "
+                                  "upper")
+                # OpenSim's ConditionalPathPoint::isActive takes the range widened by
+                # 1e-5 on each side; the via point's closed range is that one
+                condition = (coord, [lo - CONDITION_TOLERANCE, hi + CONDITION_TOLERANCE])
             body = _frame_name(point.findtext("socket_parent_frame") or point.findtext("body"))
             if body not in b.frames:
                 raise b.error(f"{pwhere}: body {body!r} does not exist")
@@ -225,6 +251,7 @@ def osim_to_document(text, source="model.osim", name=None, wrap="import",
             b.edge(**{"from": b.frames[body], "to": node, "tree": True, "type": "arm",
                       "coords": loc})
             nodes.append(node)
+            conditions.append(condition)
         if len(nodes) < 2:
             raise b.error(f"{where}: a path needs at least 2 path points, got {len(nodes)}")
         surfaces = []
@@ -265,7 +292,10 @@ def osim_to_document(text, source="model.osim", name=None, wrap="import",
         symbol = f"f{fname}"
         fields = {"from": nodes[0], "to": nodes[-1], "tree": False,
                   "type": "spring_damper_actuator", "stiffness": 0, "damping": 0,
-                  "actuator": f"{symbol}(t)", "via": nodes[1:-1]}
+                  "actuator": f"{symbol}(t)",
+                  "via": [node if c is None else {"node": node, "coordinate": c[0],
+                                                  "range": c[1]}
+                          for node, c in zip(nodes[1:-1], conditions[1:-1])]}
         if surfaces:
             fields["wraps"] = surfaces
         number = b.edge(**fields)

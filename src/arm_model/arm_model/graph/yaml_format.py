@@ -16,7 +16,9 @@ Example (the planar manipulator of section 2.3.3, abridged)::
          stiffness: k20, damping: d20, actuator: "f20(t)", via: [9]}
       - {number: 25, from: 1, to: 3, type: point_force, force: [0, W1, 0], frame: global}
 
-``via`` (optional) lists the nodes the muscle path runs through between its two end nodes;
+``via`` (optional) lists the nodes the muscle path runs through between its two end nodes,
+each a node number or ``{node: N, coordinate: NAME, range: [LO, HI]}`` (a conditional via
+point, on the path only while the coordinate is in the closed range);
 ``wraps`` (optional) the surfaces its segments wrap over (arm_model.graph.wrapping), e.g.
 ``{name: TRI, surface: cylinder, node: 5, radius: 0.016, translation: [..], rotation: [..],
 quadrant: all, segments: [2]}``.
@@ -31,7 +33,7 @@ import sympy as sp
 import yaml
 
 from ..errors import GraphError
-from .components import (ArmElement, JointDriver, PointForce, RevoluteJoint, RigidBody,
+from .components import (ArmElement, ConditionalVia, JointDriver, PointForce, RevoluteJoint, RigidBody,
                          SphericalJoint, SpringDamperActuator, UniversalJoint, WeldJoint)
 from .expressions import to_sympy
 from .linear_graph import Edge, LinearGraph
@@ -124,6 +126,43 @@ def parse_yaml_graph(text, name=None, source=None):
     return graph, order, _strip_lines(doc.get("model") or {})
 
 
+def _via_list(via, number, line, source):
+    if not isinstance(via, list):
+        raise GraphError(f"via must be a list of node numbers or conditional via points, not "
+                         f"{via!r}", edge=number, line=line, source=source)
+    return via
+
+
+def _via(v, number, line, source):
+    """A via entry: a node number, or ``{node: N, coordinate: NAME, range: [LO, HI]}`` (on
+    the path only while the coordinate is in the range, OpenSim's ConditionalPathPoint)."""
+    if isinstance(v, int) and not isinstance(v, bool):
+        return v
+    if isinstance(v, dict):
+        v = {k: x for k, x in v.items() if k != "__line__"}
+        if set(v) != {"node", "coordinate", "range"}:
+            raise GraphError(f"a conditional via point takes node, coordinate and range, got "
+                             f"{sorted(v)}", edge=number, line=line, source=source)
+        node, coord, rng = v["node"], v["coordinate"], v["range"]
+        if not isinstance(node, int) or isinstance(node, bool):
+            raise GraphError(f"conditional via point: node must be a node number, not "
+                             f"{node!r}", edge=number, line=line, source=source)
+        if not isinstance(coord, str) or not coord:
+            raise GraphError(f"conditional via point {node}: coordinate must be a name, not "
+                             f"{coord!r}", edge=number, line=line, source=source)
+        if (not isinstance(rng, list) or len(rng) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                           and x == x and abs(x) != float("inf") for x in rng)):
+            raise GraphError(f"conditional via point {node}: range must be two finite numbers, "
+                             f"not {rng!r}", edge=number, line=line, source=source)
+        try:
+            return ConditionalVia(node, coord, (float(rng[0]), float(rng[1])))
+        except ValueError as exc:
+            raise GraphError(str(exc), edge=number, line=line, source=source) from None
+    raise GraphError(f"via entries are node numbers or conditional via points, not {v!r}",
+                     edge=number, line=line, source=source)
+
+
 def _expr(value, number, line, controls, source, what):
     try:
         return to_sympy(value, controls)
@@ -188,11 +227,8 @@ def _component(raw, number, line, controls, source):
         return JointDriver(torque=_vector(raw.get("torque"), number, line, controls, source,
                                           "torque"))
     if kind == "spring_damper_actuator":
-        via = raw.get("via", [])
-        if not isinstance(via, list) or not all(isinstance(v, int) and not isinstance(v, bool)
-                                                for v in via):
-            raise GraphError(f"via must be a list of node numbers, not {via!r}", edge=number,
-                             line=line, source=source)
+        via = [_via(v, number, line, source) for v in _via_list(raw.get("via", []), number,
+                                                                  line, source)]
         raw_wraps = raw.get("wraps", [])
         if not isinstance(raw_wraps, list):
             raise GraphError(f"wraps must be a list of wrap surfaces, not {raw_wraps!r}",
@@ -252,7 +288,8 @@ def graph_to_yaml(graph, controls=()):
             d.update(type="spring_damper_actuator", stiffness=str(c.stiffness),
                      damping=str(c.damping), actuator=_text(c.actuator, controls))
             if c.via:
-                d["via"] = list(c.via)
+                d["via"] = [v.to_dict() if isinstance(v, ConditionalVia) else v
+                            for v in c.via]
             if c.wraps:
                 d["wraps"] = [w.to_dict() for w in c.wraps]
         elif isinstance(c, PointForce):

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from ..graph.components import (Joint, JointDriver, PointForce, RevoluteJoint, RigidBody,
-                                SpringDamperActuator, WeldJoint)
+from ..errors import GraphError
+from ..graph.components import (ConditionalVia, Joint, JointDriver, PointForce, RevoluteJoint,
+                                RigidBody, SpringDamperActuator, WeldJoint)
 from . import wrap_functions
 from .kinematics import branch_transformations, joint_coordinates
 from .wrap_functions import WrapGrad, WrapLength
@@ -178,6 +179,53 @@ def _wrapped_segment(frames, a, b, wraps, straight):
     return length, pull
 
 
+def _conditional_path(e, comp, coords, frames, jv, tidy):
+    """Length, dl/dq and pulls of a straight-segment path with conditional via points
+    (:class:`ConditionalVia`, OpenSim's ConditionalPathPoint).
+
+    With I_k the indicator of point k being on the path (1 for fixed points, 1 over its
+    coordinate's closed range for a conditional one), the length is
+
+        l = sum over i < j of I_i I_j prod_{i<k<j} (1 - I_k) |p_j - p_i|,
+
+    the segment from each point on the path to the next one on it. It is piecewise: where a
+    point switches, l is continuous only if the point lies on the straight line then, and its
+    derivatives are taken piecewise (the indicators' jumps have no derivative: dl/dq is the
+    active segments' sum, as OpenSim's moment arms)."""
+    if comp.wraps:
+        raise GraphError("conditional via points and wrapping surfaces on one path are not "
+                         "supported", edge=e.number)
+    by_name = {c.name: c.q for c in coords}
+    points = [(e.start, sp.Integer(1))]
+    for v in comp.via:
+        if isinstance(v, ConditionalVia):
+            if v.coordinate not in by_name:
+                raise GraphError(f"conditional via point {v.node}: unknown coordinate "
+                                 f"{v.coordinate!r} (coordinates: {', '.join(by_name)})",
+                                 edge=e.number)
+            q = by_name[v.coordinate]
+            lo, hi = (sp.Float(x) for x in v.range)
+            points.append((v.node, sp.Piecewise((1, sp.And(q >= lo, q <= hi)), (0, True))))
+        else:
+            points.append((v, sp.Integer(1)))
+    points.append((e.end, sp.Integer(1)))
+    n = len(coords)
+    length, dl_dq, pulls = sp.Integer(0), sp.zeros(1, n), []
+    for i, (a, on_a) in enumerate(points[:-1]):
+        skipped = sp.Integer(1)
+        for b, on_b in points[i + 1:]:
+            weight = on_a * on_b * skipped
+            d = frames[b].position - frames[a].position
+            seg = sp.sqrt(tidy((d.T * d)[0, 0]))
+            length += weight * seg
+            dl_dq += weight * (d.T * (jv[b] - jv[a])).applyfunc(tidy) / seg
+            pulls.append([(a, weight * d / seg), (b, -weight * d / seg)])
+            if on_b == 1:       # a fixed point ends every segment that reaches it
+                break
+            skipped = skipped * (1 - on_b)
+    return length, dl_dq, pulls
+
+
 def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=None,
            simplify="auto"):
     """Equations of motion of ``graph`` (a :class:`LinearGraph`) by virtual work.
@@ -244,8 +292,12 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
             applied += [(e.end, force), (e.start, -force)]
         elif isinstance(comp, SpringDamperActuator):
             # the path start -> via nodes -> end: straight segments (Figure 6.1, "3 pt")
-            points = [e.start, *comp.via, e.end]
-            length, dl_dq, pulls = sp.Integer(0), sp.zeros(1, n), []
+            if any(isinstance(v, ConditionalVia) for v in comp.via):
+                length, dl_dq, pulls = _conditional_path(e, comp, coords, frames, jv, tidy)
+                points = []
+            else:
+                points = [e.start, *comp.via, e.end]
+                length, dl_dq, pulls = sp.Integer(0), sp.zeros(1, n), []
             for k, (a, b) in enumerate(zip(points[:-1], points[1:]), start=1):
                 d = frames[b].position - frames[a].position
                 seg = sp.sqrt(tidy((d.T * d)[0, 0]))
