@@ -278,8 +278,12 @@ class ArmModel:
         """F(q, q', u) of eq. 2.6; ``u`` are the equations' inputs (with activation dynamics:
         the activations, not the excitations)."""
         q, qd = self._batch("q", q, self.n_q), self._batch("qd", qd, self.n_q)
+        if qd.shape[0] != q.shape[0]:
+            raise ModelError(f"q has {q.shape[0]} rows but qd has {qd.shape[0]}")
         u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((q.shape[0], 0))
-        if u.shape[0] == 1 and q.shape[0] > 1:
+        if u.shape[0] != q.shape[0]:
+            if u.shape[0] != 1:
+                raise ModelError(f"q has {q.shape[0]} rows but u has {u.shape[0]}")
             u = np.broadcast_to(u, (q.shape[0], self.n_u))
         _, F = self._fn("mass_forcing")(q, qd, u, self._pvec(params))
         return F
