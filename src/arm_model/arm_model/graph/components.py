@@ -36,13 +36,29 @@ class Component:
 @dataclass
 class ArmElement(Component):
     """Rigid arm element AE_R: the end-node frame sits at ``coords`` in the start-node frame,
-    with the same orientation."""
+    with the same orientation.
+
+    A moving arm element (``moving``: three :class:`.coordinate_functions.CoordinateFunction`,
+    x, y, z) places a moving via point (OpenSim's MovingPathPoint): its ``coords`` are those
+    functions of joint coordinates, so the kinematics differentiate them like any other
+    dependence on q."""
 
     coords: sp.Matrix = field(default_factory=lambda: sp.zeros(3, 1))
+    moving: tuple = ()
     kind = "arm"
     code = "AE_R"
 
+    def __post_init__(self):
+        if self.moving:
+            self.coords = sp.Matrix([f.expression() for f in self.moving])
+
+    def moving_coordinates(self):
+        """Names of the coordinates a moving element's location depends on."""
+        return sorted({f.coordinate for f in self.moving if f.coordinate})
+
     def describe(self):
+        if self.moving:
+            return f"AE_R moving={[f.to_dict() for f in self.moving]}"
         return f"AE_R coords={list(self.coords)}"
 
 

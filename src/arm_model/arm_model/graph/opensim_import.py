@@ -34,13 +34,16 @@ What becomes what (section 2.3.1's components):
   without them (recorded in the model description). OpenSim's ``method`` (hybrid,
   midpoint, axial) is not used: the ellipsoid path is the module's own.
 
-ConditionalPathPoints become conditional via points (components.ConditionalVia: on the path
+MovingPathPoints become via points on moving arm elements (components.ArmElement
+``moving``: the x, y, z location functions of a coordinate, arm_model.graph.
+coordinate_functions). ConditionalPathPoints become conditional via points (components.ConditionalVia: on the path
 while their coordinate is in their range widened by 1e-5 each side, as OpenSim's isActive),
 except on a path with wrapping surfaces.
 
 Refused, with the element named, never dropped silently: joints of other types, translational
-or non-unit-slope transform axes, offset frames with an orientation, MovingPathPoint, a
-conditional first or last path point, wrap objects of other types (WrapTorus) on a muscle's path, a
+or non-unit-slope transform axes, offset frames with an orientation, a conditional or moving
+first or last path point, a MovingPathPoint function other than SimmSpline,
+PiecewiseLinearFunction, LinearFunction or Constant, wrap objects of other types (WrapTorus) on a muscle's path, a
 PathWrap naming a wrap object that does not exist or a range outside the path, unknown
 bodies, non-finite numbers, forces of other types (unless ``other_forces='ignore'``).
 """
@@ -111,6 +114,49 @@ def _number(el, tag, what, b, default=None):
             return default
         raise b.error(f"{what}: no <{tag}>")
     return _numbers(child.text, 1, f"{what} <{tag}>", b)[0]
+
+
+def _moving_location(point, where, coordinates, b, ranges):
+    """The x, y, z functions of a MovingPathPoint as coordinate functions
+    (arm_model.graph.coordinate_functions): SimmSpline, PiecewiseLinearFunction,
+    LinearFunction or Constant of one of the model's coordinates."""
+    out = {}
+    for axis in "xyz":
+        el = point.find(f"{axis}_location")
+        funcs = list(el) if el is not None else []
+        if len(funcs) != 1:
+            raise b.error(f"{where}: {axis}_location needs one function")
+        f = funcs[0]
+        fwhere = f"{where} {axis}_location {f.tag}"
+        coord = _frame_name(point.findtext(f"socket_{axis}_coordinate")
+                            or point.findtext(f"{axis}_coordinate"))
+        if f.tag == "Constant":
+            out[axis] = {"function": "constant",
+                         "value": _numbers(f.findtext("value"), 1, fwhere, b)[0]}
+            continue
+        if coord not in coordinates:
+            raise b.error(f"{where}: {axis} coordinate {coord!r} does not exist")
+        clamp = {"clamp": list(ranges[coord])} if coord in ranges else {}
+        if f.tag == "LinearFunction":
+            slope, intercept = _numbers(f.findtext("coefficients"), 2, fwhere, b)
+            out[axis] = {"function": "linear", "coordinate": coord, "slope": slope,
+                         "intercept": intercept, **clamp}
+        elif f.tag in ("SimmSpline", "PiecewiseLinearFunction"):
+            xs = (f.findtext("x") or "").split()
+            ys = (f.findtext("y") or "").split()
+            if len(xs) != len(ys) or len(xs) < 2:
+                raise b.error(f"{fwhere}: x and y need the same number of values, at least 2")
+            out[axis] = {"function": "simm_spline" if f.tag == "SimmSpline"
+                         else "piecewise_linear", "coordinate": coord,
+                         "x": _numbers(" ".join(xs), len(xs), f"{fwhere} x", b),
+                         "y": _numbers(" ".join(ys), len(ys), f"{fwhere} y", b)}
+            out[axis].update(clamp)
+            if any(v <= u for u, v in zip(out[axis]["x"], out[axis]["x"][1:])):
+                raise b.error(f"{fwhere}: x values must increase strictly")
+        else:
+            raise b.error(f"{fwhere}: function type not supported (SimmSpline, "
+                          "PiecewiseLinearFunction, LinearFunction, Constant)")
+    return out
 
 
 def _frame_name(path):
@@ -224,9 +270,9 @@ def osim_to_document(text, source="model.osim", name=None, wrap="import",
         points = list(path.iterfind("./PathPointSet/objects/*"))
         for index, point in enumerate(points):
             pwhere = f"{where} {point.tag} {point.get('name')}"
-            if point.tag not in ("PathPoint", "ConditionalPathPoint"):
-                raise b.error(f"{pwhere}: only PathPoint and ConditionalPathPoint are "
-                              "supported")
+            if point.tag not in ("PathPoint", "ConditionalPathPoint", "MovingPathPoint"):
+                raise b.error(f"{pwhere}: only PathPoint, ConditionalPathPoint and "
+                              "MovingPathPoint are supported")
             condition = None
             if point.tag == "ConditionalPathPoint":
                 if index in (0, len(points) - 1):
@@ -246,10 +292,18 @@ def osim_to_document(text, source="model.osim", name=None, wrap="import",
             body = _frame_name(point.findtext("socket_parent_frame") or point.findtext("body"))
             if body not in b.frames:
                 raise b.error(f"{pwhere}: body {body!r} does not exist")
-            loc = _numbers(point.findtext("location"), 3, f"{pwhere} location", b)
             node = b.node()
-            b.edge(**{"from": b.frames[body], "to": node, "tree": True, "type": "arm",
-                      "coords": loc})
+            if point.tag == "MovingPathPoint":
+                if index in (0, len(points) - 1):
+                    raise b.error(f"{pwhere}: a moving point must lie between the path's "
+                                  "first and last points")
+                b.edge(**{"from": b.frames[body], "to": node, "tree": True, "type": "arm",
+                          "moving": _moving_location(point, pwhere, coordinates, b,
+                                                     coordinate_ranges)})
+            else:
+                loc = _numbers(point.findtext("location"), 3, f"{pwhere} location", b)
+                b.edge(**{"from": b.frames[body], "to": node, "tree": True, "type": "arm",
+                          "coords": loc})
             nodes.append(node)
             conditions.append(condition)
         if len(nodes) < 2:

@@ -22,6 +22,9 @@ point, on the path only while the coordinate is in the closed range);
 ``wraps`` (optional) the surfaces its segments wrap over (arm_model.graph.wrapping), e.g.
 ``{name: TRI, surface: cylinder, node: 5, radius: 0.016, translation: [..], rotation: [..],
 quadrant: all, segments: [2]}``.
+An arm element with ``moving: {x: F, y: F, z: F}`` instead of ``coords`` places a moving
+via point (OpenSim's MovingPathPoint), F a function of a coordinate, e.g. ``{function:
+simm_spline, coordinate: q2, x: [..], y: [..]}`` (arm_model.graph.coordinate_functions).
 ``tree`` may be omitted (chosen automatically, joints first). Time functions ``name(t)`` are
 the controls, as in DynaFlex; a ``controls:`` list may name them instead. A ``model:`` section
 (parameters, actuator laws, names) may follow, in the form of the model files in
@@ -35,6 +38,7 @@ import yaml
 from ..errors import GraphError
 from .components import (ArmElement, ConditionalVia, JointDriver, PointForce, RevoluteJoint, RigidBody,
                          SphericalJoint, SpringDamperActuator, UniversalJoint, WeldJoint)
+from .coordinate_functions import CoordinateFunction
 from .expressions import to_sympy
 from .linear_graph import Edge, LinearGraph
 from .wrapping import surface_from_dict
@@ -126,6 +130,22 @@ def parse_yaml_graph(text, name=None, source=None):
     return graph, order, _strip_lines(doc.get("model") or {})
 
 
+def _moving(raw, number, line, source):
+    """``moving: {x: F, y: F, z: F}`` of a moving arm element, each F a coordinate function
+    (arm_model.graph.coordinate_functions)."""
+    if not isinstance(raw, dict):
+        raise GraphError(f"moving must be a mapping of x, y and z functions, not {raw!r}",
+                         edge=number, line=line, source=source)
+    raw = {k: v for k, v in raw.items() if k != "__line__"}
+    if set(raw) != {"x", "y", "z"}:
+        raise GraphError(f"moving needs the functions x, y and z, got {sorted(raw)}",
+                         edge=number, line=line, source=source)
+    try:
+        return tuple(CoordinateFunction.from_dict(raw[a], f"moving.{a}") for a in "xyz")
+    except ValueError as exc:
+        raise GraphError(str(exc), edge=number, line=line, source=source) from None
+
+
 def _via_list(via, number, line, source):
     if not isinstance(via, list):
         raise GraphError(f"via must be a list of node numbers or conditional via points, not "
@@ -195,6 +215,8 @@ def _component(raw, number, line, controls, source):
         raise GraphError(f"unknown component type {kind!r} (known: {', '.join(TYPES)})",
                          edge=number, line=line, source=source)
     if kind == "arm":
+        if "moving" in raw:
+            return ArmElement(moving=_moving(raw["moving"], number, line, source))
         return ArmElement(coords=_vector(raw.get("coords"), number, line, controls, source,
                                          "coords"))
     if kind == "revolute":
@@ -268,7 +290,11 @@ def graph_to_yaml(graph, controls=()):
         if e.in_tree is not None:
             d["tree"] = bool(e.in_tree)
         if isinstance(c, ArmElement):
-            d.update(type="arm", coords=[_text(x, controls) for x in c.coords])
+            if c.moving:
+                d.update(type="arm", moving={axis: f.to_dict()
+                                             for axis, f in zip("xyz", c.moving)})
+            else:
+                d.update(type="arm", coords=[_text(x, controls) for x in c.coords])
         elif isinstance(c, RevoluteJoint):
             d["type"] = "revolute"
             if list(c.axis) != [0, 0, 1]:

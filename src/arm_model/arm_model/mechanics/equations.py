@@ -245,6 +245,13 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
                      for e in tree.branches if isinstance(e.component, Joint))
         simplify = planar
     coords = joint_coordinates(tree, coordinate_names)
+    names = [c.name for c in coords]
+    for e in tree.branches:         # moving arm elements: functions of existing coordinates
+        moving = getattr(e.component, "moving", ())
+        for name in (e.component.moving_coordinates() if moving else []):
+            if name not in names:
+                raise GraphError(f"moving arm element: unknown coordinate {name!r} "
+                                 f"(coordinates: {', '.join(names)})", edge=e.number)
     q = [c.q for c in coords]
     qd = [c.qd for c in coords]
     qdd = [c.qdd for c in coords]
