@@ -5,8 +5,8 @@
                  [--muscle-law hill|hill_smooth]
                  [--executor serial|processes[:N]|dask://HOST:PORT|dask-local[:N]]
 
-PROBLEM is a built-in problem (schaffer_f6, planar_min_time, bio_reach, bio_lift) or a YAML
-problem file. A progress bar goes to stderr (one line per generation); --json prints the
+PROBLEM is a built-in problem (schaffer_f6, planar_min_time, bio_reach, bio_lift,
+bio_reach_3pt, arm26_reach, arm26_lift) or a YAML problem file. A progress bar goes to stderr (one line per generation); --json prints the
 result as a JSON object on stdout; --bag DIR records the result as an MCAP bag in DIR.
 Exit status 0: a solution that meets its constraints on the grid and re-simulated; 3: the
 solve finished but its best point misses them (printed, not hidden); 2: bad input.

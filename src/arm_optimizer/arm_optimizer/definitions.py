@@ -22,7 +22,8 @@ from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemE
                       ReactionCost, Terminal)
 
 PROBLEMS_DIR = Path(__file__).parent / "problems"
-YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "arm26_reach", "arm26_lift")
+YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "bio_reach_3pt", "arm26_reach",
+                 "arm26_lift")
 BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = set(SCHEMA.fields["ga"].fields)        # the problem file's layout owns the keys

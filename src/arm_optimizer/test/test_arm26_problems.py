@@ -29,3 +29,21 @@ def test_joint_limits_need_ranges():
     text = "name: p\nmodel: bio_arm\njoint_limits: coordinate_ranges\nx0: [0, 0, 0, 0]\n"
     with pytest.raises(ProblemError, match="model bio_arm has no coordinate ranges"):
         load_definition(problem_yaml=text)
+
+
+def test_bio_reach_3pt_is_bio_reach_with_muscles_that_only_pull():
+    """Same task, start, target and objective as bio_reach; pull-only activations in [0, 1]
+    and bio_arm_3pt's ranges as joint limits; its cost at a feasible design is finite."""
+    d, base = load_definition("bio_reach_3pt"), load_definition("bio_reach")
+    prob, ref = d.problem, base.problem
+    assert prob.model.name == "bio_arm_3pt"
+    assert np.all(prob.control_lower == 0.0) and np.all(prob.control_upper == 1.0)
+    np.testing.assert_array_equal(prob.x0, ref.x0)
+    np.testing.assert_allclose(prob.terminal.target, ref.terminal.target, atol=1e-15)
+    limits = {prob.model.coordinates[pc.index]: (pc.lower, pc.upper)
+              for pc in prob.path_constraints}
+    assert limits == {"q1": (-1.75, 1.37), "q2": (0.0, 2.6)}
+    y = np.full(prob.n_vars, 0.3)
+    y[-1] = 0.6
+    ev = prob.evaluate(y)
+    assert np.isfinite(ev.cost) and ev.terminal_violation > 0
