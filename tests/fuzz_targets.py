@@ -31,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
 MODELS = ROOT / "src" / "arm_model" / "arm_model" / "models"
 PROBLEMS = ROOT / "src" / "arm_optimizer" / "arm_optimizer" / "problems"
+PATH_FIXTURES = ROOT / "src" / "arm_model" / "test" / "data"
 
 INTERESTING_BYTES = (0x00, 0x01, 0x7F, 0x80, 0xFF, 0x20, 0x0A)
 HOSTILE_TOKENS = (
@@ -226,10 +227,16 @@ def _yaml_graph_seeds():
     from arm_model.graph.yaml_format import graph_to_yaml
     from arm_model.model import parse_graph
 
-    seeds = [(MODELS / "bio_arm_spatial.graph.yaml").read_bytes()]
+    from arm_model.model import osim_yaml_text
+
+    seeds = [(MODELS / f"{n}.graph.yaml").read_bytes() for n in ("bio_arm_spatial",
+                                                                 "bio_arm_3pt")]
     for p in sorted(MODELS.glob("*.graph")):
         graph, controls, _ = parse_graph(p.read_text(), name=p.stem, source=p.name)
         seeds.append(graph_to_yaml(graph, controls).encode())
+    # conditional and moving via points (the .osim fixtures, in the YAML form)
+    for p in sorted(PATH_FIXTURES.glob("pendulum_*.osim")):
+        seeds.append(osim_yaml_text(p.read_text(), p.name)[1].encode())
     return seeds
 
 

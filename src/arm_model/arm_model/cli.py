@@ -10,8 +10,8 @@
                                                    every muscle's moment arm over each range
     arm-model demo [-o DIR]                        derive and simulate the built-in models
 
-MODEL is a built-in model name (planar_manipulator, bio_arm, bio_arm_spatial, bio_arm_3pt, arm26) or a
-graph file (DynaFlex, YAML, or OpenSim .osim).
+MODEL is a built-in model name (planar_manipulator, bio_arm, bio_arm_spatial, bio_arm_3pt,
+arm26) or a graph file (DynaFlex, YAML, or OpenSim .osim).
 Errors (bad graph, unknown model, wrong array sizes) print one line naming the problem on
 stderr and exit with status 2.
 """

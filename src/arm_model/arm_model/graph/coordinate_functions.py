@@ -94,15 +94,20 @@ class CoordinateFunction:
                                          else set())
         if set(d) - allowed or not keys <= set(d):
             raise ValueError(f"{where}: {kind} takes {', '.join(sorted(allowed - {'function'}))}"
-                             f", got {', '.join(sorted(set(d) - {'function'}))}")
+                             f", got {', '.join(sorted(map(str, set(d) - {'function'})))}")
         coordinate = d.get("coordinate")
         if kind != "constant" and (not isinstance(coordinate, str) or not coordinate):
             raise ValueError(f"{where}: {kind} needs the name of its coordinate")
 
         def number(v, what):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            try:
+                value = (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                         else math.nan)
+            except OverflowError:       # an integer too large for a float
+                value = math.nan
+            if not math.isfinite(value):
                 raise ValueError(f"{where}: {what} must be a finite number, not {v!r}")
-            return float(v)
+            return value
 
         if kind == "constant":
             return cls(kind, None, (number(d["value"], "value"),))

@@ -36,16 +36,17 @@ What becomes what (section 2.3.1's components):
 
 MovingPathPoints become via points on moving arm elements (components.ArmElement
 ``moving``: the x, y, z location functions of a coordinate, arm_model.graph.
-coordinate_functions). ConditionalPathPoints become conditional via points (components.ConditionalVia: on the path
-while their coordinate is in their range widened by 1e-5 each side, as OpenSim's isActive),
-except on a path with wrapping surfaces.
+coordinate_functions). ConditionalPathPoints become conditional via points
+(components.ConditionalVia: on the path while their coordinate is in their range widened by
+1e-5 each side, as OpenSim's isActive), except on a path with wrapping surfaces.
 
 Refused, with the element named, never dropped silently: joints of other types, translational
 or non-unit-slope transform axes, offset frames with an orientation, a conditional or moving
 first or last path point, a MovingPathPoint function other than SimmSpline,
-PiecewiseLinearFunction, LinearFunction or Constant, wrap objects of other types (WrapTorus) on a muscle's path, a
-PathWrap naming a wrap object that does not exist or a range outside the path, unknown
-bodies, non-finite numbers, forces of other types (unless ``other_forces='ignore'``).
+PiecewiseLinearFunction, LinearFunction or Constant, wrap objects of other types (WrapTorus)
+on a muscle's path, a PathWrap naming a wrap object that does not exist or a range outside
+the path, unknown bodies, non-finite numbers, forces of other types (unless
+``other_forces='ignore'``).
 """
 from __future__ import annotations
 

@@ -32,12 +32,15 @@ the controls, as in DynaFlex; a ``controls:`` list may name them instead. A ``mo
 """
 from __future__ import annotations
 
+import math
+
 import sympy as sp
 import yaml
 
 from ..errors import GraphError
-from .components import (ArmElement, ConditionalVia, JointDriver, PointForce, RevoluteJoint, RigidBody,
-                         SphericalJoint, SpringDamperActuator, UniversalJoint, WeldJoint)
+from .components import (ArmElement, ConditionalVia, JointDriver, PointForce, RevoluteJoint,
+                         RigidBody, SphericalJoint, SpringDamperActuator, UniversalJoint,
+                         WeldJoint)
 from .coordinate_functions import CoordinateFunction
 from .expressions import to_sympy
 from .linear_graph import Edge, LinearGraph
@@ -138,7 +141,7 @@ def _moving(raw, number, line, source):
                          edge=number, line=line, source=source)
     raw = {k: v for k, v in raw.items() if k != "__line__"}
     if set(raw) != {"x", "y", "z"}:
-        raise GraphError(f"moving needs the functions x, y and z, got {sorted(raw)}",
+        raise GraphError(f"moving needs the functions x, y and z, got {sorted(map(str, raw))}",
                          edge=number, line=line, source=source)
     try:
         return tuple(CoordinateFunction.from_dict(raw[a], f"moving.{a}") for a in "xyz")
@@ -162,7 +165,7 @@ def _via(v, number, line, source):
         v = {k: x for k, x in v.items() if k != "__line__"}
         if set(v) != {"node", "coordinate", "range"}:
             raise GraphError(f"a conditional via point takes node, coordinate and range, got "
-                             f"{sorted(v)}", edge=number, line=line, source=source)
+                             f"{sorted(map(str, v))}", edge=number, line=line, source=source)
         node, coord, rng = v["node"], v["coordinate"], v["range"]
         if not isinstance(node, int) or isinstance(node, bool):
             raise GraphError(f"conditional via point: node must be a node number, not "
@@ -170,13 +173,18 @@ def _via(v, number, line, source):
         if not isinstance(coord, str) or not coord:
             raise GraphError(f"conditional via point {node}: coordinate must be a name, not "
                              f"{coord!r}", edge=number, line=line, source=source)
-        if (not isinstance(rng, list) or len(rng) != 2
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                           and x == x and abs(x) != float("inf") for x in rng)):
+        try:
+            bounds = (tuple(float(x) for x in rng)
+                      if isinstance(rng, list) and len(rng) == 2
+                      and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                              for x in rng) else None)
+        except OverflowError:       # an integer too large for a float
+            bounds = None
+        if bounds is None or not all(math.isfinite(x) for x in bounds):
             raise GraphError(f"conditional via point {node}: range must be two finite numbers, "
                              f"not {rng!r}", edge=number, line=line, source=source)
         try:
-            return ConditionalVia(node, coord, (float(rng[0]), float(rng[1])))
+            return ConditionalVia(node, coord, bounds)
         except ValueError as exc:
             raise GraphError(str(exc), edge=number, line=line, source=source) from None
     raise GraphError(f"via entries are node numbers or conditional via points, not {v!r}",

@@ -67,7 +67,7 @@ class ActivationDynamics:
                              f"{', '.join(_KEYS)}, not {value!r}")
         unknown = set(value) - set(_KEYS) - {"__line__"}
         if unknown:
-            raise ModelError(f"{where}: unknown keys {sorted(unknown)} (known: "
+            raise ModelError(f"{where}: unknown keys {sorted(map(str, unknown))} (known: "
                              f"{', '.join(_KEYS)})")
         if not muscle_activations:
             raise ModelError(f"{where}: the model has no muscles whose activation is a "
