@@ -31,11 +31,21 @@ paths=()
 for a in "$@"; do
   case "$a" in -*) ;; *) [ -e "${a%%::*}" ] && paths+=("$a") ;; esac
 done
+full_suite=0
+[ "$#" -eq 0 ] && full_suite=1     # the whole suite, as CI runs it
 if [ "${#paths[@]}" -eq 0 ]; then
   shopt -s nullglob
   paths=(src/*/test tests)
   shopt -u nullglob
   set -- "${paths[@]}" "$@"
+fi
+
+# arm26's derivation takes 7-13 minutes on two cores, near the per-test limit: the whole suite
+# (no arguments) derives it once here, into the run's cache, and its tests load it from there
+if [ "$full_suite" = 1 ]; then
+  echo "run_tests.sh: deriving arm26 into the run's model cache (once, several minutes)"
+  python -c "from arm_model.model import load_builtin; m = load_builtin('arm26'); \
+print(f'run_tests.sh: arm26 derived in {m.derivation_time:.0f} s')"
 fi
 
 set +e
