@@ -242,15 +242,18 @@ class ArmModel:
                              f"{self.name}, got shape {np.shape(a)}")
         return a
 
+    def _controls(self, u, rows, against):
+        """``u`` as (rows, m), one row broadcast to all; ``against`` names the state input."""
+        u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((rows, 0))
+        if u.shape[0] != rows:
+            if u.shape[0] != 1:
+                raise ModelError(f"{against} has {rows} rows but u has {u.shape[0]}")
+            u = np.broadcast_to(u, (rows, self.n_u))
+        return u
+
     def _xu(self, x, u):
         x = self._batch("x", x, self.n_x)
-        u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((x.shape[0], 0))
-        if u.shape[0] != x.shape[0]:
-            if u.shape[0] == 1:
-                u = np.broadcast_to(u, (x.shape[0], self.n_u))
-            else:
-                raise ModelError(f"x has {x.shape[0]} rows but u has {u.shape[0]}")
-        return x, u
+        return x, self._controls(u, x.shape[0], "x")
 
     def _mechanical(self, x, u):
         """q, q' and the inputs of the equations of motion: the controls, with the muscle
@@ -280,11 +283,7 @@ class ArmModel:
         q, qd = self._batch("q", q, self.n_q), self._batch("qd", qd, self.n_q)
         if qd.shape[0] != q.shape[0]:
             raise ModelError(f"q has {q.shape[0]} rows but qd has {qd.shape[0]}")
-        u = self._batch("u", u, self.n_u) if self.n_u else np.zeros((q.shape[0], 0))
-        if u.shape[0] != q.shape[0]:
-            if u.shape[0] != 1:
-                raise ModelError(f"q has {q.shape[0]} rows but u has {u.shape[0]}")
-            u = np.broadcast_to(u, (q.shape[0], self.n_u))
+        u = self._controls(u, q.shape[0], "q")
         _, F = self._fn("mass_forcing")(q, qd, u, self._pvec(params))
         return F
 
