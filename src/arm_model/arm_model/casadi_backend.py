@@ -22,6 +22,7 @@ import casadi as ca
 import sympy as sp
 
 from .errors import ModelError
+from .mechanics import dag
 from .mechanics.wrap_functions import (WRAP_FUNCTIONS, WrapGrad, WrapHess, WrapLength,
                                        casadi_expand)
 
@@ -100,20 +101,34 @@ def _convert(expr, env):
     raise ModelError(f"the CasADi backend cannot convert {func.__name__} (in {expr})")
 
 
-def sympy_to_casadi(exprs, env):
-    """A list of sympy expressions -> list of CasADi expressions over the symbols of ``env``."""
-    # |z|^a with a fractional (eq. 2.1's force-length and force-velocity factors) has an
-    # infinite slope at z = 0, where its chain rule gives inf * 0 = NaN: taken of
-    # max(|z|, FLOOR) it has the same value to FLOOR^a and a finite derivative everywhere
+def _floor_abs_powers(expr, abs_symbols):
+    """|z|^a with a fractional (eq. 2.1's force-length and force-velocity factors) has an
+    infinite slope at z = 0, where its chain rule gives inf * 0 = NaN: taken of
+    max(|z|, FLOOR) it has the same value to FLOOR^a and a finite derivative everywhere.
+    ``abs_symbols``: definition symbols that stand for terms holding an absolute value."""
     def floored(z):
-        return z.is_Pow and not z.args[1].is_Integer and z.args[0].has(sp.Abs)
+        if not z.is_Pow or z.args[1].is_Integer:
+            return False
+        base = z.args[0]
+        return base.has(sp.Abs) or bool(base.free_symbols & abs_symbols)
 
-    exprs = [sp.sympify(e).replace(floored, lambda z: sp.Pow(
+    return sp.sympify(expr).replace(floored, lambda z: sp.Pow(
         sp.Max(z.args[0], sp.Float(ABS_POWER_FLOOR), evaluate=False), z.args[1]))
-        for e in exprs]
+
+
+def sympy_to_casadi(exprs, env, definitions=()):
+    """A list of sympy expressions -> list of CasADi expressions over the symbols of ``env``.
+    ``definitions``: (symbol, expression) pairs in order (arm_model.mechanics.dag.unpack)
+    that the expressions and later definitions refer to; each becomes one shared node."""
+    env = dict(env)
+    abs_symbols = set()
+    for sym, e in definitions:
+        if e.has(sp.Abs) or e.free_symbols & abs_symbols:
+            abs_symbols.add(sym)
+        env[sym] = _convert(_floor_abs_powers(e, abs_symbols), env)
+    exprs = [_floor_abs_powers(e, abs_symbols) for e in exprs]
     replacements, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_cse"),
                                    order="none")
-    env = dict(env)
     for sym, e in replacements:
         env[sym] = _convert(e, env)
     return [_convert(e, env) for e in reduced]
@@ -143,8 +158,8 @@ class CasadiModel:
                              "dynamics yet; load the model without it for the compiled "
                              "transcriptions")
         ex = model._art.get("expressions")
-        if ex is None:
-            raise ModelError(f"model {model.name} was generated without expressions; "
+        if ex is None or "packed" not in ex:
+            raise ModelError(f"model {model.name} was generated without packed expressions; "
                              "clear the model cache (ARM_MODEL_CACHE)")
 
         def parse(texts):
@@ -152,6 +167,7 @@ class CasadiModel:
 
         n, m = model.n_q, model.n_u
         q, qd, qdd, u, p = (parse(ex[k]) for k in ("q", "qd", "qdd", "u", "p"))
+        definitions, groups = dag.unpack(ex["packed"], WRAP_FUNCTIONS)
         self.n_q, self.n_x, self.n_u, self.n_p = n, 2 * n, m, len(p)
         x_s = ca.SX.sym("x", 2 * n)
         u_s = ca.SX.sym("u", m)
@@ -161,27 +177,33 @@ class CasadiModel:
         env.update({s: x_s[n + i] for i, s in enumerate(qd)})
         env.update({s: u_s[i] for i, s in enumerate(u)})
         env.update({s: p_s[i] for i, s in enumerate(p)})
-        M_flat = sympy_to_casadi(parse(ex["mass_matrix"]), env)
-        F_list = sympy_to_casadi(parse(ex["forcing"]), env)
+        env.update({s: qdd_s[i] for i, s in enumerate(qdd)})
+        # every group at once: the definitions they share become shared CasADi nodes
+        names = [k for k in ("mass_matrix", "forcing", "reactions", "end_effector")
+                 if groups.get(k)]
+        flat = sympy_to_casadi([e for k in names for e in groups[k]], env, definitions)
+        out, k = {}, 0
+        for name in names:
+            out[name] = flat[k:k + len(groups[name])]
+            k += len(groups[name])
+        M_flat, F_list = out["mass_matrix"], out["forcing"]
         M = ca.vertcat(*[ca.horzcat(*M_flat[i * n:(i + 1) * n]) for i in range(n)])
         F = ca.vertcat(*F_list)
         acc = ca.solve(M, F) if n > 1 else F / M
         xdot = ca.vertcat(x_s[n:], acc)
         self.dynamics = ca.Function("dynamics", [x_s, u_s, p_s], [xdot],
                                     ["x", "u", "p"], ["xdot"])
-        self.n_reactions = len(ex["reactions"]) // 3
-        if ex["reactions"]:
-            env_r = dict(env)
-            env_r.update({s: qdd_s[i] for i, s in enumerate(qdd)})
-            R = ca.vertcat(*sympy_to_casadi(parse(ex["reactions"]), env_r))
-            R = ca.substitute(R, qdd_s, acc)
+        reactions = out.get("reactions", [])
+        self.n_reactions = len(reactions) // 3
+        if reactions:
+            R = ca.substitute(ca.vertcat(*reactions), qdd_s, acc)
         else:
             R = ca.SX.zeros(0, 1)
         self.reactions = ca.Function("reactions", [x_s, u_s, p_s], [R],
                                      ["x", "u", "p"], ["reactions"])
         self.end_effector = None
-        if ex.get("end_effector"):
-            pos = ca.vertcat(*sympy_to_casadi(parse(ex["end_effector"]), env))
+        if out.get("end_effector"):
+            pos = ca.vertcat(*out["end_effector"])
             vel = ca.jtimes(pos, x_s[:n], x_s[n:])
             self.end_effector = ca.Function("end_effector", [x_s, p_s], [pos, vel],
                                             ["x", "p"], ["position", "velocity"])

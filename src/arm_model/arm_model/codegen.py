@@ -16,9 +16,18 @@ from .mechanics import wrap_functions
 
 
 class _Printer(NumPyPrinter):
-    def __init__(self):
+    """NumPy printer that names symbols by ``names`` (sympy Symbol -> text): renaming the
+    inputs at print time, not by substitution, keeps the expressions' DAG intact (a tree walk
+    of arm26's reactions takes minutes, see arm_model.mechanics.dag)."""
+
+    def __init__(self, names=None):
         super().__init__({"fully_qualified_modules": False, "inline": True,
                           "allow_unknown_functions": False})
+        self._names = dict(names or {})
+
+    def _print_Symbol(self, expr):
+        name = self._names.get(expr)
+        return name if name is not None else super()._print_Symbol(expr)
 
     # the wrapped-segment functions (arm_model.mechanics.wrap_functions): calls of the
     # helper functions generate() puts in front of the source
@@ -58,18 +67,18 @@ def generate(name, inputs, outputs, cse=True):
     ``outputs``: list of (shape tuple, flat list of expressions). Each output is returned as
     an array of shape (B, *shape).
     """
-    printer = _Printer()
     lines = [f"def {name}({', '.join(arg for arg, _ in inputs)}):"]
     rename = {}
     for arg, symbols in inputs:
         for i, s in enumerate(symbols):
-            safe = sp.Symbol(f"{arg}_{i}", real=True)
+            safe = f"{arg}_{i}"
             rename[s] = safe
             lines.append(f"    {safe} = {arg}[..., {i}]" if arg != "p" else
                          f"    {safe} = {arg}[{i}]")
+    printer = _Printer(rename)
     flat = []
     for _, exprs in outputs:
-        flat += [sp.sympify(e).xreplace(rename) for e in exprs]
+        flat += [sp.sympify(e) for e in exprs]
     batch_ref = next((f"{arg}[..., 0]" for arg, symbols in inputs if arg != "p" and symbols),
                      None)
     if cse:
@@ -92,7 +101,7 @@ def generate(name, inputs, outputs, cse=True):
             target = f"{out}[..., {sub}]" if sub else f"{out}[...]"
             lines.append(f"    {target} = {printer.doprint(expr)}")
     lines.append(f"    return ({', '.join(names)},)")
-    helpers = [wrap_functions.numpy_source(k, printer)
+    helpers = [wrap_functions.numpy_source(k, _Printer())
                for k in wrap_functions.used_surfaces(flat)]
     return "".join(helpers) + "\n".join(lines) + "\n"
 

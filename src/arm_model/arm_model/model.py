@@ -27,12 +27,12 @@ from .graph.dynaflex import parse_dynaflex
 from .graph.expressions import to_sympy
 from .graph.wrapping import surface_from_dict
 from .graph.yaml_format import _strip_lines, load_yaml_document, parse_yaml_graph
-from .mechanics import wrap_functions
+from .mechanics import dag, wrap_functions
 from .mechanics.activation import ActivationDynamics
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 
 def detect_format(text):
@@ -491,16 +491,16 @@ def generate_artefacts(eom, graph, end_effector=None):
             "end_effector", [("q", q), ("qd", qd), ("p", params)],
             [((3,), list(pos)), ((3,), list(vel)), ((3, n), list(dpos)),
              ((3, n), list(vel.jacobian(q)))])
-    # the expressions themselves, as sympy's srepr text (for other backends, e.g. CasADi:
-    # arm_model.casadi_backend); q'' in the reactions is the symbol list "qdd"
+    # the expressions themselves, for other backends (e.g. CasADi: arm_model.casadi_backend),
+    # as a common-subexpression form of sympy's srepr text (arm_model.mechanics.dag: the
+    # trees of arm26's reactions print to gigabytes); q'' in the reactions is "qdd"
+    groups = {"mass_matrix": list(M), "forcing": list(F), "reactions": list(reactions)}
+    if end_effector is not None:
+        groups["end_effector"] = list(eom.node_positions[int(end_effector)])
     expressions = {
         "q": [sp.srepr(s) for s in q], "qd": [sp.srepr(s) for s in qd],
         "qdd": [sp.srepr(s) for s in qdd], "u": [sp.srepr(s) for s in u],
-        "p": [sp.srepr(s) for s in params],
-        "mass_matrix": [sp.srepr(e) for e in M], "forcing": [sp.srepr(e) for e in F],
-        "reactions": [sp.srepr(e) for e in reactions],
-        "end_effector": ([sp.srepr(e) for e in eom.node_positions[int(end_effector)]]
-                         if end_effector is not None else None),
+        "p": [sp.srepr(s) for s in params], "packed": dag.pack(groups),
     }
     used = wrap_functions.used_surfaces(list(M) + list(F) + list(reactions))
     return {

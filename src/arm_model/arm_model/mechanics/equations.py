@@ -21,7 +21,7 @@ import sympy as sp
 from ..errors import GraphError
 from ..graph.components import (ConditionalVia, Joint, JointDriver, PointForce, RevoluteJoint,
                                 RigidBody, SpringDamperActuator, WeldJoint)
-from . import wrap_functions
+from . import dag, wrap_functions
 from .kinematics import branch_transformations, joint_coordinates
 from .wrap_functions import WrapGrad, WrapLength
 
@@ -74,10 +74,16 @@ class EquationsOfMotion:
     node_positions: dict = field(default_factory=dict)   # node -> 3x1 in q
     node_rotations: dict = field(default_factory=dict)
     forcing_by_tension: sp.Matrix = None   # F with the muscle tensions as symbols
+    _by_tension_memo: dict = field(default_factory=dict, repr=False)
 
     def tensions(self):
         """Muscle tension symbol -> its expression in q, q', u."""
         return {m.symbol: m.tension for m in self.muscles}
+
+    def with_tensions(self, matrix):
+        """``matrix`` with the tension symbols replaced by their expressions (a DAG walk with
+        one memo for every call: arm_model.mechanics.dag)."""
+        return dag.xreplace_matrix(matrix, self.tensions(), self._by_tension_memo)
 
     def jacobian(self, expr_by_tension, kind):
         """d(expr)/d(q | qd | qdd | u) of a matrix given with the tensions as symbols, by the
@@ -92,7 +98,7 @@ class EquationsOfMotion:
             if dE.is_zero_matrix or kind not in m.gradient:
                 continue
             J += dE * m.gradient[kind]
-        return J.xreplace(self.tensions())
+        return self.with_tensions(J)
 
     @property
     def q(self):
@@ -366,15 +372,16 @@ def derive(graph, tree=None, coordinate_names=None, controls=(), muscle_names=No
         at = {sp.Symbol("_L", real=True): m.length, sp.Symbol("_V", real=True): m.velocity}
         m.gradient["u"] = (sp.Matrix([law]).jacobian(control_symbols).xreplace(at)
                            if control_symbols else sp.zeros(1, 0))
-    tensions = {m.symbol: m.tension for m in muscles}
-    for r in reactions:
-        r.force = r.force_by_tension.xreplace(tensions)
-    return EquationsOfMotion(
+    eom = EquationsOfMotion(
         coordinates=coords, controls=control_symbols, mass_matrix=M,
-        forcing=F.xreplace(tensions), muscles=muscles, reactions=reactions,
+        forcing=None, muscles=muscles, reactions=reactions,
         node_positions={k: f.position for k, f in frames.items()},
         node_rotations={k: f.rotation for k, f in frames.items()},
         forcing_by_tension=F)
+    eom.forcing = eom.with_tensions(F)
+    for r in reactions:
+        r.force = eom.with_tensions(r.force_by_tension)
+    return eom
 
 
 def apply_actuator_laws(graph, laws):
