@@ -27,6 +27,7 @@ from .mechanics.wrap_functions import (WRAP_FUNCTIONS, WrapGrad, WrapHess, WrapL
                                        casadi_expand)
 
 ABS_POWER_FLOOR = 1e-24
+_WRAP_MEMO = ("wrap tapes",)    # the key of the converted wrap tapes in a conversion's env
 
 _UNARY = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
@@ -70,7 +71,7 @@ def _convert(expr, env):
         return ca.power(base, exponent)
     func = expr.func
     if isinstance(expr, (WrapLength, WrapGrad, WrapHess)):
-        return casadi_expand(expr, args[-6:], _convert)
+        return casadi_expand(expr, args[-6:], _convert, env.setdefault(_WRAP_MEMO, {}))
     if func in _UNARY:
         return _UNARY[func](args[0])
     if func is sp.atan2:

@@ -120,14 +120,28 @@ class Tape:
         self.assignments = [(v, e) for v, e in repl]
         self.length = out
         d1, grad_tape = self._forward(self.assignments, names)   # d/dx_i of every symbol
-        self.gradient = [self._total(out, d1, i) for i in range(6)]
-        # second pass: the gradient's assignments are part of the tape now
-        tape2 = self.assignments + grad_tape
+        # the gradient's totals are assignments too, so that the second forward pass carries
+        # their derivatives: the Hessian is read off it (every entry a symbol or 0), never a
+        # long expression to differentiate or print again
+        grad_totals = []
+        self.gradient = []
+        for i in range(6):
+            total = self._total(out, d1, i)
+            if total.is_Symbol or total.is_Number:
+                self.gradient.append(total)
+            else:
+                name = next(names)
+                grad_totals.append((name, total))
+                self.gradient.append(name)
+        tape2 = self.assignments + grad_tape + grad_totals
         d2, hess_tape = self._forward(tape2, names)
+        zero = [sp.Integer(0)] * 6
         self.hessian = {}
         for i in range(6):
+            g = self.gradient[i]
+            row = d2.get(g, zero) if g.is_Symbol else zero
             for j in range(i, 6):
-                self.hessian[(i, j)] = self._total(self.gradient[i], d2, j)
+                self.hessian[(i, j)] = row[j]
         self.assignments = tape2 + hess_tape
 
     def _forward(self, tape, names):
@@ -210,12 +224,18 @@ def _needed(assignments, roots):
     return [(v, e) for v, e in assignments if v in need]
 
 
+_NUMPY_SOURCES = {}  # id -> numpy source of its wrap functions
+
+
 def numpy_source(k, printer):
     """Source of the numpy functions of surface k: ``_wrapL_k``, ``_wrapG_k`` and
     ``_wrapH_k`` of the end points' six coordinate arrays, returning the length, the
     gradient (a tuple of 6) and the Hessian (a dict (i, j) -> array, i <= j). Each keeps its
     last result for the same input arrays (one evaluation of the generated code asks for
-    every component of the same call)."""
+    every component of the same call). Printed once per surface and process."""
+    k = int(k)
+    if k in _NUMPY_SOURCES:
+        return _NUMPY_SOURCES[k]
     t = tape(k)
     args = ", ".join(str(x) for x in t.inputs)
     outs = {"L": [t.length], "G": list(t.gradient), "H": list(t.hessian.values())}
@@ -242,21 +262,28 @@ def numpy_source(k, printer):
         lines.append(f"        _r = {result}")
         lines.append("    _memo[:] = [_in, _r]")
         lines.append("    return _r")
-    return "\n".join(lines) + "\n"
+    _NUMPY_SOURCES[k] = "\n".join(lines) + "\n"
+    return _NUMPY_SOURCES[k]
 
 
-def casadi_expand(f, args, convert):
+def casadi_expand(f, args, convert, memo=None):
     """A wrap function ``f`` (WrapLength/WrapGrad/WrapHess) as a CasADi expression of its six
-    converted end-point coordinates ``args``; ``convert(expr, env)`` converts sympy."""
+    converted end-point coordinates ``args``; ``convert(expr, env)`` converts sympy.
+    ``memo`` (a dict kept by the caller for one conversion) holds each segment's converted
+    tape, so that its length, 6 gradient and 21 Hessian entries share one copy of it."""
     k = int(f.args[0])
-    t = tape(k)
+    key = (k, tuple(f.args[-6:]))
+    memo = {} if memo is None else memo
+    if key not in memo:
+        t = tape(k)
+        env = dict(zip(t.inputs, args))
+        for v, e in t.assignments:
+            env[v] = convert(e, env)
+        memo[key] = (convert(t.length, env), [convert(g, env) for g in t.gradient],
+                     {ij: convert(h, env) for ij, h in t.hessian.items()})
+    length, gradient, hessian = memo[key]
     if isinstance(f, WrapLength):
-        root = t.length
-    elif isinstance(f, WrapGrad):
-        root = t.gradient[int(f.args[1])]
-    else:
-        root = t.hessian[(int(f.args[1]), int(f.args[2]))]
-    env = dict(zip(t.inputs, args))
-    for v, e in _needed(t.assignments, [root]):
-        env[v] = convert(e, env)
-    return convert(root, env)
+        return length
+    if isinstance(f, WrapGrad):
+        return gradient[int(f.args[1])]
+    return hessian[(int(f.args[1]), int(f.args[2]))]
