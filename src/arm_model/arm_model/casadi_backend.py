@@ -88,6 +88,14 @@ def _convert(expr, env):
         for a in args[1:]:
             out = ca.fmin(out, a)
         return out
+    if isinstance(expr, (sp.And, sp.Or)):
+        op = ca.logic_and if isinstance(expr, sp.And) else ca.logic_or
+        out = args[0]
+        for a in args[1:]:
+            out = op(out, a)
+        return out
+    if isinstance(expr, sp.Not):
+        return ca.logic_not(args[0])
     if expr.is_Relational:
         a, b = args
         return {"<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b,

@@ -131,6 +131,37 @@ def test_tape_derivatives_equal_finite_differences(surface):
             assert np.percentile(np.abs(fdh - h[(a, b)]), 98) < 1e-6
 
 
+@pytest.mark.parametrize("surface", [
+    WrapSurface("c", "cylinder", 1, (0.016,)),
+    WrapSurface("cq", "cylinder", 1, (0.01,), quadrant="x", length=0.05),
+    WrapSurface("e", "ellipsoid", 1, (0.025, 0.02, 0.015)),
+], ids=["cylinder", "cylinder_quadrant_x", "ellipsoid"])
+def test_casadi_expansion_equals_numpy(surface):
+    """The CasADi backend's expansion of the wrap functions (one converted tape shared by
+    the length, gradient and Hessian) gives the generated numpy code's values, with no
+    NaN, also for points inside the surface."""
+    import casadi as ca
+    import sympy as sp
+
+    from arm_model.casadi_backend import sympy_to_casadi
+
+    L, G, H = _functions(surface)
+    k = sp.Integer(wf.register(surface))
+    a = sp.symbols("a0:6", real=True)
+    pairs = [(i, j) for i in range(6) for j in range(i, 6)]
+    exprs = ([wf.WrapLength(k, *a)] + [wf.WrapGrad(k, sp.Integer(i), *a) for i in range(6)]
+             + [wf.WrapHess(k, sp.Integer(i), sp.Integer(j), *a) for i, j in pairs])
+    xs = ca.SX.sym("x", 6)
+    f = ca.Function("f", [xs], [ca.vertcat(*sympy_to_casadi(exprs, {a[i]: xs[i]
+                                                                     for i in range(6)}))])
+    X = _points(np.random.default_rng(8), 400, 0.03)
+    h = H(*X.T)
+    expected = np.vstack([L(*X.T), np.array(G(*X.T))] + [h[ij] for ij in pairs])
+    got = np.array(f.map(len(X))(X.T))
+    assert np.isfinite(got).all()
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+
+
 def test_arm26_tri_cylinder_equals_opensim():
     """arm26's TRI cylinder (on the humerus at the elbow, quadrant all) wraps TRIlat, TRImed
     and BRA: their lengths equal OpenSim's with only that surface active."""

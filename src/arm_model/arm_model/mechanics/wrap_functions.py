@@ -115,7 +115,7 @@ class Tape:
         p, s = sp.Matrix(self.inputs[:3]), sp.Matrix(self.inputs[3:])
         straight = sp.sqrt(((s - p).T * (s - p))[0, 0])
         L = sp.Piecewise(*surface.wrapped(p, s), (straight, True))
-        names = sp.numbered_symbols("_v")
+        names = sp.numbered_symbols("_v", real=True)
         repl, (out,) = sp.cse([L], symbols=names, order="none")
         self.assignments = [(v, e) for v, e in repl]
         self.length = out
@@ -155,7 +155,7 @@ class Tape:
                 d[v] = [sp.Integer(0)] * 6
                 continue
             deps = [a for a in e.free_symbols if a in d]
-            partial = {a: sp.diff(e, a) for a in deps}
+            partial = {a: _partial(e, a) for a in deps}
             row = []
             for i in range(6):
                 de = sp.Add(*[_times(partial[a], d[a][i]) for a in deps if d[a][i] != 0])
@@ -173,7 +173,15 @@ class Tape:
     def _total(self, expr, d, i):
         """d(expr)/dx_i by the chain rule over the tape's symbols (a new assignment)."""
         deps = [a for a in expr.free_symbols if a in d]
-        return sp.Add(*[_times(sp.diff(expr, a), d[a][i]) for a in deps if d[a][i] != 0])
+        return sp.Add(*[_times(_partial(expr, a), d[a][i]) for a in deps if d[a][i] != 0])
+
+
+def _partial(expr, symbol):
+    """d(expr)/d(symbol), piecewise: the derivative of sign() (DiracDelta, from a second
+    derivative of an absolute value) is 0 away from the switch, as every other switch of the
+    path is differentiated (module docstring)."""
+    d = sp.diff(expr, symbol)
+    return d.replace(sp.DiracDelta, lambda *args: sp.Integer(0)) if d.has(sp.DiracDelta) else d
 
 
 def _times(partial, derivative):
