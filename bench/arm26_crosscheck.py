@@ -1,15 +1,20 @@
 """arm26 (imported from OpenSim's .osim) against OpenSim 4.6 itself, at random states, with
 plots of muscle length and moment arm over each coordinate's range for every muscle.
 
-    python bench/arm26_crosscheck.py [--states 1000] [--seed 0] [-o output/arm26_crosscheck]
+    python bench/arm26_crosscheck.py [--states 1000] [--seed 0] [--no-wrapped]
+        [-o output/arm26_crosscheck]
 
 Compared (bench/opensim_reference.py; OpenSim muscles replaced by DeGrooteFregly2016Muscle,
 rigid tendon): mass matrix, inverse-dynamics force at q'' = 0 (= -F), muscle lengths,
 lengthening speeds, moment arms about each coordinate, tensions. Twice: OpenSim with its
 wrapping surfaces switched off (like for like: arm_model's arm26 ignores them, as its
 description says) and with them on (how far ignoring the wraps takes the model from the
-published one). Prints the largest differences; writes
-``moment_arms.png`` and ``lengths.png`` (arm_model, OpenSim without and with wrapping).
+published one). Then the built-in arm26_wrapped (its four surfaces imported) against OpenSim
+with wrapping on, per muscle (median, 95th percentile and largest length and moment-arm
+difference: the cylinders are OpenSim's geodesics, the ellipsoids differ by construction,
+see arm26_wrapped.yaml); ``--no-wrapped`` skips it (its first derivation takes ~15 min).
+Prints the largest differences; writes ``moment_arms.png`` and ``lengths.png`` (arm_model
+straight and wrapped, OpenSim without and with wrapping).
 Exit status 1 when the like-for-like differences exceed the tolerances of
 src/arm_model/test/test_opensim_crosscheck.py.
 """
@@ -58,7 +63,22 @@ def compare(model, ref, q, qd, a):
     return diffs, nans, out
 
 
-def plots(model, refs, outdir):
+def per_muscle(model, ref, q, qd, a):
+    """Per muscle: (median, p95, max) of |length difference| and of |moment-arm difference|
+    (over both coordinates), m; and how many OpenSim values were NaN."""
+    out = ref.evaluate(q, qd, a)
+    ms = model.muscle_state(np.hstack([q, qd]), a)
+    rows = {}
+    for j, name in enumerate(model.muscles):
+        dl = np.abs(ms["lengths"][:, j] - out["lengths"][:, j])
+        dr = np.abs(ms["moment_arms"][:, j, :] - out["moment_arms"][:, j, :]).max(axis=1)
+        nan = int(np.isnan(dl).sum() + np.isnan(dr).sum())
+        rows[name] = tuple(float(np.nanpercentile(d, p)) for d in (dl, dr)
+                           for p in (50, 95, 100)) + (nan,)
+    return rows
+
+
+def plots(model, refs, outdir, wrapped=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -78,13 +98,20 @@ def plots(model, refs, outdir):
             a = np.zeros((sweep.size, k))
             ms = model.muscle_state(np.hstack([q, zeros]), a)
             ours = ms[key][:, :, i] if key == "moment_arms" else ms[key]
+            if wrapped is not None:
+                mw = wrapped.muscle_state(np.hstack([q, zeros]), a)
+                ours_w = mw[key][:, :, i] if key == "moment_arms" else mw[key]
             theirs = {}
             for label, ref in refs.items():
                 o = ref.evaluate(q, zeros, a)[key]
                 theirs[label] = o[:, :, i] if key == "moment_arms" else o
             for j, mname in enumerate(model.muscles):
                 ax = axes[j, i]
-                ax.plot(np.degrees(sweep), scale * ours[:, j], "k-", lw=2.2, label="arm_model")
+                ax.plot(np.degrees(sweep), scale * ours[:, j], "k-", lw=2.2,
+                        label="arm_model arm26")
+                if wrapped is not None:
+                    ax.plot(np.degrees(sweep), scale * ours_w[:, j], "-", color="C2", lw=2.2,
+                            alpha=0.7, label="arm_model arm26_wrapped")
                 for (label, vals), style in zip(theirs.items(), ("C1--", "C0:")):
                     ax.plot(np.degrees(sweep), scale * vals[:, j], style, lw=1.6,
                             label=f"OpenSim {label}")
@@ -104,8 +131,9 @@ def plots(model, refs, outdir):
                 if j == k - 1:
                     ax.set_xlabel(f"{c} (deg)", fontsize=8)
         axes[0, 0].legend(fontsize=6, loc="lower right")
-        fig.suptitle(f"arm26 muscle {quantity}s: arm_model (wrapping ignored) vs OpenSim 4.6",
-                     fontsize=10)
+        fig.suptitle(f"arm26 muscle {quantity}s: arm_model (arm26: wrapping ignored"
+                     + (", arm26_wrapped: its surfaces imported" if wrapped is not None else "")
+                     + ") vs OpenSim 4.6", fontsize=10)
         fig.tight_layout()
         path = outdir / f"{key}.png"
         fig.savefig(path, dpi=90)
@@ -117,6 +145,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--states", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-wrapped", action="store_true",
+                    help="skip arm26_wrapped (its first derivation takes ~15 min)")
     ap.add_argument("-o", "--output", default="output/arm26_crosscheck")
     args = ap.parse_args(argv)
     outdir = Path(args.output)
@@ -145,7 +175,19 @@ def main(argv=None):
                 ok &= good
                 flag = f"  (tolerance {tol[name]:.0e}: {'ok' if good else 'EXCEEDED'})"
             print(f"  max |difference| {name:32s} {value:10.3e}{flag}")
-    plots(model, refs, outdir)
+    wrapped = None
+    if not args.no_wrapped:
+        t1 = time.perf_counter()
+        wrapped = load_builtin("arm26_wrapped")
+        print(f"\narm26_wrapped loaded in {time.perf_counter() - t1:.1f} s (derivation "
+              f"{wrapped.derivation_time:.1f} s when not cached); against OpenSim with "
+              f"wrapping, {args.states} states, mm:")
+        print(f"  {'muscle':10s} {'length p50':>10s} {'p95':>8s} {'max':>8s}   "
+              f"{'moment arm p50':>14s} {'p95':>8s} {'max':>8s}  OpenSim NaN")
+        for name, r in per_muscle(wrapped, refs["with wrapping"], q, qd, a).items():
+            print(f"  {name:10s} {1e3 * r[0]:10.4f} {1e3 * r[1]:8.4f} {1e3 * r[2]:8.3f}   "
+                  f"{1e3 * r[3]:14.4f} {1e3 * r[4]:8.4f} {1e3 * r[5]:8.3f}  {r[6]}")
+    plots(model, refs, outdir, wrapped)
     print("\nPASS" if ok else "\nFAIL")
     return 0 if ok else 1
 

@@ -2,7 +2,7 @@
 each without and with first-order activation dynamics.
 
     python bench/derivation_time.py [--repeats 3] [--arm26-repeats 1] [--target 30]
-        [--models planar_manipulator bio_arm bio_arm_spatial bio_arm_3pt arm26]
+        [--models planar_manipulator bio_arm bio_arm_spatial bio_arm_3pt arm26 arm26_wrapped]
 
 Each model is derived ``--repeats`` times, each time in a fresh Python process with the
 model cache off (ARM_MODEL_CACHE=off and ``load_builtin(name, cache=False)``), so neither
@@ -27,7 +27,8 @@ child builds that layer over the mechanics it has just derived and reports
   +activation      generating and compiling the activation layer, and compiling the
                    model's functions again for the longer state (the extra cost of "on")
 
-so "on" = total + "+activation". arm26 takes minutes per derivation: ``--arm26-repeats``
+so "on" = total + "+activation". arm26 (and more so arm26_wrapped, with its four wrapping
+surfaces) takes minutes per derivation: ``--arm26-repeats``
 (default 1) runs it fewer times than the others.
 """
 import argparse
@@ -39,7 +40,8 @@ import sys
 import time
 
 TARGETS = {"bio_arm": 30.0}
-MODELS = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
+MODELS = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26",
+          "arm26_wrapped")
 
 
 def compile_all(model):
@@ -113,7 +115,7 @@ def main(argv=None):
     results = {}
     for name in args.models:
         results[name] = []
-        repeats = args.arm26_repeats if name == "arm26" else args.repeats
+        repeats = args.arm26_repeats if name.startswith("arm26") else args.repeats
         for i in range(repeats):
             r = run(name)
             results[name].append(r)

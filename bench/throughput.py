@@ -1,6 +1,6 @@
 """Vectorised state-derivative throughput on one core (targets: >= 1e6 states/s for the
 planar manipulator and >= 2e5 states/s for bio_arm, batch of 1e4); bio_arm_spatial (4 DOF),
-bio_arm_3pt and arm26 reported, every muscle model also with activation dynamics
+bio_arm_3pt, arm26 and arm26_wrapped reported, every muscle model also with activation dynamics
 (``+act``: x = [q, q', a], arm_model.mechanics.activation).
 
     python bench/throughput.py [--batch 10000] [--repeats 200] [--seconds 2]
@@ -31,7 +31,8 @@ from arm_model.model import load_builtin  # noqa: E402
 TARGETS = {"planar_manipulator": 1e6, "bio_arm": 2e5}   # state_derivative, states/s
 #: (name, activation dynamics) in the order reported
 MODELS = [("planar_manipulator", False)] + [
-    (name, dyn) for name in ("bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
+    (name, dyn) for name in ("bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26",
+                             "arm26_wrapped")
     for dyn in (False, True)]
 
 

@@ -577,7 +577,8 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     return ArmModel(spec, art)
 
 
-BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26")
+BUILTIN = ("planar_manipulator", "bio_arm", "bio_arm_spatial", "bio_arm_3pt", "arm26",
+           "arm26_wrapped")
 
 
 def builtin_names():
