@@ -1,5 +1,6 @@
 """The arm26 problems load with strict activations, the coordinate ranges as path
-constraints and a target the hand can reach (no solve here: see the problem files' status)."""
+constraints and a target the hand can reach (no solve here: a solve takes most of an hour, see
+the problem files' status)."""
 import numpy as np
 import pytest
 

@@ -11,10 +11,9 @@ name: arm26
 description: OpenSim arm26 (2 DOF, 6 Hill muscles, pull-only rigid-tendon De Groote 2016 law), CC BY 3.0
 osim: arm26.osim
 osim_options:
-  # its 2 wrap cylinders and 2 wrap ellipsoids are not used yet: the importer reads them
-  # (arm_model.graph.wrapping, bench/wrap_crosscheck.py compares each with OpenSim's) but
-  # the built-in model stays the straight-path one until the wrapped derivation's time and
-  # its ellipsoids' agreement with OpenSim are settled (issue 9 note)
+  # straight paths between the path points: its 2 wrap cylinders and 2 wrap ellipsoids are
+  # ignored here (like for like with OpenSim's wrapping off: tests and
+  # bench/arm26_crosscheck.py), and imported by the built-in arm26_wrapped
   wrap: ignore
   # arm26 has no hand marker: the hand point is 0.33 m down the forearm's long axis from the
   # elbow (ulna ~0.25 m plus half a hand); it carries the load eff_load (kg)

@@ -4,9 +4,10 @@
 # (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
 # (bio_reach adds joint-reaction stress; see objective below); activations strictly in [0, 1] (there are no
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
-# Status (issue 9 note): the problem loads, but its NLP is not yet practical to solve: the
-# imported model's expressions (tilted axes, 32 path points, unsimplified) make the
-# compiled NLP's C source so large that gcc needs > 4 GB and many minutes per compile.
+# Status (issue 9 note): not solved yet (arm26_reach, without the load, took 52 min). With
+# 5 kg in the hand arm26's muscles hold the shoulder still only in [-1.02, 0.13] and
+# [2.08, 3.13] rad (bench/static_holding.py --load 5): the lift has to swing the load through
+# 8 to 119 deg, and whether the muscles can is open.
 name: arm26_lift
 description: Vertical lift of a 5 kg load with OpenSim's arm26 (6 pull-only muscles), minimum time
 model: arm26

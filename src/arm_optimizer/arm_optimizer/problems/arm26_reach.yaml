@@ -4,9 +4,13 @@
 # (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
 # (bio_reach adds joint-reaction stress; see objective below); activations strictly in [0, 1] (there are no
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
-# Status (issue 9 note): the problem loads, but its NLP is not yet practical to solve: the
-# imported model's expressions (tilted axes, 32 path points, unsimplified) make the
-# compiled NLP's C source so large that gcc needs > 4 GB and many minutes per compile.
+# Status (issue 9 note): solved. `arm-optimize arm26_reach --seed 1 --json`: success, final
+# time 0.674 s; on the grid defects 3.2e-11, terminal 1.4e-24; re-simulated adaptively
+# terminal 3.9e-6, path 3.6e-8 (52 min wall, of which 17 min compiling the NLP once, 31 MB of
+# shared library; beside a second job on the other core). arm26 has no deltoid: its muscles
+# cannot hold the arm still with the shoulder between 36 and 122 deg (bench/static_holding.py),
+# a band the path has to cross, nor at the target (149 deg, elbow 20 deg): the hand is at rest
+# there only for an instant. Not in the main job (its joints are not the trials' q1, q2).
 name: arm26_reach
 description: Vertical reach with OpenSim's arm26 (6 pull-only muscles), minimum time
 model: arm26
