@@ -38,6 +38,14 @@ def test_xreplace_equals_sympy_xreplace():
     assert dag.xreplace_matrix(M, mapping) == M.xreplace(mapping)
 
 
+def test_free_symbols_equal_sympy_free_symbols():
+    rng = random.Random(7)
+    exprs = [_random_expression(rng, rng.randint(0, 5)) for _ in range(40)]
+    for e in exprs:
+        assert dag.free_symbols([e]) == e.free_symbols
+    assert dag.free_symbols(exprs) == set().union(*(e.free_symbols for e in exprs))
+
+
 def test_pack_round_trip():
     """Unpacked and substituted back, every group's expressions equal the originals."""
     rng = random.Random(6)

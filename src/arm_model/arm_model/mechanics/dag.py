@@ -8,7 +8,8 @@ subexpressions so heavily that the tree is orders of magnitude larger than the D
 distinct subexpressions: arm26's reactions print to gigabytes of ``srepr`` text, and the
 tree walks took 20 of the 25 minutes of its derivation. The functions here work on the DAG:
 
-- :func:`xreplace` substitutes with a memo of every subexpression already rebuilt;
+- :func:`xreplace` substitutes with a memo of every subexpression already rebuilt, and
+  :func:`free_symbols` collects symbols the same way;
 - :func:`pack` stores groups of expressions as a common-subexpression form (``sympy.cse``,
   which is DAG-aware) of small ``srepr`` texts, and :func:`unpack` reads it back.
 
@@ -50,6 +51,23 @@ def xreplace_matrix(matrix, mapping, memo=None):
     memo = {} if memo is None else memo
     M = sp.Matrix(matrix)
     return M.applyfunc(lambda e: xreplace(e, mapping, memo))
+
+
+def free_symbols(exprs):
+    """The free symbols of a list of expressions, each distinct subexpression visited once
+    (``expr.free_symbols`` unions over the tree)."""
+    found, seen = set(), set()
+    stack = [sp.sympify(e) for e in exprs]
+    while stack:
+        e = stack.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.is_Symbol:
+            found.add(e)
+        elif e.args:
+            stack.extend(e.args)
+    return found
 
 
 def pack(groups):

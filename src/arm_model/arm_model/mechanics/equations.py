@@ -119,10 +119,8 @@ class EquationsOfMotion:
         exprs += [r.force for r in self.reactions]
         exprs += list(self.node_positions.values())
         known = set(self.q) | set(self.qd) | set(self.qdd) | set(self.controls)
-        free = set()
-        for e in exprs:
-            free |= e.free_symbols
-        return sorted(free - known, key=lambda s: s.name)
+        flat = [x for e in exprs for x in (e if isinstance(e, sp.MatrixBase) else [e])]
+        return sorted(dag.free_symbols(flat) - known, key=lambda s: s.name)
 
 
 def _skew(v):
