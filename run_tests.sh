@@ -40,10 +40,11 @@ if [ "${#paths[@]}" -eq 0 ]; then
   set -- "${paths[@]}" "$@"
 fi
 
-# arm26's derivation takes 7-13 minutes on two cores, near the per-test limit: the whole suite
-# (no arguments) derives it once here, into the run's cache, and its tests load it from there
+# arm26's derivation (about 75 s; 7-13 minutes before the derivation walked the DAG) is shared
+# by many tests: the whole suite (no arguments) derives it once here, into the run's cache,
+# and its tests load it from there
 if [ "$full_suite" = 1 ]; then
-  echo "run_tests.sh: deriving arm26 into the run's model cache (once, several minutes)"
+  echo "run_tests.sh: deriving arm26 into the run's model cache (once, about a minute)"
   python -c "from arm_model.model import load_builtin; m = load_builtin('arm26'); \
 print(f'run_tests.sh: arm26 derived in {m.derivation_time:.0f} s')"
 fi
