@@ -7,6 +7,7 @@ expressions the model was derived with (no finite differences, no second impleme
 
     cm = casadi_model(model)            # cached on the model
     xdot = cm.dynamics(x, u, p)         # [q'; M(q)^-1 F(q, q', u)]        (eq. 2.6, 2.10)
+                                        # (+ da/dt with activation dynamics: x = [q, q', a])
     R = cm.reactions(x, u, p)           # joint reactions, (joints*3,)    (section 4.2.1)
     pos, vel = cm.end_effector(x, p)    # phi of eq. 4.6
 
@@ -162,10 +163,6 @@ class CasadiModel:
     _FUNCTIONS = ("dynamics", "reactions", "end_effector")
 
     def __init__(self, model):
-        if model.n_a:
-            raise ModelError(f"model {model.name}: the CasADi backend has no activation "
-                             "dynamics yet; load the model without it for the compiled "
-                             "transcriptions")
         ex = model._art.get("expressions")
         if ex is None or "packed" not in ex:
             raise ModelError(f"model {model.name} was generated without packed expressions; "
@@ -174,17 +171,24 @@ class CasadiModel:
         def parse(texts):
             return [sp.sympify(t, locals=WRAP_FUNCTIONS) for t in texts]
 
-        n, m = model.n_q, model.n_u
-        q, qd, qdd, u, p = (parse(ex[k]) for k in ("q", "qd", "qdd", "u", "p"))
+        n, m, n_a = model.n_q, model.n_u, model.n_a
+        q, qd, qdd, u, p = (parse(ex[key]) for key in ("q", "qd", "qdd", "u", "p"))
         definitions, groups = dag.unpack(ex["packed"], WRAP_FUNCTIONS)
-        self.n_q, self.n_x, self.n_u, self.n_p = n, 2 * n, m, len(p)
-        x_s = ca.SX.sym("x", 2 * n)
+        # with activation dynamics (arm_model.mechanics.activation) x = [q, q', a], the
+        # controls are excitations, the equations see the activations in their place, and the
+        # parameter vector has the law's parameters after the mechanics' (model.parameter_names)
+        n_p = len(model.parameter_names)
+        self.n_q, self.n_x, self.n_u, self.n_p = n, 2 * n + n_a, m, n_p
+        x_s = ca.SX.sym("x", 2 * n + n_a)
         u_s = ca.SX.sym("u", m)
-        p_s = ca.SX.sym("p", len(p))
+        p_s = ca.SX.sym("p", n_p)
         qdd_s = ca.SX.sym("qdd", n)
+        inputs = [u_s[i] for i in range(m)]
+        for j, col in enumerate(model._act_cols):
+            inputs[int(col)] = x_s[2 * n + j]
         env = {s: x_s[i] for i, s in enumerate(q)}
         env.update({s: x_s[n + i] for i, s in enumerate(qd)})
-        env.update({s: u_s[i] for i, s in enumerate(u)})
+        env.update({s: inputs[i] for i, s in enumerate(u)})
         env.update({s: p_s[i] for i, s in enumerate(p)})
         env.update({s: qdd_s[i] for i, s in enumerate(qdd)})
         # every group at once: the definitions they share become shared CasADi nodes
@@ -199,7 +203,10 @@ class CasadiModel:
         M = ca.vertcat(*[ca.horzcat(*M_flat[i * n:(i + 1) * n]) for i in range(n)])
         F = ca.vertcat(*F_list)
         acc = ca.solve(M, F) if n > 1 else F / M
-        xdot = ca.vertcat(x_s[n:], acc)
+        parts = [x_s[n:2 * n], acc]
+        if n_a:
+            parts.append(self._activation_rates(model, x_s[2 * n:], u_s, p_s))
+        xdot = ca.vertcat(*parts)
         self.dynamics = ca.Function("dynamics", [x_s, u_s, p_s], [xdot],
                                     ["x", "u", "p"], ["xdot"])
         reactions = out.get("reactions", [])
@@ -213,9 +220,27 @@ class CasadiModel:
         self.end_effector = None
         if out.get("end_effector"):
             pos = ca.vertcat(*out["end_effector"])
-            vel = ca.jtimes(pos, x_s[:n], x_s[n:])
+            vel = ca.jtimes(pos, x_s[:n], x_s[n:2 * n])
             self.end_effector = ca.Function("end_effector", [x_s, p_s], [pos, vel],
                                             ["x", "p"], ["position", "velocity"])
+
+
+    @staticmethod
+    def _activation_rates(model, a, u_s, p_s):
+        """da/dt of the activation states ``a`` (De Groote et al. 2016: the same sympy
+        expression as the generated numpy code, arm_model.mechanics.activation)."""
+        from .mechanics.activation import PARAMETERS, activation_rate
+
+        names = model.parameter_names
+        tau_a, tau_d, b = (p_s[names.index(name)] for name in PARAMETERS)
+        a_sym, e_sym = sp.Symbol("a", real=True), sp.Symbol("e", real=True)
+        ta, td, bs = (sp.Symbol(name, real=True) for name in PARAMETERS)
+        rate = activation_rate(e_sym, a_sym, ta, td, bs)
+        out = []
+        for j, col in enumerate(model._act_cols):
+            env = {a_sym: a[j], e_sym: u_s[int(col)], ta: tau_a, td: tau_d, bs: b}
+            out.append(sympy_to_casadi([rate], env)[0])
+        return ca.vertcat(*out)
 
 
 def casadi_model(model):

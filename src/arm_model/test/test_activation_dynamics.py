@@ -128,3 +128,40 @@ def test_bad_activation_dynamics_are_named():
         load_builtin("planar_manipulator", activation_dynamics=True)
     with pytest.raises(ModelError, match="must be true or a mapping"):
         load_builtin("bio_arm", activation_dynamics="yes")
+
+
+def test_casadi_backend_equals_numpy(models):
+    """The CasADi functions of the model with activation dynamics (x = [q, q', a], the
+    controls excitations) give the numpy code's state derivative, joint reactions and hand
+    velocity, at random states with non-default time constants; the dynamics' Jacobian
+    equals the numpy model's exact one."""
+    import casadi as ca
+
+    from arm_model.casadi_backend import casadi_model
+
+    dyn, _ = models
+    params = {"activation_time": 0.02, "deactivation_time": 0.07, "activation_smoothing": 25.0}
+    p = dyn._pvec(params)
+    cm = casadi_model(dyn)
+    assert cm.n_x == dyn.n_x == 9
+    rng = np.random.default_rng(12)
+    B = 200
+    x = np.hstack([rng.uniform(-1.5, 1.3, (B, 1)), rng.uniform(0.1, 2.5, (B, 1)),
+                   rng.uniform(-3, 3, (B, 2)), rng.uniform(0, 1, (B, 5))])
+    e = rng.uniform(0, 1, (B, 5))
+    got = np.array(cm.dynamics.map(B)(x.T, e.T, p)).T
+    np.testing.assert_allclose(got, dyn.state_derivative(x, e, params), rtol=1e-10, atol=1e-9)
+    reactions = np.array(cm.reactions.map(B)(x.T, e.T, p)).T
+    expected = dyn.joint_reactions(x, e, params).reshape(B, -1)
+    np.testing.assert_allclose(reactions, expected, rtol=1e-9, atol=1e-7)
+    _, vel = cm.end_effector.map(B)(x.T, p)
+    np.testing.assert_allclose(np.array(vel).T, dyn.end_effector_state(x, params)[1],
+                               rtol=1e-10, atol=1e-12)
+    xs, us = ca.SX.sym("x", 9), ca.SX.sym("u", 5)
+    J = ca.Function("J", [xs, us], [ca.jacobian(cm.dynamics(xs, us, p), xs),
+                                    ca.jacobian(cm.dynamics(xs, us, p), us)])
+    f, dfdx, dfdu = dyn.jacobians(x[:5], e[:5], params)
+    for i in range(5):
+        jx, ju = (np.array(v) for v in J(x[i], e[i]))
+        np.testing.assert_allclose(jx, dfdx[i], rtol=1e-8, atol=1e-7)
+        np.testing.assert_allclose(ju, dfdu[i], rtol=1e-8, atol=1e-7)

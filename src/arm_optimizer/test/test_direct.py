@@ -34,11 +34,27 @@ def test_casadi_backend_equals_generated_numpy_code(name):
     np.testing.assert_allclose(np.asarray(vel).T, ref_vel, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["planar_min_time", "bio_reach"])
+def _activation_problem_yaml():
+    from importlib.resources import files
+
+    text = (files("arm_optimizer") / "problems" / "bio_reach_3pt.yaml").read_text()
+    start = "x0: [-1.7453292519943295, 0.3141592653589793, 0.0, 0.0]"
+    assert start in text
+    text = text.replace(start, start[:-1] + ", 0.05, 0.05, 0.05, 0.05, 0.05]")  # + a(0)
+    return text.replace("name: bio_reach_3pt", "name: bio_reach_3pt_act") + \
+        "\nactivation_dynamics: true\n"
+
+
+@pytest.mark.parametrize("name", ["planar_min_time", "bio_reach", "activation_dynamics"])
 def test_transcription_agrees_with_single_shooting(name):
     """States simulated by problem.py's RK4 satisfy the NLP's continuity constraints, and
-    the NLP's objective and terminal conditions equal the single-shooting problem's."""
-    problem = load_definition(name, nodes=11).problem
+    the NLP's objective and terminal conditions equal the single-shooting problem's (also
+    with first-order activation dynamics: bio_reach_3pt with x = [q, q', a])."""
+    if name == "activation_dynamics":
+        problem = load_definition(problem_yaml=_activation_problem_yaml(), nodes=11).problem
+        assert problem.model.n_a == 5 and problem.n_x == 9
+    else:
+        problem = load_definition(name, nodes=11).problem
     problem.path_constraints = []     # problem.py penalises them; the NLP bounds them
     ms = MultipleShooting(problem)
     rng = np.random.default_rng(0)
