@@ -22,6 +22,13 @@ from arm_model.model import MODELS_DIR
 ARM26 = (MODELS_DIR / "arm26.osim").read_text()
 
 
+#: a surface of each kind the tapes differentiate
+TAPE_SURFACES = [WrapSurface("c", "cylinder", 1, (0.016,)),
+                 WrapSurface("cq", "cylinder", 1, (0.01,), quadrant="x", length=0.05),
+                 WrapSurface("e", "ellipsoid", 1, (0.025, 0.02, 0.015))]
+TAPE_IDS = ["cylinder", "cylinder_quadrant_x", "ellipsoid"]
+
+
 def _functions(surface):
     k = wf.register(surface)
     ns = {n: v for n, v in vars(np).items() if not n.startswith("_")}
@@ -102,11 +109,7 @@ def test_sphere_is_the_great_circle_closed_form():
     np.testing.assert_allclose(L(*X.T)[ok], closed[ok], atol=1e-14)
 
 
-@pytest.mark.parametrize("surface", [
-    WrapSurface("c", "cylinder", 1, (0.016,)),
-    WrapSurface("cq", "cylinder", 1, (0.01,), quadrant="x", length=0.05),
-    WrapSurface("e", "ellipsoid", 1, (0.025, 0.02, 0.015)),
-], ids=["cylinder", "cylinder_quadrant_x", "ellipsoid"])
+@pytest.mark.parametrize("surface", TAPE_SURFACES, ids=TAPE_IDS)
 def test_tape_derivatives_equal_finite_differences(surface):
     """The gradient and the Hessian the generated code evaluates (forward-mode over the
     tape) against central differences of the length and of the gradient; finite
@@ -131,11 +134,7 @@ def test_tape_derivatives_equal_finite_differences(surface):
             assert np.percentile(np.abs(fdh - h[(a, b)]), 98) < 1e-6
 
 
-@pytest.mark.parametrize("surface", [
-    WrapSurface("c", "cylinder", 1, (0.016,)),
-    WrapSurface("cq", "cylinder", 1, (0.01,), quadrant="x", length=0.05),
-    WrapSurface("e", "ellipsoid", 1, (0.025, 0.02, 0.015)),
-], ids=["cylinder", "cylinder_quadrant_x", "ellipsoid"])
+@pytest.mark.parametrize("surface", TAPE_SURFACES, ids=TAPE_IDS)
 def test_casadi_expansion_equals_numpy(surface):
     """The CasADi backend's expansion of the wrap functions (one converted tape shared by
     the length, gradient and Hessian) gives the generated numpy code's values, with no
