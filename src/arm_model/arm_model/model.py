@@ -544,6 +544,11 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
     graph, controls, section = parse_graph(graph_text, fmt, name=name, source=source)
     spec_d = dict(section)
     spec_d.update(spec_dict or {})
+    # parameters merge key by key (as a model file's ``extends``): a model file that names no
+    # parameter keeps the graph's own (an imported .osim model's eff_load)
+    if isinstance(section.get("parameters"), dict) and isinstance(
+            (spec_dict or {}).get("parameters"), dict):
+        spec_d["parameters"] = {**section["parameters"], **spec_dict["parameters"]}
     spec_d.setdefault("name", name)
     spec = ModelSpec.from_dict(spec_d, name=name, source=source)
     if muscle_law_name:
