@@ -16,11 +16,11 @@ def _children_of(pid):
     return [int(x) for x in out.stdout.split()]
 
 
-def test_main_job(tmp_path, ros_domain_id):
+def _run(tmp_path, ros_domain_id, *args):
     exe = Path(get_package_prefix("arm_compare")) / "lib" / "arm_compare" / "arm-suite"
     out = tmp_path / "job"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id))
-    p = subprocess.Popen([str(exe), "-o", str(out)], stdout=subprocess.PIPE,
+    p = subprocess.Popen([str(exe), "-o", str(out), *args], stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, text=True, env=env)
     try:
         log, _ = p.communicate(timeout=900)
@@ -28,6 +28,11 @@ def test_main_job(tmp_path, ros_domain_id):
         if p.poll() is None:
             p.kill()
             p.wait()
+    return p, log, out
+
+
+def test_main_job(tmp_path, ros_domain_id):
+    p, log, out = _run(tmp_path, ros_domain_id)
     assert p.returncode == 0, log
     assert "output folder" in log and "report:" in log
     headline = json.loads((out / "headline.json").read_text())
@@ -57,3 +62,24 @@ def test_main_job(tmp_path, ros_domain_id):
     assert _children_of(p.pid) == []
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert str(out / "optimizer") not in ps and str(out / "compare") not in ps
+
+
+def test_main_job_with_muscles_that_only_pull(tmp_path, ros_domain_id):
+    """--task reach_3pt: the same reach predicted with bio_arm_3pt (muscles that only pull,
+    activations in [0, 1]) meets its constraints and is compared with the task-1 trials;
+    --relaxed is refused for it by name."""
+    p, log, out = _run(tmp_path, ros_domain_id, "--task", "reach_3pt")
+    assert p.returncode == 0, log
+    assert "== model bio_arm_3pt" in log and "optimizing bio_reach_3pt" in log
+    headline = json.loads((out / "headline.json").read_text())
+    assert headline["problem"] == "bio_reach_3pt" and headline["task"] == 1
+    assert headline["prediction_meets_constraints"], headline["prediction_message"]
+    assert headline["activation_bounds"] == [0.0, 1.0]
+    lo, hi = headline["predicted_joint_range_deg"]["q2"]
+    assert -1e-4 <= lo and hi <= 2.6 * 180.0 / 3.141592653589793 + 1e-4   # bio_arm_3pt's range
+    assert headline["bags_max_abs_difference"] <= 1e-9, headline
+    assert _children_of(p.pid) == []
+    bad = subprocess.run([str(Path(get_package_prefix("arm_compare")) / "lib" / "arm_compare"
+                              / "arm-suite"), "--task", "reach_3pt", "--relaxed",
+                          "-o", str(tmp_path / "bad")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "muscles only pull" in bad.stderr

@@ -136,9 +136,12 @@ def test_goal_gives_feedback_result_and_a_bag(server, ros_node):
     np.testing.assert_allclose(live_traj[-1].position, traj.points[-1].positions, rtol=1e-12)
     assert live[names.OPTIMIZER_CONTROLS][0].layout.dim[1].label == "control:T1,T2"
     assert "final_time" in live[names.OPTIMIZER_RESULT][0].data
+    # the topic's feedback rows are the bag's (the GA generations); the action's feedback
+    # also reports the finish's progress
     fb = live[names.OPTIMIZER_FEEDBACK]
-    assert len(fb) >= len(feedback) >= 1 and fb[0].layout.dim[1].label.startswith(
+    assert len(fb) == topics["/optimizer/feedback"] and fb[0].layout.dim[1].label.startswith(
         "field:generation,best_cost")
+    assert len(feedback) >= len(fb) >= 1
     # and the node shuts down cleanly (it once shadowed rclpy's own Node._publishers)
     assert server.stop() == 0
     assert "Traceback" not in server.read_log(), server.read_log()

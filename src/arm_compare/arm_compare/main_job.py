@@ -1,14 +1,15 @@
 """The suite's main job: predict a vertical reach (or 5 kg lift) by optimal control, replay the
 observed trials of the same task, compare, and leave everything in one folder.
 
-    arm-suite [-o OUT] [--task reach|lift] [--relaxed] [--full] [--bags DIR] [--seed N]
+    arm-suite [-o OUT] [--task reach|lift|reach_3pt] [--relaxed] [--full] [--bags DIR] [--seed N]
 
 Steps (each node a separate process, as `ros2 run` would start it):
   1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
      (arm-mocap convert) in OUT/session and OUT/bags;
   2. start model_server, optimizer_server, mocap_player and compare_node;
-  3. ask the model server to describe bio_arm; send the optimizer the bio_reach (or bio_lift)
-     goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
+  3. ask the model server to describe the problem's model; send the optimizer the bio_reach
+     (bio_lift; --task reach_3pt: bio_reach_3pt, the same reach by bio_arm_3pt's muscles
+     that only pull) goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
      settings of bench/bio_tasks.py) and strict activations [0, 1] (--relaxed: the thesis's
      [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback;
      the result bag lands in OUT/optimizer, and the prediction goes out on the optimizer's
@@ -34,7 +35,10 @@ from pathlib import Path
 
 from arm_records import topics as names
 
-TASKS = {"reach": "bio_reach", "lift": "bio_lift"}    # --task -> the problem predicting it
+# --task -> the problem predicting it
+TASKS = {"reach": "bio_reach", "lift": "bio_lift", "reach_3pt": "bio_reach_3pt"}
+#: problems whose muscles only pull: the thesis's relaxed bounds [-1, 2] would make them push
+PULL_ONLY = {"bio_reach_3pt"}
 # population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
 PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
 FULL = {"population": 120, "nodes": 51,
@@ -299,9 +303,12 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 101))
-    from arm_optimizer.definitions import problem_task
+    from arm_optimizer.definitions import problem_model, problem_task
     problem = TASKS[args.task]
+    if args.relaxed and problem in PULL_ONLY:
+        ap.error(f"--relaxed: {problem}'s muscles only pull, its activations stay in [0, 1]")
     task = problem_task(problem)            # the thesis task the problem file states
+    model_name = problem_model(problem)
     t0 = time.monotonic()
     procs = Processes(out / "logs")
     client = None
@@ -337,10 +344,10 @@ def main(argv=None):
         from arm_interfaces.srv import CompareMotion, DescribeModel
 
         d = client.call(DescribeModel, names.model_service("describe_model"),
-                        DescribeModel.Request(name="bio_arm"))
+                        DescribeModel.Request(name=model_name))
         if not d.success:
             raise RuntimeError(f"model_server: {d.message}")
-        print(f"== model bio_arm: coordinates {list(d.coordinates)}, actuators "
+        print(f"== model {model_name}: coordinates {list(d.coordinates)}, actuators "
               f"{list(d.actuators)}", flush=True)
         settings = json.loads(json.dumps(FULL if args.full else PROBLEM_FILE))
         if args.population:

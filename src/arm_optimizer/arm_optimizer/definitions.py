@@ -179,13 +179,22 @@ def parse_yaml(text):
     return spec
 
 
-def problem_task(problem):
-    """The thesis task (section 5.2.4) a built-in problem states that it predicts (its
-    ``task`` field), without building the problem; None when it states none."""
+def _builtin_spec(problem):
     if problem not in YAML_PROBLEMS:
         raise ProblemError(f"unknown problem {problem!r}; built-in problems: "
                            f"{', '.join(BUILTIN_PROBLEMS)}")
-    spec = parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+    return parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+
+
+def problem_model(problem):
+    """The model a built-in problem names, without building the problem."""
+    return str(_builtin_spec(problem)["model"])
+
+
+def problem_task(problem):
+    """The thesis task (section 5.2.4) a built-in problem states that it predicts (its
+    ``task`` field), without building the problem; None when it states none."""
+    spec = _builtin_spec(problem)
     if "task" in spec:
         check_section("task", spec["task"], _where(spec, problem))
     return int(spec["task"]) if spec.get("task") is not None else None

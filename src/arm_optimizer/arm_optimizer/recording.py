@@ -36,6 +36,14 @@ def feedback_row(info):
 FEEDBACK_LABELS = ("generation", named("field", FEEDBACK_FIELDS))
 
 
+def is_generation_row(info):
+    """Whether a solver callback's ``info`` is a GA generation: the rows the result's history
+    holds and the bag records, so the only ones /optimizer/feedback carries. The other
+    phases (the finish's SQP iterations, grid refinements, multistart starts) are progress
+    for the action's feedback, not generations."""
+    return info.get("phase", "ga") == "ga"
+
+
 def result_records(result, coordinates, controls, t_start_ns=None):
     """The records of a result, in time order, as plain data (the one layout of the bag and
     of the optimizer_server's topics): ``(topic, t_ns, payload)``.

@@ -44,7 +44,7 @@ from arm_records import topics as names
 from ..cli import feedback_info
 from ..definitions import load_definition
 from ..problem import OptimalControlProblem, ProblemError
-from ..recording import FEEDBACK_LABELS, feedback_row
+from ..recording import FEEDBACK_LABELS, feedback_row, is_generation_row
 
 
 class OptimizerServer(Node):
@@ -141,8 +141,9 @@ class OptimizerServer(Node):
             fb.evaluations = int(info.get("evaluations", 0))
             fb.elapsed = time.monotonic() - started
             goal_handle.publish_feedback(fb)
-            self._prediction_pubs[names.OPTIMIZER_FEEDBACK].publish(multiarray(
-                feedback_row({**info, "elapsed": fb.elapsed})[None, :], FEEDBACK_LABELS))
+            if is_generation_row(info):     # the topic carries what the bag records
+                self._prediction_pubs[names.OPTIMIZER_FEEDBACK].publish(multiarray(
+                    feedback_row({**info, "elapsed": fb.elapsed})[None, :], FEEDBACK_LABELS))
             return None
 
         from ..executors import make_executor
