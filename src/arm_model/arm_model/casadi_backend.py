@@ -224,7 +224,6 @@ class CasadiModel:
             self.end_effector = ca.Function("end_effector", [x_s, p_s], [pos, vel],
                                             ["x", "p"], ["position", "velocity"])
 
-
     @staticmethod
     def _activation_rates(model, a, u_s, p_s):
         """da/dt of the activation states ``a`` (De Groote et al. 2016: the same sympy

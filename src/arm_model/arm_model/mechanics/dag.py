@@ -9,7 +9,8 @@ distinct subexpressions: arm26's reactions print to gigabytes of ``srepr`` text,
 tree walks took 20 of the 25 minutes of its derivation. The functions here work on the DAG:
 
 - :func:`xreplace` substitutes with a memo of every subexpression already rebuilt, and
-  :func:`free_symbols` collects symbols the same way;
+  :func:`subexpressions` visits each distinct subexpression once (:func:`free_symbols`,
+  the wrap surfaces an expression uses);
 - :func:`pack` stores groups of expressions as a common-subexpression form (``sympy.cse``,
   which is DAG-aware) of small ``srepr`` texts, and :func:`unpack` reads it back.
 
@@ -53,21 +54,24 @@ def xreplace_matrix(matrix, mapping, memo=None):
     return M.applyfunc(lambda e: xreplace(e, mapping, memo))
 
 
-def free_symbols(exprs):
-    """The free symbols of a list of expressions, each distinct subexpression visited once
-    (``expr.free_symbols`` unions over the tree)."""
-    found, seen = set(), set()
+def subexpressions(exprs):
+    """Every distinct subexpression of a list of expressions, each yielded once (a walk of
+    the DAG, not of the tree)."""
+    seen = set()
     stack = [sp.sympify(e) for e in exprs]
     while stack:
         e = stack.pop()
         if e in seen:
             continue
         seen.add(e)
-        if e.is_Symbol:
-            found.add(e)
-        elif e.args:
-            stack.extend(e.args)
-    return found
+        yield e
+        stack.extend(e.args)
+
+
+def free_symbols(exprs):
+    """The free symbols of a list of expressions, each distinct subexpression visited once
+    (``expr.free_symbols`` unions over the tree)."""
+    return {e for e in subexpressions(exprs) if e.is_Symbol}
 
 
 def pack(groups):

@@ -26,6 +26,7 @@ import json
 import sympy as sp
 
 from ..errors import GraphError
+from . import dag
 
 _SURFACES = {}       # id -> WrapSurface
 _TAPES = {}          # id -> Tape
@@ -206,17 +207,8 @@ def used_surfaces(exprs):
     """Ids of the surfaces whose wrap functions occur in ``exprs``: a walk of the expression
     DAG that visits each distinct subexpression once (sympy's atoms() walks the tree, which
     for a derived model's shared subexpressions is exponentially larger)."""
-    ids, seen = set(), set()
-    stack = [sp.sympify(e) for e in exprs]
-    while stack:
-        e = stack.pop()
-        if e in seen or e.is_Atom:
-            continue
-        seen.add(e)
-        if isinstance(e, (WrapLength, WrapGrad, WrapHess)):
-            ids.add(int(e.args[0]))
-        stack.extend(e.args)
-    return sorted(ids)
+    return sorted({int(e.args[0]) for e in dag.subexpressions(exprs)
+                   if isinstance(e, (WrapLength, WrapGrad, WrapHess))})
 
 
 def _needed(assignments, roots):
