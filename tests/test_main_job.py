@@ -48,7 +48,7 @@ def test_main_job(tmp_path, ros_domain_id):
     assert headline["time_ratio"] > 0
     # the live pipeline: the numbers compared on the topics are those of the bags
     assert headline["comparison_inputs"] == "topics"
-    assert headline["bags_max_abs_difference"] <= 1e-9, headline
+    assert headline["bags_max_abs_difference"] <= 1e-9, json.dumps(headline, indent=1)
     assert "* path: received live on the ROS topics" in Path(headline["report"]).read_text()
     report = Path(headline["report"])
     assert report.is_file() and report.stat().st_size > 500
@@ -77,7 +77,7 @@ def test_main_job_with_muscles_that_only_pull(tmp_path, ros_domain_id):
     assert headline["activation_bounds"] == [0.0, 1.0]
     lo, hi = headline["predicted_joint_range_deg"]["q2"]
     assert -1e-4 <= lo and hi <= 2.6 * 180.0 / 3.141592653589793 + 1e-4   # bio_arm_3pt's range
-    assert headline["bags_max_abs_difference"] <= 1e-9, headline
+    assert headline["bags_max_abs_difference"] <= 1e-9, json.dumps(headline, indent=1)
     assert _children_of(p.pid) == []
     bad = subprocess.run([str(Path(get_package_prefix("arm_compare")) / "lib" / "arm_compare"
                               / "arm-suite"), "--task", "reach_3pt", "--relaxed",

@@ -99,6 +99,29 @@ def check_inputs(predicted, trials, task=None):
     return want or obs_task, warnings
 
 
+def _in_trial_angles(predicted, trials, model):
+    """``(predicted, planar)``: a prediction whose joints are not the trials' planar q1, q2
+    but ``model``'s coordinates, measured as those angles (:mod:`arm_compare.planar`);
+    ``planar`` is then ``(segment lengths, note)``, else None and the prediction as it is."""
+    from .planar import PLANAR_NAMES, as_planar
+
+    if not trials or sorted(predicted.joint_names) == sorted(trials[0].joint_names) \
+            or sorted(trials[0].joint_names) != PLANAR_NAMES:
+        return predicted, None
+    from arm_model.model import BUILTIN, load_builtin
+
+    if model not in BUILTIN:
+        return predicted, None      # check_inputs names the mismatch
+    try:
+        arm = load_builtin(model)
+    except Exception as exc:  # noqa: BLE001 - a model that cannot be loaded is named
+        raise CompareError(f"model {model}: {exc}", source=predicted.source) from None
+    if list(arm.coordinates) != list(predicted.joint_names):
+        return predicted, None
+    out, lengths, note = as_planar(predicted, arm)
+    return out, (lengths, note)
+
+
 def _reorder(trial, names):
     if list(trial.joint_names) == list(names):
         return trial.q
@@ -116,6 +139,8 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
     :func:`arm_compare.emg.actuator_mapping`); ``task`` overrides the task of the prediction
     when its problem is not a known one.
     """
+    model = model or (predicted.summary.model if predicted.summary else None) or "bio_arm"
+    predicted, planar = _in_trial_angles(predicted, trials, model)
     task_no, warnings = check_inputs(predicted, trials, task)
     warnings = list(predicted.warnings) + [w for tr in trials for w in tr.warnings] + warnings
     out = Path(out_dir)
@@ -157,7 +182,6 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
         c["trial"] = tr.name
 
     # controls against EMG
-    model = model or (predicted.summary.model if predicted.summary else None) or "bio_arm"
     muscles = model_muscles(model)
     emg = {"model": model, "mapping": {}, "actuators": {}, "onset_fraction": onset_fraction}
     bands = {}
@@ -184,7 +208,7 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
                 "best_cost_last": float(cost[-1]) if cost.size else float("nan")}
 
     obs_lengths = [tr.segment_lengths for tr in trials if tr.segment_lengths]
-    pred_lengths = model_segment_lengths(model)
+    pred_lengths = planar[0] if planar else model_segment_lengths(model)
     if obs_lengths:
         o_l = (float(np.mean([d["humerus"] for d in obs_lengths])),
                float(np.mean([d["forearm"] for d in obs_lengths])))
@@ -199,7 +223,8 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
                       "samples": int(len(predicted.t)),
                       "controls": list(predicted.control_names),
                       "cost": predicted.summary.cost if predicted.summary else None,
-                      "segment_lengths": list(pred_lengths)},
+                      "segment_lengths": list(pred_lengths),
+                      "joints_measured": planar[1] if planar else None},
         "observed": {"trials": [{"name": tr.name, "source": tr.source, "task": tr.task,
                                  "start": tr.start, "end": tr.end,
                                  "performance_time": tr.performance_time,

@@ -1,7 +1,8 @@
 """The suite's main job: predict a vertical reach (or 5 kg lift) by optimal control, replay the
 observed trials of the same task, compare, and leave everything in one folder.
 
-    arm-suite [-o OUT] [--task reach|lift|reach_3pt] [--relaxed] [--full] [--bags DIR] [--seed N]
+    arm-suite [-o OUT] [--task reach|lift|reach_3pt|arm26_reach|arm26_lift] [--relaxed]
+              [--full] [--bags DIR] [--seed N]
 
 Steps (each node a separate process, as `ros2 run` would start it):
   1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
@@ -9,7 +10,9 @@ Steps (each node a separate process, as `ros2 run` would start it):
   2. start model_server, optimizer_server, mocap_player and compare_node;
   3. ask the model server to describe the problem's model; send the optimizer the bio_reach
      (bio_lift; --task reach_3pt: bio_reach_3pt, the same reach by bio_arm_3pt's muscles
-     that only pull) goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
+     that only pull; arm26_reach, arm26_lift: OpenSim's arm26, whose coordinates the
+     comparison measures as the trials' q1, q2, arm_compare.planar; 40 min or more each)
+     goal with the problem file's settings (51 nodes, the hybrid GA with IPOPT lives, the
      settings of bench/bio_tasks.py) and strict activations [0, 1] (--relaxed: the thesis's
      [-1, 2]; --full: the thesis's GA settings, population 120), printing its feedback;
      the result bag lands in OUT/optimizer, and the prediction goes out on the optimizer's
@@ -36,9 +39,10 @@ from pathlib import Path
 from arm_records import topics as names
 
 # --task -> the problem predicting it
-TASKS = {"reach": "bio_reach", "lift": "bio_lift", "reach_3pt": "bio_reach_3pt"}
+TASKS = {"reach": "bio_reach", "lift": "bio_lift", "reach_3pt": "bio_reach_3pt",
+         "arm26_reach": "arm26_reach", "arm26_lift": "arm26_lift"}
 #: problems whose muscles only pull: the thesis's relaxed bounds [-1, 2] would make them push
-PULL_ONLY = {"bio_reach_3pt"}
+PULL_ONLY = {"bio_reach_3pt", "arm26_reach", "arm26_lift"}
 # population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
 PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
 FULL = {"population": 120, "nodes": 51,
@@ -214,24 +218,31 @@ def replay(client, bags, rate=4.0):
         client.node.destroy_subscription(sub)
 
 
-def wait_received(client, bags, timeout=300, quiet=1.0):
-    """Until compare_node has taken in every replayed trial: its ~/topics_status names each
-    bag (the player's done message) and stays the same for ``quiet`` s (the frames behind a
-    done message, which may overtake them, have arrived). A node under load works through
-    its queue after the player has finished."""
+def wait_received(client, bags, samples=None, timeout=300, quiet=1.0):
+    """Until compare_node has taken in every replayed trial and, given ``samples``, the whole
+    predicted trajectory: its ~/topics_status names each bag (the player's done message),
+    counts ``samples`` trajectory samples, and stays the same for ``quiet`` s (the frames
+    behind a done message, which may overtake them, have arrived). A node under load works
+    through its queue after the player has finished. A TimeoutError says what is missing."""
     from std_srvs.srv import Trigger
 
     deadline = time.monotonic() + timeout
+    want = f"predicted: {samples} trajectory samples" if samples is not None else ""
     last, since = None, time.monotonic()
     while time.monotonic() < deadline:
         status = client.call(Trigger, names.COMPARE_STATUS_SERVICE, Trigger.Request(),
                              timeout=30).message
         if status != last:
             last, since = status, time.monotonic()
-        elif all(str(b) in status for b in bags) and time.monotonic() - since >= quiet:
+        elif all(str(b) in status for b in bags) and want in status \
+                and time.monotonic() - since >= quiet:
             return status
         time.sleep(0.2)
-    raise TimeoutError(f"compare_node did not receive every replayed trial: {last}")
+    missing = [Path(b).name for b in bags if str(b) not in (last or "")]
+    raise TimeoutError(f"compare_node did not receive everything in {timeout} s"
+                       + (f" (expected {want!r})" if want and want not in (last or "") else "")
+                       + (f" (trials missing: {', '.join(missing)})" if missing else "")
+                       + f": {last}")
 
 
 def compare_live(client, timeout=600):
@@ -259,18 +270,25 @@ def compare_live(client, timeout=600):
         client.node.destroy_subscription(sub)
 
 
-def max_difference(a, b):
-    """The largest |a - b| over the numbers both metrics trees have at the same place."""
+def max_difference(a, b, where=""):
+    """``(largest |a - b|, where)`` over the numbers both metrics trees have at the same
+    place; ``where`` is that number's path in the tree (``joints.q1.rms_error``), so a
+    difference names what differs."""
     if isinstance(a, dict) and isinstance(b, dict):
-        return max((max_difference(a[k], b[k]) for k in a.keys() & b.keys()), default=0.0)
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return max((max_difference(x, y) for x, y in zip(a, b)), default=0.0)
+        return max((max_difference(a[k], b[k], f"{where}.{k}" if where else str(k))
+                    for k in sorted(a.keys() & b.keys())), default=(0.0, where),
+                   key=lambda d: d[0])
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return float("inf"), f"{where} (lengths {len(a)} and {len(b)})"
+        return max((max_difference(x, y, f"{where}[{i}]") for i, (x, y) in
+                    enumerate(zip(a, b))), default=(0.0, where), key=lambda d: d[0])
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
             and not isinstance(a, bool) and not isinstance(b, bool):
         if a != a and b != b:         # NaN in both: the same
-            return 0.0
-        return abs(float(a) - float(b))
-    return 0.0
+            return 0.0, where
+        return abs(float(a) - float(b)), where
+    return 0.0, where
 
 
 def task_bags(bags_dir, task):
@@ -368,7 +386,7 @@ def main(argv=None):
         print("== replaying the observed trials (mocap_player, 4x)", flush=True)
         replay(client, observed)
         print("== comparing what arrived on the topics (compare_node)", flush=True)
-        wait_received(client, observed)
+        received = wait_received(client, observed, samples=len(res.trajectory.points))
         cmp = compare_live(client)
         print("== the same comparison from the bags (compare_node)", flush=True)
         c = client.call(CompareMotion, names.COMPARE_SERVICE, CompareMotion.Request(
@@ -376,10 +394,10 @@ def main(argv=None):
             output_dir=str(out / "compare" / "from_bags")), timeout=600)
         if not c.success:
             raise RuntimeError(f"compare_node: {c.message}")
-        difference = max_difference(json.loads(cmp.metrics_json),
-                                    json.loads(c.comparison.metrics_json))
-        print(f"   largest difference of the two paths' numbers: {difference:.3g}",
-              flush=True)
+        difference, where = max_difference(json.loads(cmp.metrics_json),
+                                           json.loads(c.comparison.metrics_json))
+        print(f"   largest difference of the two paths' numbers: {difference:.3g}"
+              + (f" ({where})" if difference else ""), flush=True)
         headline = {
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
@@ -394,6 +412,8 @@ def main(argv=None):
             if hasattr(cmp, "joint_names") else {},
             "comparison_inputs": "topics",
             "bags_max_abs_difference": difference,
+            "bags_max_abs_difference_at": where if difference else "",
+            "received_on_topics": received,     # compare_node's ~/topics_status
             "report": cmp.report_path, "report_from_bags": c.report_path,
             "optimizer_bag": res.bag_path,
             "comparison_bag": cmp.bag_path, "wall_time_s": time.monotonic() - t0,

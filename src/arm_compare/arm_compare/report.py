@@ -34,6 +34,7 @@ def write_report(path, m):
           f"* prediction: `{p['source']}` (problem `{p.get('problem') or '?'}`, "
           f"{p['samples']} samples, final time {_n(p['final_time'])} s"
           + (f", cost {_n(p['cost'], '{:.4g}')}" if p.get("cost") is not None else "") + ")",
+          *([f"* joint angles: {p['joints_measured']}"] if p.get("joints_measured") else []),
           f"* observed: {len(m['observed']['trials'])} trial(s)",
           "* path: " + ("received live on the ROS topics (compare_node's topic mode)"
                         if str(p["source"]).startswith("topic ") else "read from the bags"),

@@ -221,9 +221,10 @@ def predicted_result(final_time=0.328, problem="bio_reach", nodes=51, angles=Non
                 float(0.1 * math.exp(-g / 3.0)), "dominance": 0.5, "mutation_rate": 0.02,
                 "evaluations": int(120 * g), "elapsed": float(0.5 * g)}
                for g, c in zip(gens, cost)]
-    from arm_optimizer.definitions import problem_task
+    from arm_optimizer.definitions import problem_model, problem_task
     summary = PredictionSummary(
-        problem=problem, task=problem_task(problem), model="bio_arm", final_time=float(final_time),
+        problem=problem, task=problem_task(problem), model=problem_model(problem),
+        final_time=float(final_time),
         cost=float(cost[-1]), terminal_violation=1e-9, generations=int(generations),
         objective_evaluations=120 * generations, gradient_evaluations=0, sqp_steps=0,
         wall_time_s=1.0, seed=0, converged=True, reason="synthetic", cancelled=False)

@@ -55,6 +55,28 @@ def parse_graph(text, fmt="", name="graph", source=None):
                      source=source)
 
 
+PLANAR_POINTS = ("shoulder", "elbow", "hand")
+
+
+def _planar_points(d, source):
+    """``planar_points`` of a model file: {shoulder: node, elbow: node[, hand: node]}."""
+    if d is None:
+        return {}
+    if isinstance(d, dict):
+        d = {k: v for k, v in d.items() if k != "__line__"}
+    if not isinstance(d, dict) or not {"shoulder", "elbow"} <= set(d) \
+            or not set(d) <= set(PLANAR_POINTS):
+        raise GraphError(f"planar_points must map shoulder, elbow (and optionally hand) to "
+                         f"graph nodes, got {d!r}", source=source)
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise GraphError(f"planar_points.{k} must be a node number, got {v!r}",
+                             source=source)
+        out[str(k)] = int(v)
+    return out
+
+
 @dataclass
 class ModelSpec:
     """What the model file adds to a graph (see arm_model/models/*.yaml)."""
@@ -71,13 +93,17 @@ class ModelSpec:
     coordinate_ranges: dict = field(default_factory=dict)   # coordinate -> [lower, upper]
     simplify: object = "auto"   # trigsimp the derived terms: True, False, or "auto" (planar)
     activation_dynamics: object = None   # None/False, True or a mapping (mechanics.activation)
+    # the graph nodes at the shoulder and elbow joint centres and the hand, for a model whose
+    # coordinates are not the thesis's planar q1, q2 (arm_compare.planar measures those from
+    # the nodes' positions, as arm_mocap measures the trials'); hand defaults to end_effector
+    planar_points: dict = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
         known = {"name", "description", "graph", "extends", "coordinates", "controls", "parameters",
                  "actuators", "muscles", "control_bounds", "end_effector",
                  "coordinate_ranges", "osim", "osim_options", "simplify",
-                 "activation_dynamics"}
+                 "activation_dynamics", "planar_points"}
         unknown = set(d) - known - {"__line__"}
         if unknown:
             raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
@@ -91,7 +117,8 @@ class ModelSpec:
                    coordinate_ranges={str(k): [float(x) for x in v] for k, v in
                                       (d.get("coordinate_ranges") or {}).items()},
                    simplify=d.get("simplify", "auto"),
-                   activation_dynamics=d.get("activation_dynamics") or None)
+                   activation_dynamics=d.get("activation_dynamics") or None,
+                   planar_points=_planar_points(d.get("planar_points"), source))
 
     def muscle_activations(self):
         """Names of the activation symbols of the muscle laws (``actuators``)."""

@@ -172,3 +172,20 @@ def test_bad_yaml_graph_raises_graph_error(planar_text, case):
     with pytest.raises(GraphError, match=pattern):
         g, _, _ = parse_yaml_graph(_replace_once(text, old, new), source="planar.yaml")
         g.spanning_tree()
+
+
+@pytest.mark.parametrize("points, named", [
+    ({"shoulder": 5}, "shoulder, elbow"),                 # no elbow
+    ({"shoulder": 5, "elbow": 7, "wrist": 9}, "shoulder, elbow"),   # not a planar point
+    ({"shoulder": "5", "elbow": 7}, "planar_points.shoulder"),       # not a node number
+    ([5, 7], "shoulder, elbow"),
+])
+def test_bad_planar_points_are_named(points, named):
+    """A model file's planar_points (arm_compare.planar measures q1, q2 from those nodes)."""
+    from arm_model.model import ModelSpec
+
+    with pytest.raises(GraphError, match=re.escape(named)):
+        ModelSpec.from_dict({"name": "m", "planar_points": points})
+    ok = ModelSpec.from_dict({"name": "m", "planar_points": {"shoulder": 5, "elbow": 7,
+                                                             "hand": 42}})
+    assert ok.planar_points == {"shoulder": 5, "elbow": 7, "hand": 42}

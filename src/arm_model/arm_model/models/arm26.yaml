@@ -18,3 +18,7 @@ osim_options:
   # arm26 has no hand marker: the hand point is 0.33 m down the forearm's long axis from the
   # elbow (ulna ~0.25 m plus half a hand); it carries the load eff_load (kg)
   end_effector: [r_ulna_radius_hand, [0.0, -0.33, 0.0]]
+# The thesis's planar q1, q2 of a posture (as arm_mocap measures the trials; arm_compare.planar):
+# node 5 is the r_shoulder joint centre (base (-0.0175, -0.007, 0.17) m: 0.793 m up), node 7
+# the r_elbow joint centre (humerus (0.0061, -0.2904, -0.0123) m), the hand the end effector
+planar_points: {shoulder: 5, elbow: 7}

@@ -9,6 +9,7 @@
 # [2.08, 3.13] rad (bench/static_holding.py --load 5): the lift has to swing the load through
 # 8 to 119 deg, and whether the muscles can is open.
 name: arm26_lift
+task: 7                 # the thesis task it predicts (section 5.2.4), compared with its trials
 description: Vertical lift of a 5 kg load with OpenSim's arm26 (6 pull-only muscles), minimum time
 model: arm26
 params: {eff_load: 5.0}          # 5 kg at the hand, as bio_lift

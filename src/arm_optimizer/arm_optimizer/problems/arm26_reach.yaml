@@ -12,6 +12,7 @@
 # a band the path has to cross, nor at the target (149 deg, elbow 20 deg): the hand is at rest
 # there only for an instant. Not in the main job (its joints are not the trials' q1, q2).
 name: arm26_reach
+task: 1                 # the thesis task it predicts (section 5.2.4), compared with its trials
 description: Vertical reach with OpenSim's arm26 (6 pull-only muscles), minimum time
 model: arm26
 params: {eff_load: 0.0}
