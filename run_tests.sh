@@ -40,7 +40,7 @@ if [ "${#paths[@]}" -eq 0 ]; then
   set -- "${paths[@]}" "$@"
 fi
 
-# arm26's derivation (about 75 s; 7-13 minutes before the derivation walked the DAG) is shared
+# arm26's derivation (about a minute; 7-13 minutes before the derivation walked the DAG) is shared
 # by many tests: the whole suite (no arguments) derives it once here, into the run's cache,
 # and its tests load it from there
 if [ "$full_suite" = 1 ]; then

@@ -131,10 +131,12 @@ def plots(model, refs, outdir, wrapped=None):
                 if j == k - 1:
                     ax.set_xlabel(f"{c} (deg)", fontsize=8)
         axes[0, 0].legend(fontsize=6, loc="lower right")
-        fig.suptitle(f"arm26 muscle {quantity}s: arm_model (arm26: wrapping ignored"
-                     + (", arm26_wrapped: its surfaces imported" if wrapped is not None else "")
-                     + ") vs OpenSim 4.6", fontsize=10)
-        fig.tight_layout()
+        # two lines: one was wider than the figure and lost its ends
+        fig.suptitle(f"arm26 muscle {quantity}s, arm_model vs OpenSim 4.6\n"
+                     "arm26: wrapping ignored"
+                     + ("; arm26_wrapped: its surfaces imported" if wrapped is not None else ""),
+                     fontsize=10)
+        fig.tight_layout(rect=(0, 0, 1, 1 - 0.5 / (2.1 * k)))    # room for the title
         path = outdir / f"{key}.png"
         fig.savefig(path, dpi=90)
         plt.close(fig)

@@ -560,8 +560,10 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
         raise ModelError(f"muscle_law must be 'hill' (eq. 2.1) or 'hill_smooth', not "
                          f"{muscle_law_name!r}")
     # activation dynamics is generated over the derived mechanics at load time (cheap): the
-    # same cache entry serves the model with and without it
-    mechanics_spec = {k: v for k, v in (spec_dict or {}).items() if k != "activation_dynamics"}
+    # same cache entry serves the model with and without it; planar_points is read by the
+    # comparison, not the derivation (the spec is always the file's, never the cache's)
+    mechanics_spec = {k: v for k, v in (spec_dict or {}).items()
+                      if k not in ("activation_dynamics", "planar_points")}
     key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted(mechanics_spec.items(),
                                                                   key=str), fmt,
                                muscle_law_name)).encode()
