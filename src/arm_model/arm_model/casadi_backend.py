@@ -235,11 +235,12 @@ class CasadiModel:
         a_sym, e_sym = sp.Symbol("a", real=True), sp.Symbol("e", real=True)
         ta, td, bs = (sp.Symbol(name, real=True) for name in PARAMETERS)
         rate = activation_rate(e_sym, a_sym, ta, td, bs)
-        out = []
-        for j, col in enumerate(model._act_cols):
-            env = {a_sym: a[j], e_sym: u_s[int(col)], ta: tau_a, td: tau_d, bs: b}
-            out.append(sympy_to_casadi([rate], env)[0])
-        return ca.vertcat(*out)
+        args = [ca.SX.sym(str(s)) for s in (a_sym, e_sym, ta, td, bs)]
+        env = dict(zip((a_sym, e_sym, ta, td, bs), args))
+        law = ca.Function("activation_rate", args, [sympy_to_casadi([rate], env)[0]])
+        # converted once, applied per muscle (an SX call inlines it)
+        return ca.vertcat(*[law(a[j], u_s[int(col)], tau_a, tau_d, b)
+                            for j, col in enumerate(model._act_cols)])
 
 
 def casadi_model(model):
