@@ -90,6 +90,37 @@ def test_compare_bags_then_bad_bags(node, ros_node, bags, tmp_path):
     assert Path(res.report_path).parent.parent == tmp_path / "results"
 
 
+def test_compare_a_prediction_in_arm26_coordinates(node, ros_node, bags, tmp_path):
+    """A prediction of OpenSim's arm26 (joints r_shoulder_elev, r_elbow_flex) against trials
+    in q1, q2: the node measures it as planar q1, q2 from arm26's kinematics (the model
+    from the run's cache) and compares; the angles are near the offset ones (arm26's axes
+    are tilted by a few degrees)."""
+    import json
+
+    import numpy as np
+
+    def reach26(s):
+        q = syn.reach_angles(s)
+        return np.column_stack([q[:, 0] + np.pi / 2, q[:, 1]])
+
+    pred = syn.write_predicted_bag(tmp_path / "pred26", final_time=0.5, problem="arm26_reach",
+                                   coordinates=("r_shoulder_elev", "r_elbow_flex"),
+                                   control_names=("TRIlong", "TRIlat", "TRImed", "BIClong",
+                                                  "BICshort"), angles=reach26)
+    bio = syn.write_predicted_bag(tmp_path / "pred_bio", final_time=0.5)
+    res = ros_node.call(CompareMotion, f"{NODE}/compare",
+                        _request(pred, bags["trials"], tmp_path / "arm26"), timeout=300)
+    assert res.success, res.message
+    assert list(res.comparison.joint_names) == ["q1", "q2"]
+    m = json.loads(res.comparison.metrics_json)
+    assert "arm26" in m["predicted"]["joints_measured"]
+    ref = ros_node.call(CompareMotion, f"{NODE}/compare",
+                        _request(bio, bags["trials"], tmp_path / "bio"), timeout=90)
+    for got, want in zip(res.comparison.rms_error, ref.comparison.rms_error):
+        assert abs(got - want) < np.deg2rad(4.0)
+    assert node.is_running()
+
+
 def _raw_messages(bag):
     from rosbags.highlevel import AnyReader
     with AnyReader([Path(bag)]) as reader:
