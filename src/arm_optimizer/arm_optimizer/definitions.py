@@ -22,8 +22,8 @@ from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemE
                       ReactionCost, Terminal)
 
 PROBLEMS_DIR = Path(__file__).parent / "problems"
-YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "bio_reach_3pt", "arm26_reach",
-                 "arm26_lift")
+YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "bio_reach_3pt",
+                 "bio_reach_3pt_act", "arm26_reach", "arm26_lift")
 BUILTIN_PROBLEMS = ("schaffer_f6",) + YAML_PROBLEMS
 
 GA_KEYS = set(SCHEMA.fields["ga"].fields)        # the problem file's layout owns the keys
@@ -179,11 +179,42 @@ def parse_yaml(text):
     return spec
 
 
+#: sections of a problem that ``extends`` merges key by key (the others it replaces)
+MERGED_SECTIONS = ("ga", "sqp", "params")
+
+
+def expand_extends(spec, where="problem", _seen=()):
+    """``spec`` with its ``extends: BASE`` resolved: the built-in BASE's fields (itself
+    expanded), ga, sqp and params merged key by key with this file's, every other field
+    replaced. A base that is not a built-in YAML problem, or a cycle, is a ProblemError."""
+    base_name = spec.get("extends")
+    if base_name is None:
+        return spec
+    if not isinstance(base_name, str) or base_name not in YAML_PROBLEMS:
+        raise ProblemError(f"{where}: extends {base_name!r} is not a built-in problem "
+                           f"({', '.join(YAML_PROBLEMS)})")
+    if base_name in _seen:
+        raise ProblemError(f"{where}: extends {base_name!r} again (a cycle: "
+                           f"{' -> '.join(_seen + (base_name,))})")
+    base = parse_yaml((PROBLEMS_DIR / f"{base_name}.yaml").read_text())
+    base = expand_extends(base, f"problem {base_name}", _seen + (base_name,))
+    out = dict(base)
+    for k, v in spec.items():
+        if k == "extends":
+            continue
+        if k in MERGED_SECTIONS and isinstance(v, dict) and isinstance(base.get(k), dict):
+            out[k] = {**base[k], **v}
+        else:
+            out[k] = v
+    return out
+
+
 def _builtin_spec(problem):
     if problem not in YAML_PROBLEMS:
         raise ProblemError(f"unknown problem {problem!r}; built-in problems: "
                            f"{', '.join(BUILTIN_PROBLEMS)}")
-    return parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text())
+    return expand_extends(parse_yaml((PROBLEMS_DIR / f"{problem}.yaml").read_text()),
+                          f"problem {problem}", (problem,))
 
 
 def problem_model(problem):
@@ -239,6 +270,7 @@ def load_definition(problem="", problem_yaml="", seed=0, population=0, nodes=0,
         else:
             raise ProblemError("no problem given (a built-in name or YAML text)")
         spec = parse_yaml(text)
+        spec = expand_extends(spec, _where(spec, problem), (problem,) if problem else ())
         validate(spec, _where(spec, problem), text)
         prob = build_problem(spec, load=load, strict_bounds=strict_bounds,
                              nodes=nodes or None, weights=weights, muscle_law=muscle_law)

@@ -143,6 +143,9 @@ _NON_NEGATIVE = number(lo=0.0)
 
 SCHEMA = Mapping({
     "name": string(),
+    # a built-in problem this one starts from (definitions.expand_extends): its fields, with
+    # ga, sqp and params merged key by key and every other field replaced by this file's
+    "extends": string(),
     "description": string(),
     # the thesis task (section 5.2.4) the problem predicts, for the comparison with trials
     "task": number(lo=1, hi=9, integer=True),

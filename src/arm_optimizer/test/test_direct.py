@@ -34,24 +34,13 @@ def test_casadi_backend_equals_generated_numpy_code(name):
     np.testing.assert_allclose(np.asarray(vel).T, ref_vel, atol=1e-12)
 
 
-def _activation_problem_yaml():
-    from importlib.resources import files
-
-    text = (files("arm_optimizer") / "problems" / "bio_reach_3pt.yaml").read_text()
-    start = "x0: [-1.7453292519943295, 0.3141592653589793, 0.0, 0.0]"
-    assert start in text
-    text = text.replace(start, start[:-1] + ", 0.05, 0.05, 0.05, 0.05, 0.05]")  # + a(0)
-    return text.replace("name: bio_reach_3pt", "name: bio_reach_3pt_act") + \
-        "\nactivation_dynamics: true\n"
-
-
 @pytest.mark.parametrize("name", ["planar_min_time", "bio_reach", "activation_dynamics"])
 def test_transcription_agrees_with_single_shooting(name):
     """States simulated by problem.py's RK4 satisfy the NLP's continuity constraints, and
     the NLP's objective and terminal conditions equal the single-shooting problem's (also
-    with first-order activation dynamics: bio_reach_3pt with x = [q, q', a])."""
+    with first-order activation dynamics: bio_reach_3pt_act, x = [q, q', a])."""
     if name == "activation_dynamics":
-        problem = load_definition(problem_yaml=_activation_problem_yaml(), nodes=11).problem
+        problem = load_definition("bio_reach_3pt_act", nodes=11).problem
         assert problem.model.n_a == 5 and problem.n_x == 9
     else:
         problem = load_definition(name, nodes=11).problem
@@ -241,3 +230,22 @@ def test_multistart_on_two_workers_runs_the_serial_starts():
     assert len(serial) == len(parallel) == 3
     key = lambda r: (round(r.objective, 9), r.iterations)     # noqa: E731
     assert sorted(map(key, serial)) == sorted(map(key, parallel))
+
+
+def test_a_problem_file_extends_a_built_in():
+    """extends: the base's fields, ga/sqp/params merged key by key, the rest replaced; a
+    base that is not a built-in is named."""
+    from arm_optimizer.definitions import load_definition as load
+    from arm_optimizer.problem import ProblemError
+
+    d = load("bio_reach_3pt_act", nodes=11)
+    base = load("bio_reach_3pt", nodes=11)
+    assert d.task == base.task == 1 and d.model == base.model == "bio_arm_3pt"
+    assert d.sqp["max_steps_per_interval"] == 64 and base.sqp["max_steps_per_interval"] == 32
+    assert {k: v for k, v in d.sqp.items() if k != "max_steps_per_interval"} == \
+        {k: v for k, v in base.sqp.items() if k != "max_steps_per_interval"}
+    assert d.ga == base.ga and d.problem.n_x == base.problem.n_x + 5
+    own = load(problem_yaml="extends: bio_reach\nname: mine\nsqp: {n_sqp: 3}\n", nodes=11)
+    assert own.name == "mine" and own.sqp["n_sqp"] == 3 and own.task == 1
+    with pytest.raises(ProblemError, match="extends 'bio_nothing' is not a built-in"):
+        load(problem_yaml="extends: bio_nothing\nname: x\n")

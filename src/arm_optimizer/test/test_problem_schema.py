@@ -102,8 +102,11 @@ def test_overridden_counts_and_loads_are_checked():
 
 @pytest.mark.parametrize("name", YAML_PROBLEMS)
 def test_every_built_in_problem_file_is_valid(name):
+    """Valid as the loader reads it: with the problem it extends, if it names one."""
+    from arm_optimizer.definitions import expand_extends
+
     text = (PROBLEMS_DIR / f"{name}.yaml").read_text()
-    validate(yaml.safe_load(text), name, text)
+    validate(expand_extends(yaml.safe_load(text), name, (name,)), name, text)
 
 
 def test_fuzzed_fields_give_problem_errors_or_definitions():
