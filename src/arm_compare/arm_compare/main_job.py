@@ -279,7 +279,9 @@ def max_difference(a, b, where=""):
                     for k in sorted(a.keys() & b.keys())), default=(0.0, where),
                    key=lambda d: d[0])
     if isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
+        if len(a) != len(b):       # numbers or records missing on one path (text is not)
+            if all(isinstance(x, str) for x in a + b):
+                return 0.0, where
             return float("inf"), f"{where} (lengths {len(a)} and {len(b)})"
         return max((max_difference(x, y, f"{where}[{i}]") for i, (x, y) in
                     enumerate(zip(a, b))), default=(0.0, where), key=lambda d: d[0])

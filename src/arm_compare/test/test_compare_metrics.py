@@ -180,3 +180,20 @@ def test_mapping_override():
         actuator_mapping(acts, muscles, THESIS_CHANNELS, {"u9": "biceps_brachii"})
     with pytest.raises(CompareError, match="not ACTUATOR=CHANNEL"):
         parse_mapping("u1")
+
+
+def test_the_main_jobs_difference_of_two_metrics_names_where_it_is():
+    """arm-suite's live-vs-bags check: the largest difference and its place; a list of
+    numbers or records shorter on one path is a difference (inf), text is not; NaN in both
+    is equal."""
+    from arm_compare.main_job import max_difference
+
+    a = {"joints": {"q1": {"rms": 0.30}, "q2": {"rms": 0.5}}, "n": 1601, "w": ["x"],
+         "t": [0.1, float("nan")]}
+    b = {"joints": {"q1": {"rms": 0.25}, "q2": {"rms": 0.5}}, "n": 1601, "w": ["x", "y"],
+         "t": [0.1, float("nan")]}
+    d, where = max_difference(a, b)
+    assert d == pytest.approx(0.05) and where == "joints.q1.rms"
+    assert max_difference({**a, "n": 1581}, b) == (20.0, "n")
+    assert max_difference({"t": [1.0, 2.0]}, {"t": [1.0]}) == (math.inf, "t (lengths 2 and 1)")
+    assert max_difference(a, a)[0] == 0.0
