@@ -34,12 +34,25 @@ ONSET_FRACTION = 0.25
 
 def model_muscles(model="bio_arm"):
     """{actuator: muscle} of an arm_model model, read from its YAML (no derivation): the
-    actuator edge's ``activation`` control and the ``muscles`` name of that edge."""
+    model file's ``emg_muscles`` (also through ``extends``), else the actuator edge's
+    ``activation`` control and the ``muscles`` name of that edge."""
     try:
         from importlib.resources import files
 
         import yaml
-        spec = yaml.safe_load((files("arm_model") / "models" / f"{model}.yaml").read_text())
+
+        def read(name):
+            return yaml.safe_load((files("arm_model") / "models" / f"{name}.yaml").read_text())
+
+        chain, name = [], model
+        while name and name not in {c.get("name") for c in chain} and len(chain) < 10:
+            chain.append(read(name))
+            name = chain[-1].get("extends")
+        spec = {}
+        for d in reversed(chain):         # as the model loader: the file over its base
+            spec.update(d)
+        if spec.get("emg_muscles"):
+            return {str(k): str(v) for k, v in spec["emg_muscles"].items()}
         muscles = {int(k): str(v) for k, v in (spec.get("muscles") or {}).items()}
         out = {}
         for name, act in (spec.get("actuators") or {}).items():

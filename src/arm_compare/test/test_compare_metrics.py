@@ -146,9 +146,18 @@ def test_onset_time():
 
 
 def test_model_muscles_from_the_model_file():
-    assert model_muscles("bio_arm") == {"u1": "deltoid", "u2": "biceps",
-                                        "u3": "brachioradialis", "u4": "triceps",
-                                        "u5": "teres_major"}
+    thesis = {"u1": "deltoid", "u2": "biceps", "u3": "brachioradialis", "u4": "triceps",
+              "u5": "teres_major"}
+    assert model_muscles("bio_arm") == thesis
+    # bio_arm_3pt names its muscles through extends: bio_arm (it was {} before)
+    assert model_muscles("bio_arm_3pt") == thesis
+    # arm26 (imported .osim): its model file's emg_muscles, arm26_wrapped through extends
+    arm26 = model_muscles("arm26")
+    assert arm26 == model_muscles("arm26_wrapped")
+    m = actuator_mapping(list(arm26), arm26, THESIS_CHANNELS)
+    assert m == {"TRIlong": "triceps_brachii", "TRIlat": "triceps_brachii",
+                 "TRImed": "triceps_brachii", "BIClong": "biceps_brachii",
+                 "BICshort": "biceps_brachii", "BRA": None}     # no brachialis channel
 
 
 THESIS_CHANNELS = ["teres_major", "deltoid_anterior", "deltoid_middle", "deltoid_posterior",

@@ -77,6 +77,17 @@ def _planar_points(d, source):
     return out
 
 
+def _emg_muscles(d, source):
+    """``emg_muscles`` of a model file: {actuator: muscle name}."""
+    if d is None:
+        return {}
+    if not isinstance(d, dict) or not all(isinstance(v, str) and v for k, v in d.items()
+                                          if k != "__line__"):
+        raise GraphError(f"emg_muscles must map actuators to muscle names, got {d!r}",
+                         source=source)
+    return {str(k): v for k, v in d.items() if k != "__line__"}
+
+
 @dataclass
 class ModelSpec:
     """What the model file adds to a graph (see arm_model/models/*.yaml)."""
@@ -97,13 +108,17 @@ class ModelSpec:
     # coordinates are not the thesis's planar q1, q2 (arm_compare.planar measures those from
     # the nodes' positions, as arm_mocap measures the trials'); hand defaults to end_effector
     planar_points: dict = field(default_factory=dict)
+    # actuator -> the muscle it is, by the names EMG channels use (biceps, triceps): for a
+    # model whose muscles are not named in ``muscles`` (an imported .osim); arm_compare.emg
+    # matches the trials' channels by these names
+    emg_muscles: dict = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, d, name="model", source=None):
         known = {"name", "description", "graph", "extends", "coordinates", "controls", "parameters",
                  "actuators", "muscles", "control_bounds", "end_effector",
                  "coordinate_ranges", "osim", "osim_options", "simplify",
-                 "activation_dynamics", "planar_points"}
+                 "activation_dynamics", "planar_points", "emg_muscles"}
         unknown = set(d) - known - {"__line__"}
         if unknown:
             raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
@@ -118,7 +133,8 @@ class ModelSpec:
                                       (d.get("coordinate_ranges") or {}).items()},
                    simplify=d.get("simplify", "auto"),
                    activation_dynamics=d.get("activation_dynamics") or None,
-                   planar_points=_planar_points(d.get("planar_points"), source))
+                   planar_points=_planar_points(d.get("planar_points"), source),
+                   emg_muscles=_emg_muscles(d.get("emg_muscles"), source))
 
     def muscle_activations(self):
         """Names of the activation symbols of the muscle laws (``actuators``)."""
@@ -560,10 +576,11 @@ def build_model(graph_text, spec_dict=None, fmt="", name="graph", source=None, c
         raise ModelError(f"muscle_law must be 'hill' (eq. 2.1) or 'hill_smooth', not "
                          f"{muscle_law_name!r}")
     # activation dynamics is generated over the derived mechanics at load time (cheap): the
-    # same cache entry serves the model with and without it; planar_points is read by the
-    # comparison, not the derivation (the spec is always the file's, never the cache's)
+    # same cache entry serves the model with and without it; planar_points and emg_muscles
+    # are read by the comparison, not the derivation (the spec is the file's, never the
+    # cache's)
     mechanics_spec = {k: v for k, v in (spec_dict or {}).items()
-                      if k not in ("activation_dynamics", "planar_points")}
+                      if k not in ("activation_dynamics", "planar_points", "emg_muscles")}
     key = hashlib.sha256(repr((CACHE_VERSION, graph_text, sorted(mechanics_spec.items(),
                                                                   key=str), fmt,
                                muscle_law_name)).encode()

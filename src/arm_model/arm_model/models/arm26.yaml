@@ -22,3 +22,7 @@ osim_options:
 # node 5 is the r_shoulder joint centre (base (-0.0175, -0.007, 0.17) m: 0.793 m up), node 7
 # the r_elbow joint centre (humerus (0.0061, -0.2904, -0.0123) m), the hand the end effector
 planar_points: {shoulder: 5, elbow: 7}
+# The muscle each actuator is, by the names of the trials' EMG channels (arm_compare.emg):
+# no channel records brachialis (BRA), so it stays unmatched
+emg_muscles: {TRIlong: triceps, TRIlat: triceps, TRImed: triceps, BIClong: biceps,
+              BICshort: biceps, BRA: brachialis}
