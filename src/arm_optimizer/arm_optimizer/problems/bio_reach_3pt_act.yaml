@@ -9,7 +9,8 @@
 # Status (issue 9 note): solved. `arm-optimize bio_reach_3pt_act --seed 1 --json`: success,
 # final time 1.0534 s (bio_reach_3pt without the delay: 1.0446 s); on the grid defects
 # 8.3e-13, terminal 7.5e-29; re-simulated adaptively terminal 2.0e-5, largest state
-# difference 7.9e-5; 24 IPOPT solves, 19 min wall beside two other optimisations on 2 cores.
+# difference 7.9e-5; 24 IPOPT solves. 14 min wall with its NLPs compiled (19 min the first
+# time), both beside other optimisations on the same 2 cores.
 extends: bio_reach_3pt
 name: bio_reach_3pt_act
 description: Vertical reach of the 3-pt pull-only arm with activation dynamics (excitations as controls), minimum time + joint-reaction stress
