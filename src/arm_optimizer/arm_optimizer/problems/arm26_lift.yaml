@@ -4,10 +4,12 @@
 # (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
 # (bio_reach adds joint-reaction stress; see objective below); activations strictly in [0, 1] (there are no
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
-# Status (issue 9 note): not solved yet (arm26_reach, without the load, took 52 min). With
-# 5 kg in the hand arm26's muscles hold the shoulder still only in [-1.02, 0.13] and
-# [2.08, 3.13] rad (bench/static_holding.py --load 5): the lift has to swing the load through
-# 8 to 119 deg, and whether the muscles can is open.
+# Status (issue 9 note): not solved. `arm-suite --task arm26_lift` (seed 1, the settings
+# below): none of the GA's 80 lives (5 generations) met the terminal conditions (best
+# violation 1.71, final time 0.838 s; 66 min, 17 of them compiling the NLP); the finish's
+# outcome is in the issue note. With 5 kg in the hand arm26's muscles hold the shoulder
+# still only in [-1.02, 0.13] and [2.08, 3.13] rad (bench/static_holding.py --load 5): the
+# lift has to swing the load through 8 to 119 deg, and whether the muscles can is open.
 name: arm26_lift
 task: 7                 # the thesis task it predicts (section 5.2.4), compared with its trials
 description: Vertical lift of a 5 kg load with OpenSim's arm26 (6 pull-only muscles), minimum time
