@@ -6,7 +6,8 @@
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
 # Status (issue 9 note): not solved. `arm-suite --task arm26_lift` (seed 1, the settings
 # below): none of the GA's 80 lives (5 generations) met the terminal conditions (best
-# violation 1.71, final time 0.838 s; 66 min, 17 of them compiling the NLP); the finish's
+# violation 1.71, final time 0.838 s; 65 min to the last generation, compiling the NLP
+# included, beside other jobs on the same 2 cores); the finish's
 # outcome is in the issue note. With 5 kg in the hand arm26's muscles hold the shoulder
 # still only in [-1.02, 0.13] and [2.08, 3.13] rad (bench/static_holding.py --load 5): the
 # lift has to swing the load through 8 to 119 deg, and whether the muscles can is open.
