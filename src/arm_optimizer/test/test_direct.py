@@ -211,8 +211,14 @@ def test_cli_reports_the_checks_and_exits_3_when_constraints_are_missed(capsys):
     rc = main(base + ["--set", "n_sqp=1", "--set", "final_iterations=1"])
     captured = capsys.readouterr()
     assert rc == 3
-    assert json.loads(captured.out)["success"] is False
+    failed = json.loads(captured.out)
+    assert failed["success"] is False
     assert "misses its constraints" in captured.err
+    # missed on its own grid: no refinement is tried (a finer grid mends drift only)
+    assert failed["grid_violations"]["terminal"] > 1e-6
+    grid = load_definition("planar_min_time", nodes=11).problem.steps_per_interval
+    assert failed["steps_per_interval"] == grid < out["steps_per_interval"]
+    assert "refined" not in failed["reason"]
 
 
 def test_multistart_on_two_workers_runs_the_serial_starts():
