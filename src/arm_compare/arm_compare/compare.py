@@ -50,11 +50,9 @@ def model_segment_lengths(model="bio_arm"):
     """(l1, l2) of a built-in arm_model model from its parameter file (humerus r3 - r2,
     forearm r5 - r4), without deriving the model; bio_arm's (0.33, 0.28) m otherwise."""
     try:
-        from importlib.resources import files
+        from arm_model.model import read_model_file
 
-        import yaml
-        p = yaml.safe_load((files("arm_model") / "models" / f"{model}.yaml").read_text())
-        par = p["parameters"]
+        par = read_model_file(model)["parameters"]
         return (float(par["r3"]) - float(par["r2"]), float(par["r5"]) - float(par["r4"]))
     except Exception:  # noqa: BLE001
         return DEFAULT_LENGTHS

@@ -37,20 +37,9 @@ def model_muscles(model="bio_arm"):
     model file's ``emg_muscles`` (also through ``extends``), else the actuator edge's
     ``activation`` control and the ``muscles`` name of that edge."""
     try:
-        from importlib.resources import files
+        from arm_model.model import read_model_file
 
-        import yaml
-
-        def read(name):
-            return yaml.safe_load((files("arm_model") / "models" / f"{name}.yaml").read_text())
-
-        chain, name = [], model
-        while name and name not in {c.get("name") for c in chain} and len(chain) < 10:
-            chain.append(read(name))
-            name = chain[-1].get("extends")
-        spec = {}
-        for d in reversed(chain):         # as the model loader: the file over its base
-            spec.update(d)
+        spec = read_model_file(model)       # with what it extends, as the loader reads it
         if spec.get("emg_muscles"):
             return {str(k): str(v) for k, v in spec["emg_muscles"].items()}
         muscles = {int(k): str(v) for k, v in (spec.get("muscles") or {}).items()}

@@ -41,8 +41,6 @@ from arm_records import topics as names
 # --task -> the problem predicting it
 TASKS = {"reach": "bio_reach", "lift": "bio_lift", "reach_3pt": "bio_reach_3pt",
          "arm26_reach": "arm26_reach", "arm26_lift": "arm26_lift"}
-#: problems whose muscles only pull: the thesis's relaxed bounds [-1, 2] would make them push
-PULL_ONLY = {"bio_reach_3pt", "arm26_reach", "arm26_lift"}
 # population 0 and nodes 0: the problem file's own (what bench/bio_tasks.py measures)
 PROBLEM_FILE = {"population": 0, "nodes": 0, "settings": {}}
 FULL = {"population": 120, "nodes": 51,
@@ -323,10 +321,13 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 101))
-    from arm_optimizer.definitions import problem_model, problem_task
+    from arm_optimizer.definitions import problem_control_bounds, problem_model, problem_task
     problem = TASKS[args.task]
-    if args.relaxed and problem in PULL_ONLY:
-        ap.error(f"--relaxed: {problem}'s muscles only pull, its activations stay in [0, 1]")
+    relaxed_bounds, strict_bounds = problem_control_bounds(problem)
+    # a problem whose muscles only pull states no relaxed bounds beyond the strict [0, 1]
+    if args.relaxed and relaxed_bounds == strict_bounds:
+        ap.error(f"--relaxed: {problem}'s muscles only pull, its activations stay in "
+                 f"[{strict_bounds[0]:g}, {strict_bounds[1]:g}]")
     task = problem_task(problem)            # the thesis task the problem file states
     model_name = problem_model(problem)
     t0 = time.monotonic()
@@ -377,7 +378,8 @@ def main(argv=None):
         if args.generations:
             settings["settings"]["max_generations"] = args.generations
         shown = {k: v or "problem file's" for k, v in settings.items() if k != "settings"}
-        bounds = "relaxed [-1, 2]" if args.relaxed else "strict [0, 1]"
+        lo, hi = relaxed_bounds if args.relaxed else strict_bounds
+        bounds = f"{'relaxed' if args.relaxed else 'strict'} [{lo:g}, {hi:g}]"
         print(f"== optimizing {problem} (population {shown['population']}, nodes "
               f"{shown['nodes']}, activations {bounds})", flush=True)
         res = optimize(client, problem, settings, out / "optimizer", args.seed,
@@ -404,7 +406,8 @@ def main(argv=None):
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
             "prediction_meets_constraints": bool(res.success),
-            "activation_bounds": [-1.0, 2.0] if args.relaxed else [0.0, 1.0],
+            "activation_bounds": [float(b) for b in (relaxed_bounds if args.relaxed
+                                                     else strict_bounds)],
             "predicted_joint_range_deg": _joint_ranges_deg(res.trajectory),
             "prediction_message": res.message,
             "observed_time_mean_s": cmp.observed_time_mean,

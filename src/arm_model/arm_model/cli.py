@@ -29,12 +29,13 @@ from .errors import GraphError, ModelError
 
 
 def _derive_command(args):
-    from .model import (BUILTIN, MODELS_DIR, ModelSpec, _read_spec, build_equations,
-                        detect_format, osim_yaml_text, parse_graph, read_graph_text)
+    from .model import (BUILTIN, MODELS_DIR, ModelSpec, build_equations,
+                        detect_format, osim_yaml_text, parse_graph, read_graph_text,
+                        read_model_file)
 
     options = None
     if args.graph in BUILTIN:
-        spec_d = _read_spec(args.graph)
+        spec_d = read_model_file(args.graph)
         spec_d["name"] = args.graph
         options = spec_d.pop("osim_options", None)
         path = MODELS_DIR / (spec_d.pop("osim", None) or spec_d["graph"])

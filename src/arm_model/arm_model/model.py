@@ -636,7 +636,7 @@ def builtin_names():
     return list(BUILTIN)
 
 
-def _read_spec(name):
+def read_model_file(name):
     """The model file of a built-in model as a plain dict; ``extends: OTHER`` takes OTHER's
     file first (its parameters merged key by key, everything else replaced)."""
     spec_path = MODELS_DIR / f"{name}.yaml"
@@ -644,7 +644,7 @@ def _read_spec(name):
     base_name = spec.pop("extends", None)
     if base_name is None:
         return spec
-    base = _read_spec(str(base_name))
+    base = read_model_file(str(base_name))
     params = dict(base.get("parameters") or {})
     params.update(spec.get("parameters") or {})
     base.update(spec)
@@ -663,7 +663,7 @@ def load_builtin(name, cache=True, muscle_law=None, activation_dynamics=None):
     """
     if name not in BUILTIN:
         raise ModelError(f"unknown model {name!r}; built-in models: {', '.join(BUILTIN)}")
-    spec = _read_spec(name)
+    spec = read_model_file(name)
     spec["name"] = name
     if activation_dynamics is not None:
         spec["activation_dynamics"] = activation_dynamics

@@ -222,6 +222,14 @@ def problem_model(problem):
     return str(_builtin_spec(problem)["model"])
 
 
+def problem_control_bounds(problem):
+    """``(relaxed, strict)`` control bounds a built-in problem's file states, each a
+    ``(lower, upper)`` pair as written (numbers or lists); strict defaults to relaxed."""
+    c = _builtin_spec(problem).get("controls") or {}
+    relaxed = (c.get("lower"), c.get("upper"))
+    return relaxed, (c.get("strict_lower", relaxed[0]), c.get("strict_upper", relaxed[1]))
+
+
 def problem_task(problem):
     """The thesis task (section 5.2.4) a built-in problem states that it predicts (its
     ``task`` field), without building the problem; None when it states none."""

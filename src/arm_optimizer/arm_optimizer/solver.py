@@ -412,11 +412,12 @@ def _solve_direct(definition, method, executor, callback):
         _, U, p = ms.split(w)
         tau, X, u = ms.trajectory(w)
         rs = resimulate(problem, U, p, x_grid=X)
-        tried.append((ms, w, best, rs, spi, ms.violations(w)))
+        grid = ms.violations(w)
+        tried.append((ms, w, best, rs, spi, grid))
         # a finer grid mends drift, not a solution that misses its constraints on its own
         # grid (arm26_lift: 15 min and more per warm start on the virtual machine, for nothing)
         if cb.cancelled or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
-                not _grid_ok(tried[-1][5]) or \
+                not _grid_ok(grid) or \
                 2 * spi > int(s.get("max_steps_per_interval", MAX_STEPS_PER_INTERVAL)):
             break
         spi *= 2
