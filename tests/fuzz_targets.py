@@ -288,7 +288,11 @@ def _protocol_seeds():
 
 def _protocol_run(data):
     from arm_mocap.protocols import load_protocol
-    return load_protocol(_tmpfile(data, ".yaml"))
+    path = _tmpfile(data, ".yaml")
+    try:
+        return load_protocol(path)
+    finally:
+        path.unlink()
 
 
 def _record_errors():

@@ -30,7 +30,7 @@ import numpy as np
 
 from .ga.engine import EvaluationBatch, GeneticAlgorithm
 from .local_ipopt import IpoptSettings, LocalSolver
-from .transcription import MultipleShooting
+from .transcription import InitialStates, MultipleShooting
 
 
 def transcription_for(problem, steps_per_interval=None, ipopt=IpoptSettings()):
@@ -79,7 +79,7 @@ class IpoptLives:
                  ipopt=IpoptSettings(), initial_states="simulate"):
         self.problem, self.iterations = problem, int(iterations)
         self.ipopt = ipopt
-        self.initial_states = str(initial_states)
+        self.initial_states = InitialStates.of(initial_states)
         self.executor = executor
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         self.memory = []          # (fitness, y, w) of every mature individual

@@ -137,6 +137,14 @@ def _reaction(d):
                    "[tension, shear] pair per joint)")
 
 
+def _through(d):
+    postures, at = d["postures"], d["at"]
+    if len(postures) != len(at):
+        raise _Bad(f"{len(postures)} postures for {len(at)} times (one time per posture)")
+    if any(b <= a for a, b in zip(at, at[1:])):
+        raise _Bad(f"at: times must increase strictly, got {at}")
+
+
 _FINITE = number()
 _POSITIVE = number(lo=0.0, lo_open=True)
 _NON_NEGATIVE = number(lo=0.0)
@@ -196,6 +204,11 @@ SCHEMA = Mapping({
     "sqp": Mapping({
         "method": string("hybrid", "multistart", "ga-sqp"),
         "initial_states": string("simulate", "interpolate"),
+        # postures (joint positions) the interpolated start passes through, at normalised
+        # times (transcription.InitialStates): a swing-first guess
+        "through": Mapping({"postures": ListOf(numbers()),
+                            "at": numbers(lo=0.0, hi=1.0, lo_open=True, hi_open=True)},
+                           required=("postures", "at"), check=_through),
         "fine_restart": string("warm", "cold"),
         "barrier": string("monotone", "adaptive"),
         "life": string("constrained", "penalised"),

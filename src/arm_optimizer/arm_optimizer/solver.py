@@ -378,6 +378,7 @@ def _solve_direct(definition, method, executor, callback):
     from .direct_hybrid import run_hybrid, run_multistart, transcription_for
     from .local_ipopt import IpoptSettings
     from .resimulate import resimulate
+    from .transcription import InitialStates
 
     problem = definition.problem
     s = definition.sqp
@@ -387,7 +388,7 @@ def _solve_direct(definition, method, executor, callback):
     spi = int(problem.steps_per_interval)
     final_iterations = int(s.get("final_iterations", 500))
     ipopt = IpoptSettings.from_sqp(s)
-    states = str(s.get("initial_states", "simulate"))
+    states = InitialStates.from_sqp(s)
     res = None
     if method == "hybrid":
         res, best, lives = run_hybrid(problem, ga_options(definition),

@@ -175,19 +175,21 @@ class MultipleShooting:
     def from_designs(self, Y, states="simulate"):
         """Initial guesses w (P, n_w) from single-shooting designs y = (U, p) (P, n_vars).
 
-        ``states='simulate'``: the states on the grid from simulating the controls (the
-        problem's batched RK4, interpolated onto this grid if it is finer), non-finite or
-        runaway states replaced by the last good ones. ``'interpolate'``: the positions
-        linear in time from x0 to the terminal state the problem states (final_state_guess;
-        the usual start of a multiple-shooting or collocation NLP), the rates their
-        constant slope; the design's controls and final time either way."""
+        ``states`` (a word or an :class:`InitialStates`): 'simulate': the states on the
+        grid from simulating the controls (the problem's batched RK4, interpolated onto
+        this grid if it is finer), non-finite or runaway states replaced by the last good
+        ones. 'interpolate': the positions linear in time from x0 to the terminal state the
+        problem states (final_state_guess; the usual start of a multiple-shooting or
+        collocation NLP), the rates their constant slope; with ``through`` postures, the
+        positions piecewise linear from x0 through them to that state, the rates the
+        slopes. The design's controls and final time either way."""
         prob = self.problem
         U, p = prob.unpack(Y)
-        if states == "interpolate":
-            xT = self.final_state_guess()
-            if xT is None:
-                raise ProblemError("initial_states 'interpolate' needs a terminal state or "
-                                   "a target posture")
+        states = InitialStates.of(states)
+        if states.kind == "interpolate" and states.postures:
+            return self._through(U, p, states)
+        if states.kind == "interpolate":
+            xT = self._interpolation_end()
             tau = np.linspace(0.0, 1.0, self.K)[:, None]
             n = self.n_q
             out = []
@@ -208,6 +210,39 @@ class MultipleShooting:
         for k in range(1, self.K):
             X[:, k] = np.where(bad[:, k, None], X[:, k - 1], X[:, k])
         return np.array([self.join(X[i], U[i], p[i]) for i in range(len(p))])
+
+    def _interpolation_end(self):
+        xT = self.final_state_guess()
+        if xT is None:
+            raise ProblemError("initial_states 'interpolate' needs a terminal state or "
+                               "a target posture")
+        return xT
+
+    def _through(self, U, p, states):
+        """Starts whose positions run piecewise linearly in tau from x0 through
+        ``states.postures`` (at ``states.at``) to the terminal state, rates the slopes of
+        the pieces (their mean at a posture) over each design's final time."""
+        prob, n = self.problem, self.n_q
+        xT = self._interpolation_end()
+        for i, q in enumerate(states.postures):
+            if len(q) != n:
+                raise ProblemError(f"sqp.through.postures[{i}]: a posture needs {n} joint "
+                                   f"positions (the model's {n} coordinates), got {len(q)}")
+        P = np.asarray(states.postures, dtype=float)
+        knots = np.concatenate([[0.0], states.at, [1.0]])
+        Q = np.vstack([prob.x0[:n], P, xT[:n]])
+        tau = np.linspace(0.0, 1.0, self.K)
+        pos = np.stack([np.interp(tau, knots, Q[:, j]) for j in range(n)], axis=1)
+        slope = np.gradient(pos, tau, axis=0)
+        out = []
+        for Ui, pi in zip(U, p):
+            X = np.tile(xT, (self.K, 1))
+            X[:, :n] = pos
+            X[:, n:2 * n] = slope / pi
+            X[:, 2 * n:] = prob.x0[2 * n:]
+            X[0], X[-1] = prob.x0, xT
+            out.append(self.join(X, Ui, pi))
+        return np.array(out)
 
     def from_coarser(self, other, w):
         """A start on this grid from a solution ``w`` of another transcription ``other``
@@ -245,6 +280,50 @@ class MultipleShooting:
         X, _, _ = self.split(w)
         return {"defect": float(np.max(np.abs(d))) if d.size else 0.0,
                 "terminal": float(np.linalg.norm(S)), "path": self.problem.path_excess(X)}
+
+
+@dataclass(frozen=True)
+class InitialStates:
+    """How the states of a multiple-shooting start are guessed (``sqp.initial_states`` and
+    ``sqp.through`` of a problem file; :meth:`MultipleShooting.from_designs`): ``kind``
+    'simulate' or 'interpolate'; ``postures`` (joint positions, one tuple per posture) the
+    interpolation passes through at the normalised times ``at`` (0 < at < 1, increasing):
+    a swing-first guess for a motion that has to wind back before it can rise (arm26_lift)."""
+
+    kind: str = "simulate"
+    postures: tuple = ()
+    at: tuple = ()
+
+    KINDS = ("simulate", "interpolate")
+
+    def __post_init__(self):
+        if self.kind not in self.KINDS:
+            raise ProblemError(f"initial_states must be one of {', '.join(self.KINDS)}, "
+                               f"got {self.kind!r}")
+        if len(self.postures) != len(self.at):
+            raise ProblemError(f"sqp.through: {len(self.postures)} postures for "
+                               f"{len(self.at)} times (one time per posture)")
+        at = np.asarray(self.at, dtype=float)
+        if at.size and not (np.all(np.isfinite(at)) and at[0] > 0 and at[-1] < 1
+                            and np.all(np.diff(at) > 0)):
+            raise ProblemError(f"sqp.through.at: times must increase strictly inside "
+                               f"(0, 1), got {list(self.at)}")
+        if self.postures and self.kind != "interpolate":
+            raise ProblemError("sqp.through needs initial_states: interpolate (the "
+                               "postures are what the interpolation passes through)")
+
+    @classmethod
+    def of(cls, value):
+        """An InitialStates from itself or a word ('simulate', 'interpolate')."""
+        return value if isinstance(value, cls) else cls(str(value))
+
+    @classmethod
+    def from_sqp(cls, sqp):
+        """From a definition's ``sqp`` mapping (``initial_states``, ``through``)."""
+        through = sqp.get("through") or {}
+        return cls(str(sqp.get("initial_states", "simulate")),
+                   tuple(tuple(float(v) for v in q) for q in through.get("postures", ())),
+                   tuple(float(t) for t in through.get("at", ())))
 
 
 def _interpolation_matrix(nodes, tau):

@@ -24,6 +24,9 @@ def test_arm26_problem_definitions(name, load):
     shoulder = model.node_positions(x0[None])[0, model.nodes.index(5)]
     target = prob.terminal.target
     assert target[1] > shoulder[1] + 0.2 and start[1] < shoulder[1] - 0.2
+    # the lift's swing-first start (sqp.through) stays inside the joint limits
+    for q in (d.sqp.get("through") or {}).get("postures", []):
+        assert all(limits[c][0] <= v <= limits[c][1] for c, v in zip(model.coordinates, q))
 
 
 def test_joint_limits_need_ranges():

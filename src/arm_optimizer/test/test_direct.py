@@ -255,3 +255,57 @@ def test_a_problem_file_extends_a_built_in():
     assert own.name == "mine" and own.sqp["n_sqp"] == 3 and own.task == 1
     with pytest.raises(ProblemError, match="extends 'bio_nothing' is not a built-in"):
         load(problem_yaml="extends: bio_nothing\nname: x\n")
+
+
+def test_a_start_through_postures_passes_them_at_their_times():
+    """sqp.through: the interpolated start's positions pass each posture at its time
+    (ground truth: the postures written here), piecewise linearly, with the rates the
+    pieces' slopes over the design's final time; x0 and the target state at rest at the
+    ends; mistakes are named."""
+    from arm_optimizer.problem import ProblemError
+    from arm_optimizer.transcription import InitialStates
+
+    text = ("extends: bio_reach\nname: swing\nnodes: 11\nsqp:\n"
+            "  initial_states: interpolate\n"
+            "  through: {postures: [[-1.0, 2.0], [0.5, -0.5]], at: [0.3, 0.6]}\n")
+    d = load_definition(problem_yaml=text)
+    states = InitialStates.from_sqp(d.sqp)
+    assert states.postures == ((-1.0, 2.0), (0.5, -0.5)) and states.at == (0.3, 0.6)
+    prob = d.problem
+    ms = MultipleShooting(prob, 2)
+    y = (prob.lower + prob.upper) / 2
+    y[-1] = 1.25
+    X, U, p = ms.split(ms.from_designs(y[None], states)[0])
+    tau = np.linspace(0, 1, ms.K)
+    n = ms.n_q
+    xT = ms.final_state_guess()
+    knots, Q = [0.0, 0.3, 0.6, 1.0], [prob.x0[:n], [-1.0, 2.0], [0.5, -0.5], xT[:n]]
+    for t, q in zip(knots, Q):
+        k = int(np.argmin(np.abs(tau - t)))
+        assert abs(tau[k] - t) < 1e-12, "the grid holds the knot times"
+        np.testing.assert_allclose(X[k, :n], q, atol=1e-12)
+    np.testing.assert_allclose(X[0], prob.x0)
+    np.testing.assert_allclose(X[-1], xT)
+    mid = np.argmin(np.abs(tau - 0.45))      # inside the second piece
+    np.testing.assert_allclose(X[mid, n:2 * n],
+                               (np.array([0.5, -0.5]) - [-1.0, 2.0]) / 0.3 / p, rtol=1e-9)
+    assert p == 1.25 and np.allclose(U, y[:-1].reshape(U.shape))
+    # the plain interpolation is untouched by the option's absence
+    plain = MultipleShooting(prob, 2).from_designs(y[None], "interpolate")[0]
+    np.testing.assert_allclose(ms.split(plain)[0][5, :n], prob.x0[:n] + 0.25 * (
+        xT[:n] - prob.x0[:n]), atol=1e-12)
+    for bad, match in (
+            ("  through: {postures: [[1.0, 2.0]], at: [0.3, 0.6]}\n", "1 postures for 2"),
+            ("  through: {postures: [[1.0, 2.0], [0, 0]], at: [0.6, 0.3]}\n",
+             "increase strictly"),
+            ("  through: {postures: [[1.0, 2.0]], at: [1.0]}\n",
+             r"through.at .*\[0\] must be < 1"),
+            ("  through: {postures: [[1.0, 2.0]]}\n", "missing 'at'")):
+        with pytest.raises(ProblemError, match=match):
+            load_definition(problem_yaml=text.split("  through")[0] + bad)
+    wrong = load_definition(problem_yaml=text.replace("[0.5, -0.5]", "[0.5, -0.5, 1.0]"))
+    with pytest.raises(ProblemError, match=r"postures\[1\]: a posture needs 2 joint positions"):
+        MultipleShooting(wrong.problem, 2).from_designs(
+            y[None], InitialStates.from_sqp(wrong.sqp))
+    with pytest.raises(ProblemError, match="needs initial_states: interpolate"):
+        InitialStates("simulate", ((0.0, 0.0),), (0.5,))

@@ -29,5 +29,11 @@ objective:
   final_time: {weight: 1.0, power: 1}
 steps_per_interval: 8
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
+# the lives start from states that pump before they rise (sqp.through): shoulder back to
+# -1.2 rad, forward to 1.0, back to the joint limit -1.5, then up to the target. From the
+# straight interpolation (the reach's start) no life met the terminal conditions (status
+# above); IPOPT from this guess, constant activations 0.3 and 2.8 s, converged feasible
+# (1.80 s, 294 iterations).
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      final_candidates: 4, compiled: true, max_steps_per_interval: 32}
+      final_candidates: 4, compiled: true, max_steps_per_interval: 32,
+      through: {postures: [[-1.2, 0.8], [1.0, 0.5], [-1.5, 1.2]], at: [0.25, 0.5, 0.72]}}
