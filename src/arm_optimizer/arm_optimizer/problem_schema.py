@@ -145,6 +145,12 @@ def _through(d):
         raise _Bad(f"at: times must increase strictly, got {at}")
 
 
+def _sqp(d):
+    if "through" in d and d.get("initial_states", "simulate") != "interpolate":
+        raise _Bad("through needs initial_states: interpolate (the postures are what the "
+                   "interpolation passes through)")
+
+
 _FINITE = number()
 _POSITIVE = number(lo=0.0, lo_open=True)
 _NON_NEGATIVE = number(lo=0.0)
@@ -220,7 +226,7 @@ SCHEMA = Mapping({
         "starts": number(lo=1, hi=10 ** 6, integer=True),
         "max_steps_per_interval": number(lo=1, hi=MAX_STEPS_PER_INTERVAL, integer=True),
         "life_steps_per_interval": number(lo=1, hi=MAX_STEPS_PER_INTERVAL, integer=True),
-    }),
+    }, check=_sqp),
 }, required=("model",))
 
 

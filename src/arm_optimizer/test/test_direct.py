@@ -307,5 +307,9 @@ def test_a_start_through_postures_passes_them_at_their_times():
     with pytest.raises(ProblemError, match=r"postures\[1\]: a posture needs 2 joint positions"):
         MultipleShooting(wrong.problem, 2).from_designs(
             y[None], InitialStates.from_sqp(wrong.sqp))
+    with pytest.raises(ProblemError, match=r"sqp( \(line 4\))?: through needs initial_states: interpolate"):
+        load_definition(problem_yaml=text.replace("interpolate", "simulate"))
+    with pytest.raises(ProblemError, match=r"sqp( \(line 4\))?: through needs initial_states: interpolate"):
+        load_definition(problem_yaml=text, settings={"initial_states": "simulate"})
     with pytest.raises(ProblemError, match="needs initial_states: interpolate"):
         InitialStates("simulate", ((0.0, 0.0),), (0.5,))
