@@ -32,7 +32,7 @@ from .mechanics.activation import ActivationDynamics
 from .mechanics.equations import apply_actuator_laws, derive
 
 MODELS_DIR = Path(__file__).parent / "models"
-CACHE_VERSION = 6
+CACHE_VERSION = 7
 
 
 def detect_format(text):

@@ -78,3 +78,36 @@ def test_shared_expression_stays_small():
     text = sum(len(t) for _, t in packed["definitions"]) + len(packed["groups"]["e"][0])
     assert len(packed["definitions"]) <= 14
     assert text * 100 < len(sp.srepr(e))
+
+
+def test_jacobian_equals_sympys_derivatives():
+    """dag.jacobian against sympy's diff, entry by entry, on random expressions with sums,
+    products, powers, functions, Abs (sympy's own rule) and Piecewise: equal at random
+    points (the forms may differ, the values may not)."""
+    import numpy as np
+
+    rng = random.Random(11)
+    exprs = [_random_expression(rng, rng.randint(1, 4)) for _ in range(40)]
+    exprs += [x ** y, sp.exp(x * z) / (1 + y * y), sp.atan2(y, x + 3), sp.Integer(4)]
+    J = dag.jacobian(exprs, [x, y, z])
+    assert J.shape == (len(exprs), 3)
+    ref = sp.Matrix(exprs).jacobian([x, y, z])
+    f = sp.lambdify((x, y, z), J, "numpy")
+    g = sp.lambdify((x, y, z), ref, "numpy")
+    pts = np.random.default_rng(2).uniform(0.2, 1.5, (25, 3))
+    with np.errstate(all="ignore"):
+        a = np.array([np.asarray(f(*p), dtype=float) for p in pts])
+        b = np.array([np.asarray(g(*p), dtype=float) for p in pts])
+    assert np.isfinite(b).mean() > 0.9
+    np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12, equal_nan=True)
+    assert dag.jacobian([x * y], [t]) == sp.Matrix([[0]])
+
+
+def test_jacobian_stays_small_where_the_tree_is_exponential():
+    """A chain where each level uses the previous one twice: the tree doubles per level,
+    the DAG grows by one node. Forty levels: sympy's tree walks would visit 2^40 nodes."""
+    e = x
+    for _ in range(40):
+        e = sp.sin(e) * sp.cos(e) + y
+    J = dag.jacobian([e], [x, y])
+    assert len(list(dag.subexpressions(list(J)))) < 2000

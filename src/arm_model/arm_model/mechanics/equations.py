@@ -92,10 +92,15 @@ class EquationsOfMotion:
         E = sp.Matrix(expr_by_tension)
         if not var:
             return sp.zeros(E.rows, 0)
-        J = E.jacobian(var)
-        for m in self.muscles:
-            dE = E.diff(m.symbol)
-            if dE.is_zero_matrix or kind not in m.gradient:
+        pulling = [m for m in self.muscles if kind in m.gradient]
+        # every partial derivative in one walk of the DAG (dag.jacobian), not one tree walk
+        # per variable and tension
+        D = dag.jacobian(list(E), list(var) + [m.symbol for m in pulling])
+        n = len(var)
+        J = D[:, :n]
+        for i, m in enumerate(pulling):
+            dE = D[:, n + i]
+            if dE.is_zero_matrix:
                 continue
             J += dE * m.gradient[kind]
         return self.with_tensions(J)
