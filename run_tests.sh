@@ -40,13 +40,16 @@ if [ "${#paths[@]}" -eq 0 ]; then
   set -- "${paths[@]}" "$@"
 fi
 
-# arm26's derivation (about a minute; 7-13 minutes before the derivation walked the DAG) is shared
-# by many tests: the whole suite (no arguments) derives it once here, into the run's cache,
-# and its tests load it from there
+# arm26's derivation (under a minute; 7-13 minutes before the derivation walked the DAG) is
+# shared by many tests, and arm26_wrapped's (about 6 minutes) is close to the per-test limit:
+# the whole suite (no arguments) derives both once here, into the run's cache, and the tests
+# load them from there
 if [ "$full_suite" = 1 ]; then
-  echo "run_tests.sh: deriving arm26 into the run's model cache (once, about a minute)"
-  python -c "from arm_model.model import load_builtin; m = load_builtin('arm26'); \
-print(f'run_tests.sh: arm26 derived in {m.derivation_time:.0f} s')"
+  for m in arm26 arm26_wrapped; do
+    echo "run_tests.sh: deriving $m into the run's model cache (once)"
+    python -c "from arm_model.model import load_builtin; m = load_builtin('$m'); \
+print(f'run_tests.sh: {m.name} derived in {m.derivation_time:.0f} s')"
+  done
 fi
 
 set +e

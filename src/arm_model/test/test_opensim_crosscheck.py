@@ -100,3 +100,40 @@ def test_arm26_muscles_only_pull(arm26):
     assert np.all(np.isfinite(T))
     assert T.min() >= 0.0
     assert T.max() > 100.0
+
+
+def test_arm26_wrapped_derives_and_equals_opensim_over_its_cylinders(states):
+    """arm26_wrapped, derived with all four wrapping surfaces (run_tests.sh derives it once
+    into the run's cache, about 6 minutes), against OpenSim with its wrapping on: the mass
+    matrix is OpenSim's; the muscles over no surface or only the TRI cylinder (TRIlat,
+    TRImed, BRA, BICshort) have OpenSim's lengths to 0.1 mm and moment arms to 0.5 mm
+    (measured: 0.02 mm and 0.21 mm); TRIlong and BIClong, over the ellipsoids, differ by
+    construction (wrapping.py) and are only printed. Against the model's own lengths, the
+    moment arms equal the central differences (the derivatives through the wraps are
+    exact), the lengthening speeds are -moment arms . q'; no tension is negative."""
+    model = load_builtin("arm26_wrapped")
+    q, qd, a = states
+    out = orf.OpenSimReference(MODELS_DIR / "arm26.osim", wraps=True).evaluate(q, qd, a)
+    np.testing.assert_allclose(model.mass_matrix(q), out["M"], rtol=1e-9, atol=1e-12)
+    ms = model.muscle_state(np.hstack([q, qd]), a)
+    names = model.muscles
+    cylinder = [names.index(n) for n in ("TRIlat", "TRImed", "BRA", "BICshort")]
+    np.testing.assert_allclose(ms["lengths"][:, cylinder], out["lengths"][:, cylinder],
+                               atol=1e-4)
+    np.testing.assert_allclose(ms["moment_arms"][:, cylinder],
+                               out["moment_arms"][:, cylinder], atol=5e-4)
+    for name in ("TRIlong", "BIClong"):
+        k = names.index(name)
+        print(f"{name}: length differs from OpenSim's by up to "
+              f"{np.abs(ms['lengths'][:, k] - out['lengths'][:, k]).max() * 1e3:.1f} mm")
+    h = 1e-6
+    for j in range(model.n_q):
+        dq = np.zeros(model.n_q)
+        dq[j] = h
+        up = model.muscle_state(np.hstack([q + dq, qd]), a)["lengths"]
+        down = model.muscle_state(np.hstack([q - dq, qd]), a)["lengths"]
+        np.testing.assert_allclose(ms["moment_arms"][:, :, j], -(up - down) / (2 * h),
+                                   atol=1e-8)
+    np.testing.assert_allclose(ms["velocities"],
+                               -np.einsum("bkn,bn->bk", ms["moment_arms"], qd), atol=1e-12)
+    assert np.all(np.isfinite(ms["forces"])) and ms["forces"].min() >= 0.0

@@ -8,7 +8,7 @@
 # lengths of the muscles over the ellipsoids differ from OpenSim's (bench/wrap_crosscheck.py,
 # bench/arm26_crosscheck.py report by how much).
 # Its derivation takes about ten times arm26's (bench/derivation_time.py --models
-# arm26_wrapped), once per machine (model cache). The CasADi expansion of an ellipsoid's tape
+# arm26_wrapped; 396 s against 38 s), once per machine (model cache). The CasADi expansion of an ellipsoid's tape
 # is ~2.7e5 instructions per segment, so the compiled NLPs of the optimizer are not practical
 # with this model; the numpy code serves it like any other.
 extends: arm26
