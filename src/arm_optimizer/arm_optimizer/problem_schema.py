@@ -137,18 +137,31 @@ def _reaction(d):
                    "[tension, shear] pair per joint)")
 
 
-def _through(d):
-    postures, at = d["postures"], d["at"]
+def through_error(postures, at):
+    """What is wrong with ``sqp.through``'s postures and times, or None: the one check of
+    them, by this schema and by transcription.InitialStates (which code builds directly)."""
     if len(postures) != len(at):
-        raise _Bad(f"{len(postures)} postures for {len(at)} times (one time per posture)")
-    if any(b <= a for a, b in zip(at, at[1:])):
-        raise _Bad(f"at: times must increase strictly, got {at}")
+        return f"{len(postures)} postures for {len(at)} times (one time per posture)"
+    if not all(math.isfinite(t) and 0 < t < 1 for t in at) or \
+            any(b <= a for a, b in zip(at, at[1:])):
+        return f"at: times must increase strictly inside (0, 1), got {list(at)}"
+    return None
+
+
+#: why a start through postures needs the interpolation (the schema's and InitialStates')
+THROUGH_NEEDS_INTERPOLATE = ("through needs initial_states: interpolate (the postures are "
+                             "what the interpolation passes through)")
+
+
+def _through(d):
+    problem = through_error(d["postures"], d["at"])
+    if problem:
+        raise _Bad(problem)
 
 
 def _sqp(d):
     if "through" in d and d.get("initial_states", "simulate") != "interpolate":
-        raise _Bad("through needs initial_states: interpolate (the postures are what the "
-                   "interpolation passes through)")
+        raise _Bad(THROUGH_NEEDS_INTERPOLATE)
 
 
 _FINITE = number()

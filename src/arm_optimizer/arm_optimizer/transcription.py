@@ -29,6 +29,7 @@ import numpy as np
 from arm_model.casadi_backend import casadi_model
 
 from .problem import ProblemError
+from .problem_schema import THROUGH_NEEDS_INTERPOLATE, through_error
 
 
 @dataclass
@@ -300,17 +301,11 @@ class InitialStates:
         if self.kind not in self.KINDS:
             raise ProblemError(f"initial_states must be one of {', '.join(self.KINDS)}, "
                                f"got {self.kind!r}")
-        if len(self.postures) != len(self.at):
-            raise ProblemError(f"sqp.through: {len(self.postures)} postures for "
-                               f"{len(self.at)} times (one time per posture)")
-        at = np.asarray(self.at, dtype=float)
-        if at.size and not (np.all(np.isfinite(at)) and at[0] > 0 and at[-1] < 1
-                            and np.all(np.diff(at) > 0)):
-            raise ProblemError(f"sqp.through.at: times must increase strictly inside "
-                               f"(0, 1), got {list(self.at)}")
+        problem = through_error(self.postures, self.at)
+        if problem:
+            raise ProblemError(f"sqp.through: {problem}")
         if self.postures and self.kind != "interpolate":
-            raise ProblemError("sqp.through needs initial_states: interpolate (the "
-                               "postures are what the interpolation passes through)")
+            raise ProblemError(f"sqp: {THROUGH_NEEDS_INTERPOLATE}")
 
     @classmethod
     def of(cls, value):
