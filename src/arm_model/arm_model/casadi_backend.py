@@ -9,6 +9,7 @@ expressions the model was derived with (no finite differences, no second impleme
     xdot = cm.dynamics(x, u, p)         # [q'; M(q)^-1 F(q, q', u)]        (eq. 2.6, 2.10)
                                         # (+ da/dt with activation dynamics: x = [q, q', a])
     R = cm.reactions(x, u, p)           # joint reactions, (joints*3,)    (section 4.2.1)
+    F = cm.forcing(x, u, p)             # F(q, q', u) of M(q) q'' = F       (eq. 2.6)
     pos, vel = cm.end_effector(x, p)    # phi of eq. 4.6
 
 The conversion walks sympy's expression trees after common-subexpression elimination
@@ -160,7 +161,7 @@ class CasadiModel:
                                   if k in self._FUNCTIONS and v is not None else v)
                               for k, v in state.items()})
 
-    _FUNCTIONS = ("dynamics", "reactions", "end_effector")
+    _FUNCTIONS = ("dynamics", "reactions", "end_effector", "forcing")
 
     def __init__(self, model):
         ex = model._art.get("expressions")
@@ -207,6 +208,8 @@ class CasadiModel:
         if n_a:
             parts.append(self._activation_rates(model, x_s[2 * n:], u_s, p_s))
         xdot = ca.vertcat(*parts)
+        # F(q, q', u) of M q'' = F (with activation dynamics, of the activation states)
+        self.forcing = ca.Function("forcing", [x_s, u_s, p_s], [F], ["x", "u", "p"], ["F"])
         self.dynamics = ca.Function("dynamics", [x_s, u_s, p_s], [xdot],
                                     ["x", "u", "p"], ["xdot"])
         reactions = out.get("reactions", [])

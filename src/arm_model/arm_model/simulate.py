@@ -28,6 +28,23 @@ def interpolate_controls(controls, tau):
     return controls[:, k, :] * (1 - w) + controls[:, k + 1, :] * w
 
 
+def rk4_step(f, x, u0, um, u1, h):
+    """One classical fourth-order Runge-Kutta step of dx/ds = f(x, u) with step ``h``, the
+    controls at the step's start ``u0``, middle ``um`` and end ``u1`` (the one RK4 of the
+    project: simulation here, the optimizer's single shooting and multiple shooting). Only
+    arithmetic: ``x`` and ``h`` may be numpy batches (h broadcast against x) or CasADi
+    expressions. Returns x_next, the stage points (X2, X3, X4) and slopes (k1, k2, k3, k4)
+    (the costate sweep of the single-shooting problem differentiates through them)."""
+    k1 = f(x, u0)
+    X2 = x + 0.5 * h * k1
+    k2 = f(X2, um)
+    X3 = x + 0.5 * h * k2
+    k3 = f(X3, um)
+    X4 = x + h * k3
+    k4 = f(X4, u1)
+    return x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4), (X2, X3, X4), (k1, k2, k3, k4)
+
+
 def integrate(model, x0, final_time, controls, steps_per_interval=8, params=None):
     """RK4 integration of a batch of trajectories.
 
@@ -57,12 +74,9 @@ def integrate(model, x0, final_time, controls, steps_per_interval=8, params=None
     x = x0.copy()
     scale = tf[:, None]
     for k in range(K - 1):
-        k1 = f(x, at[:, k])
-        k2 = f(x + 0.5 * h * scale * k1, mid[:, k])
-        k3 = f(x + 0.5 * h * scale * k2, mid[:, k])
-        k4 = f(x + h * scale * k3, at[:, k + 1])
-        xs[:, k], xds[:, k] = x, k1
-        x = x + (h / 6.0) * scale * (k1 + 2 * k2 + 2 * k3 + k4)
+        xs[:, k] = x
+        x, _, (k1, _, _, _) = rk4_step(f, x, at[:, k], mid[:, k], at[:, k + 1], h * scale)
+        xds[:, k] = k1
     xs[:, -1], xds[:, -1] = x, f(x, at[:, -1])
     return tau, xs, xds
 
