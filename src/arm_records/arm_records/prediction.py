@@ -51,6 +51,11 @@ class PredictionSummary(Checked):
     coordinates: list = opt("list[str]")
     controls: list = opt("list[str]")
     bag: str = opt("str")
+    # what reproduces the solution: the resolved problem file (every override written in;
+    # arm_optimizer.definitions.Definition.resolved) and the model variant (muscle-law
+    # override, activation dynamics, every parameter's value)
+    definition: dict = opt("mapping")
+    model_variant: dict = opt("mapping")
 
     def validate(self, source=None):
         if self.task is not None and self.task < 1:
