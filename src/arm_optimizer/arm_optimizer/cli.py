@@ -103,7 +103,9 @@ def main(argv=None):
                         help="GA/SQP setting, e.g. max_generations=50, n_sqp=5, dimension=4, "
                              "life=penalised, finish=slsqp")
     parser.add_argument("--weight", action="append", metavar="NAME=VALUE",
-                        help="objective weight: final_time, joint_reaction, terminal, path")
+                        help="objective weight of a goal of the problem (docs/problem_file.md: "
+                             "final_time, joint_reaction, effort, ...) or of the penalties "
+                             "terminal, path")
     parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")
     parser.add_argument("--strict", action="store_true", help="strict control bounds [0, 1]")
     parser.add_argument("--muscle-law", choices=("hill", "hill_smooth"), default=None,

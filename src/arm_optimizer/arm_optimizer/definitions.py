@@ -18,8 +18,8 @@ from arm_model.errors import GraphError, ModelError
 from arm_model.model import load_builtin
 
 from .problem_schema import SCHEMA, check_section, validate
-from .problem import (Objective, OptimalControlProblem, PathConstraint, ProblemError,
-                      ReactionCost, Terminal)
+from .goals import GOALS, Objective
+from .problem import OptimalControlProblem, PathConstraint, ProblemError, Terminal
 
 PROBLEMS_DIR = Path(__file__).parent / "problems"
 YAML_PROBLEMS = ("planar_min_time", "bio_reach", "bio_lift", "bio_reach_3pt",
@@ -44,6 +44,55 @@ class Definition:
     source: dict = field(default_factory=dict)
     task: int | None = None        # the thesis task it predicts (section 5.2.4), if stated
     model: str | None = None       # the built-in arm_model model it is posed on
+
+    def ga_options(self):
+        """The GA's options (ga.GAOptions) from the ``ga`` section, seeded by the seed."""
+        from .problem_schema import ga_options
+
+        return ga_options(self.ga, f"problem {self.name}", seed=self.seed)
+
+    def resolved(self):
+        """The problem file that reproduces this definition exactly: the source with its
+        ``extends`` resolved and every override written in (nodes, bounds, weights, load,
+        muscle law, GA and solver settings; the seed is the result's own field).
+        ``load_definition(problem_yaml=
+        yaml.safe_dump(d.resolved()))`` builds the same problem (what a result records)."""
+        prob = self.problem
+        if not isinstance(prob, OptimalControlProblem):
+            return {"name": self.name, "ga": dict(self.ga), "sqp": dict(self.sqp)}
+        out = {k: v for k, v in self.source.items() if k != "extends"}
+        term = dict(out.get("terminal") or {})
+        term["weight"] = float(prob.terminal.weight)
+        ctl = {"lower": prob.control_lower.tolist(), "upper": prob.control_upper.tolist(),
+               "resolution": float(prob.resolution[0])}
+        out.update({
+            "name": self.name, "nodes": int(prob.nodes), "x0": prob.x0.tolist(),
+            "params": {k: float(v) for k, v in prob.params.items()},
+            "terminal": term, "controls": ctl,
+            "final_time": {"lower": float(prob.time_bounds[0]),
+                           "upper": float(prob.time_bounds[1]),
+                           "resolution": float(prob.resolution[-1])},
+            "path_weight": float(prob.path_weight),
+            "objective": prob.objective.spec(),
+            "steps_per_interval": int(prob.steps_per_interval),
+            "transcription": prob.transcription,
+            "ga": dict(self.ga), "sqp": dict(self.sqp)})
+        if self.model_variant.get("muscle_law"):
+            out["muscle_law"] = self.model_variant["muscle_law"]
+        return out
+
+    @property
+    def model_variant(self):
+        """What the model of the problem is, beyond its name: the muscle-law override (None:
+        the model file's laws), activation dynamics, and every parameter's value."""
+        prob = self.problem
+        if not isinstance(prob, OptimalControlProblem):
+            return {}
+        m = prob.model
+        return {"model": m.name, "muscle_law": getattr(prob, "muscle_law", None),
+                "activation_dynamics": bool(m.n_a),
+                "parameters": {k: float(v) for k, v in
+                               m.parameter_values(prob.params).items()}}
 
 
 def _get(d, key, kind, where):
@@ -131,32 +180,15 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
         for coord, (lo_q, hi_q) in model.coordinate_ranges.items():
             paths.append(PathConstraint(model.coordinates.index(coord), float(lo_q),
                                         float(hi_q), f"{coord} range"))
-    obj_spec = spec.get("objective") or {}
     weights = dict(weights or {})
-    unknown = set(weights) - {"final_time", "joint_reaction", "terminal", "path"}
-    if unknown:
-        raise ProblemError(f"{where}: unknown objective weights {sorted(unknown)} (known: "
-                           "final_time, joint_reaction, terminal, path)")
-    tspec = obj_spec.get("final_time") or {"weight": 1.0, "power": 1}
-    rspec = obj_spec.get("joint_reaction")
-    reaction = None
-    if rspec:
-        reaction = ReactionCost(list(rspec["joints"]), [list(map(float, w))
-                                                        for w in rspec["weights"]],
-                                str(rspec.get("form", "listing")))
-        if reaction.form not in ("listing", "linear"):
-            raise ProblemError(f"{where}: joint_reaction form must be listing or linear")
-    objective = Objective(
-        final_time_weight=float(weights.get("final_time", tspec.get("weight", 1.0))),
-        final_time_power=int(tspec.get("power", 1)),
-        reaction_weight=float(weights.get("joint_reaction",
-                                          rspec.get("weight", 1.0) if rspec else 0.0)),
-        reaction=reaction)
-    if objective.reaction_weight and reaction is None:
-        raise ProblemError(f"{where}: a joint_reaction weight needs a joint_reaction term")
+    objective = build_objective(spec.get("objective") or {}, weights, where)
+    try:
+        objective.check(model)
+    except ProblemError as exc:
+        raise ProblemError(f"{where}: objective.{exc}") from None
     if "terminal" in weights:
         terminal.weight = float(weights["terminal"])
-    return OptimalControlProblem(
+    problem = OptimalControlProblem(
         model, x0, terminal, nodes=int(nodes or spec.get("nodes", 21)),
         control_lower=lo, control_upper=hi,
         time_bounds=(float(ft.get("lower", 0.1)), float(ft.get("upper", 3.0))),
@@ -164,7 +196,48 @@ def build_problem(spec, load=None, strict_bounds=False, nodes=None, weights=None
         path_weight=float(weights.get("path", spec.get("path_weight", 1000.0))),
         params=params, steps_per_interval=int(spec.get("steps_per_interval", 4)),
         control_resolution=float(ctl.get("resolution", 0.1)),
-        time_resolution=float(ft.get("resolution", 0.01)), name=name)
+        time_resolution=float(ft.get("resolution", 0.01)), name=name,
+        transcription=str(spec.get("transcription", "multiple_shooting")))
+    problem.muscle_law = law
+    return problem
+
+
+#: the weights a goal's ``weights`` override may name beside the goals (goals.GOALS)
+PENALTY_WEIGHTS = ("terminal", "path")
+
+
+def build_objective(obj_spec, weights=None, where="problem"):
+    """The :class:`goals.Objective` of a problem file's ``objective`` section: one goal per
+    key (goals.GOALS), its ``weight`` replaced by ``weights[key]`` where given. With no
+    final_time entry the objective is the final time (weight 1, power 1); a goal weighted
+    by ``weights`` must be in the file."""
+    weights = dict(weights or {})
+    unknown = set(weights) - set(GOALS) - set(PENALTY_WEIGHTS)
+    if unknown:
+        raise ProblemError(f"{where}: unknown objective weights {sorted(unknown)} (known: "
+                           f"{', '.join(list(GOALS) + list(PENALTY_WEIGHTS))})")
+    spec = dict(obj_spec)
+    spec.setdefault("final_time", {"weight": 1.0, "power": 1})
+    for name in weights:
+        if name in GOALS and name not in spec:
+            raise ProblemError(f"{where}: a weight for goal {name} needs that goal in the "
+                               "problem's objective")
+    goals = []
+    for name, g in spec.items():
+        if name not in GOALS:
+            raise ProblemError(f"{where}: unknown goal {name!r} (known: {', '.join(GOALS)})")
+        g = dict(g or {})
+        g["weight"] = float(weights.get(name, g.get("weight", 1.0)))
+        try:
+            goals.append(GOALS[name](**g))
+        except TypeError as exc:
+            raise ProblemError(f"{where}: objective.{name}: {exc}") from None
+        except ProblemError as exc:
+            raise ProblemError(f"{where}: objective.{name}: {exc}") from None
+    try:
+        return Objective(goals)
+    except ProblemError as exc:
+        raise ProblemError(f"{where}: {exc}") from None
 
 
 def parse_yaml(text):

@@ -30,7 +30,10 @@ import numpy as np
 
 from .ga.engine import EvaluationBatch, GeneticAlgorithm
 from .local_ipopt import IpoptSettings, LocalSolver
-from .transcription import InitialStates, MultipleShooting
+from .solution import TOL_RESIM, Cancellable, Trajectory, checked_solution, grid_ok
+from .transcription import InitialStates, transcribe
+
+REFINE_ITERATIONS = 100   # IPOPT iterations of a warm start on a refined grid
 
 
 def transcription_for(problem, steps_per_interval=None, ipopt=IpoptSettings()):
@@ -43,9 +46,9 @@ def transcription_for(problem, steps_per_interval=None, ipopt=IpoptSettings()):
     key = (spi, ipopt)
     if key not in per_problem:
         same_grid = [ms for (k, _), (ms, _) in per_problem.items() if k == spi]
-        ms = same_grid[0] if same_grid else MultipleShooting(problem, spi)
+        ms = same_grid[0] if same_grid else transcribe(problem, spi)
         per_problem[key] = (ms, LocalSolver(ms, compiled=ipopt.compiled,
-                                            barrier=ipopt.barrier))
+                                            barrier=ipopt.barrier, hessian=ipopt.hessian))
     return per_problem[key]
 
 
@@ -259,7 +262,7 @@ def _ranked(results, tolerance=1e-6):
 
 def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
                    steps_per_interval=None, tolerance=1e-6, ipopt=IpoptSettings(),
-                   initial_states="simulate", callback=None, executor=None):
+                   initial_states="simulate", callback=None, executor=None, designs=None):
     """IPOPT from random chromosomes (uniform in the bounds, seeded) until ``starts`` runs
     or ``budget_s`` seconds; returns (best feasible LocalResult or None, all results).
     ``callback(info)`` after every start (returning False stops).
@@ -267,13 +270,21 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
     With an ``executor`` running W tasks at once, worker k runs starts k, k + W, k + 2W, ...
     of the one seeded sequence of chromosomes, for the same ``budget_s``: multistart on as
     many cores as the hybrid's lives get, and with ``starts`` the same starts whichever the
-    executor. The callback is then called once, when every worker has ended."""
+    executor. The callback is then called once, when every worker has ended.
+
+    ``designs`` (S, n_vars): the chromosomes to start from, in order, instead of random ones
+    (``starts`` is then S)."""
+    if designs is not None:
+        designs = np.clip(np.atleast_2d(np.asarray(designs, dtype=float)), problem.lower,
+                          problem.upper)
+        starts = len(designs)
     workers = max(int(getattr(executor, "parallelism", 1) or 1), 1)
     if starts is not None:
         workers = min(workers, max(int(starts), 1))
     if workers > 1:
         payloads = [(seed, budget_s, starts, iterations, steps_per_interval, tolerance,
-                     ipopt, initial_states, None, (k, workers)) for k in range(workers)]
+                     ipopt, initial_states, None, (k, workers), designs)
+                    for k in range(workers)]
         parts = executor.map(_multistart_task, payloads, context=problem)
         results = [r for part in parts for r in part]
         if callback is not None:
@@ -284,7 +295,7 @@ def run_multistart(problem, seed, budget_s=None, starts=None, iterations=500,
         return best_feasible(results, tolerance), results
     return _multistart_stream(problem, seed, budget_s, starts, iterations,
                               steps_per_interval, tolerance, ipopt, initial_states,
-                              callback)
+                              callback, designs=designs)
 
 
 def _multistart_task(problem, payload):
@@ -293,9 +304,10 @@ def _multistart_task(problem, payload):
 
 
 def _multistart_stream(problem, seed, budget_s, starts, iterations, steps_per_interval,
-                       tolerance, ipopt, initial_states, callback=None, share=(0, 1)):
+                       tolerance, ipopt, initial_states, callback=None, share=(0, 1),
+                       designs=None):
     """Starts ``share[0]``, ``share[0] + share[1]``, ... of the seeded sequence (of
-    ``starts`` in all, if given)."""
+    ``starts`` in all, if given), or of ``designs``."""
     ms, ls = transcription_for(problem, steps_per_interval, ipopt)
     rng = np.random.default_rng(seed)
     offset, stride = share
@@ -308,7 +320,8 @@ def _multistart_stream(problem, seed, budget_s, starts, iterations, steps_per_in
             break
         if budget_s is not None and time.perf_counter() - t0 >= budget_s:
             break
-        y = rng.uniform(problem.lower, problem.upper)
+        y = designs[index] if designs is not None else rng.uniform(problem.lower,
+                                                                   problem.upper)
         if index % stride != offset:
             continue
         results.append(ls.solve(ms.from_designs(y[None], initial_states)[0],
@@ -323,3 +336,87 @@ def _multistart_stream(problem, seed, budget_s, starts, iterations, steps_per_in
                          "elapsed": time.perf_counter() - t0}) is False:
                 break
     return best_feasible(results, tolerance), results
+
+
+def solve_direct(definition, settings, method, executor=None, callback=None, designs=None):
+    """The direct methods ('hybrid', 'multistart') of solver.solve, with the refinement
+    of the grid while the re-simulated motion drifts (see solver.solve)."""
+    from dataclasses import replace
+
+    from .resimulate import resimulate
+
+    problem = definition.problem
+    s = settings
+    t0 = time.perf_counter()
+    cb = Cancellable(callback)
+
+    spi = int(problem.steps_per_interval)
+    final_iterations = s.final_iterations
+    ipopt = IpoptSettings.from_settings(s)
+    states = InitialStates.from_sqp(definition.sqp)
+    res = None
+    if method == "hybrid":
+        res, best, lives = run_hybrid(problem, definition.ga_options(), s.n_sqp,
+                                      final_iterations, s.final_candidates, executor=executor,
+                                      callback=cb, ipopt=ipopt, initial_states=states,
+                                      life_steps_per_interval=s.life_steps_per_interval,
+                                      fine_restart=s.fine_restart)
+        sqp_steps = int(res.sqp_steps) + best.iterations
+        local_solves = lives.local_solves
+    else:
+        best, runs = run_multistart(problem, definition.seed, starts=s.starts,
+                                    iterations=final_iterations, ipopt=ipopt,
+                                    initial_states=states, callback=cb, designs=designs)
+        if best is None:
+            best = min(runs, key=lambda r: r.violation)
+        sqp_steps = sum(r.iterations for r in runs)
+        local_solves = len(runs)
+    ms, _ = transcription_for(problem, spi, ipopt)
+    w, refinements, tried = best.w, [], []
+    while True:
+        _, U, p = ms.split(w)
+        tau, X, u = ms.trajectory(w)
+        rs = resimulate(problem, U, p, x_grid=X)
+        grid = ms.violations(w)
+        tried.append((ms, w, best, rs, spi, grid))
+        # a finer grid mends drift, not a solution that misses its constraints on its own
+        # grid (arm26_lift: 15 min and more per warm start on the virtual machine, for nothing)
+        if cb.cancelled or (rs.success and rs.terminal_violation <= TOL_RESIM) or \
+                not grid_ok(grid) or \
+                2 * spi > s.max_steps_per_interval:
+            break
+        spi *= 2
+        refinements.append(spi)
+        cb({**cb.last, "phase": "refine", "steps_per_interval": spi,
+            "resimulated_terminal_violation": rs.terminal_violation,
+            "generation": getattr(res, "generations", 0), "best_cost": best.objective,
+            "best_y": ms.to_design(w), "elapsed": time.perf_counter() - t0,
+            "evaluations": cb.last.get("evaluations", 0) + local_solves})
+        # refined grids are solved on CasADi's virtual machine: a warm start needs few
+        # iterations, compiling a finer NLP would take longer than solving it
+        fine, fine_ls = transcription_for(problem, spi, replace(ipopt, compiled=False))
+        r = fine_ls.solve(fine.from_coarser(ms, w), max_iter=min(final_iterations,
+                                                                 REFINE_ITERATIONS),
+                          warm=True)
+        sqp_steps += r.iterations
+        local_solves += 1
+        ms, w, best = fine, r.w, r
+    # report the finest grid whose NLP solution meets its own constraints (a warm start on a
+    # refined grid that did not converge says less than the coarser solution it came from)
+    on_grid = [t for t in tried if grid_ok(t[5])]
+    ms, w, best, rs, spi, grid = on_grid[-1] if on_grid else tried[-1]
+    _, U, p = ms.split(w)
+    tau, X, u = ms.trajectory(w)
+    traj = Trajectory(tau=tau, x=X, u=u, final_time=p, U=U)
+    extra = ""
+    if refinements:
+        extra = f"steps per interval refined to {', '.join(map(str, refinements))}"
+        if spi != refinements[-1]:
+            extra += f"; reported: {spi} (the finest grid solved to its constraints)"
+    return checked_solution(definition, method, problem, ms.to_design(w), best.objective,
+                             traj, grid, ms.objective_terms(w), spi,
+                             time.perf_counter() - t0, res,
+                             int(getattr(res, "evaluations", 0)) + local_solves,
+                             int(getattr(res, "gradient_evaluations", 0)), sqp_steps,
+                             local_solves, cb.cancelled, resimulation=rs,
+                             extra_reason=extra)

@@ -29,23 +29,40 @@ class IpoptSettings:
     the quality-function rule). Measured on planar_min_time's lives (3 x 64 random
     chromosomes, 60 iterations each): adaptive takes 18 % fewer iterations (6750 against
     8268) and brings 21 of the 192 into the best basin against 18. Warm starts
-    (``solve(warm=True)``) stay monotone from ``WARM_MU_INIT``."""
+    (``solve(warm=True)``) stay monotone from ``WARM_MU_INIT``.
+    ``hessian``: 'exact' (CasADi's Hessian of the Lagrangian) or 'limited-memory' (IPOPT's
+    L-BFGS, OpenSim Moco's default): cheaper iterations where the Hessian dominates (arm26,
+    Hermite-Simpson, 50 intervals, compiled: 3.1 s against 7.9 s per solve, and from the
+    linear start the better of two optima, 0.671738 s against 0.673827)."""
 
     compiled: bool = False
     barrier: str = "monotone"
+    hessian: str = "exact"
 
     BARRIERS = ("monotone", "adaptive")
+    HESSIANS = ("exact", "limited-memory")
 
     def __post_init__(self):
         if self.barrier not in self.BARRIERS:
             raise ValueError(f"barrier must be one of {', '.join(self.BARRIERS)}, "
                              f"got {self.barrier!r}")
+        if self.hessian not in self.HESSIANS:
+            raise ValueError(f"hessian must be one of {', '.join(self.HESSIANS)}, "
+                             f"got {self.hessian!r}")
 
     @classmethod
     def from_sqp(cls, sqp):
-        """From a definition's ``sqp`` mapping (``compiled``, ``barrier``)."""
-        return cls(compiled=bool(sqp.get("compiled", False)),
-                   barrier=str(sqp.get("barrier", "monotone")))
+        """From a definition's ``sqp`` mapping (``compiled``, ``barrier``; their defaults are
+        settings.SolverSettings')."""
+        from .settings import SolverSettings
+
+        return cls.from_settings(SolverSettings.from_sqp(sqp))
+
+    @classmethod
+    def from_settings(cls, settings):
+        """From typed solver settings (settings.SolverSettings)."""
+        return cls(compiled=settings.compiled, barrier=settings.barrier,
+                   hessian=settings.hessian)
 
 
 @dataclass

@@ -1,19 +1,27 @@
-"""The optimal control problem in direct form (thesis sections 3.2, 3.5, 4.1.1, 4.2.1).
+"""The optimal control problem (thesis sections 3.2, 3.5, 4.1.1, 4.2.1), and its single
+shooting.
+
+The problem: a model, the initial state, terminal conditions (:class:`Terminal`, one CasADi
+expression), path constraints, control and final-time bounds, and the objective, a list of
+goals (goals.py, each written once). The direct transcriptions (transcription.py) take all
+of it from here. Single shooting, the thesis's own method, is this module's:
 
 Design variables y = {u(tau_0), ..., u(tau_{N-1}), p}: the controls at N nodes evenly spaced
 in normalised time tau = t / p, linearly interpolated between nodes (eq. 3.25), and the final
 time p (eq. 4.12). The state equations are integrated in tau, dx/dtau = p f(x, u), by the
-classical fourth-order Runge-Kutta method on a fixed grid of K points (a fixed number of steps
-per control interval), for a whole population at once.
+classical fourth-order Runge-Kutta method (arm_model.simulate.rk4_step) on a fixed grid of K
+points (a fixed number of steps per control interval), for a whole population at once.
 
 The terminal conditions are freed into a penalty (eq. 3.26, 4.9-4.11),
 
-    J = w_t p^k  +  p int_0^1 w_r zeta(x, u) dtau  +  rho S^T S  +  p int_0^1 rho_c sum max(0, g)^2 dtau
+    J = sum_g w_g (E_g(p, x(1)) + p int_0^1 L_g dtau)  +  rho S^T S
+        + p int_0^1 rho_c sum max(0, g)^2 dtau
 
-with S the terminal violation (end-effector position and velocity phi (eq. 4.6) minus the
-target, or the state minus a target state), zeta the joint-reaction stress (eq. 4.26 or the
-squared form of the Appendix A.2.2 listing) and g the path inequality constraints such as the
-elbow limit (x2 - pi) x2 <= 0 (eq. 4.22), integrated by the trapezoidal rule on the grid.
+with the goals' endpoint parts E_g and integrands L_g (e.g. p^k and the joint-reaction
+stress of eq. 4.26 or the listing's squared form), S the terminal violation (end-effector
+position and velocity phi (eq. 4.6) minus the target, or the state minus a target state) and
+g the path inequality constraints such as the elbow limit (x2 - pi) x2 <= 0 (eq. 4.22),
+integrated by the trapezoidal rule on the grid.
 
 Gradients dJ/du at the nodes and dJ/dp come from the costate method (eq. 3.27-3.32, 4.14-4.19,
 4.30-4.33) in its discrete form: one forward and one backward pass through the very RK4 steps
@@ -24,20 +32,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
-from arm_model.errors import ModelError
+from arm_model.simulate import rk4_step
+
+from .errors import ProblemError
+from .goals import FinalTime, Objective, control_slopes
 
 
-class ProblemError(ValueError):
-    """An optimal control problem that cannot be set up (bad bounds, sizes, names)."""
+#: the direct transcriptions of the problem (transcription.py), by scheme name
+TRANSCRIPTIONS = ("multiple_shooting", "trapezoidal", "hermite_simpson")
 
 
 @dataclass
 class Terminal:
-    """Terminal conditions: ``kind`` 'end_effector' (target position ``target`` (2 or 3) and
-    zero end-effector velocity, eq. 4.6-4.7) or 'state' (target state, 2n values; NaN entries
-    are free)."""
+    """Terminal conditions S(x(1)) = 0: ``kind`` 'end_effector' (target position ``target``
+    (2 or 3) and zero end-effector velocity, eq. 4.6-4.7) or 'state' (target state, 2n
+    values; NaN entries are free). Written once, as a CasADi expression (:meth:`expression`):
+    the transcriptions constrain it, the single-shooting problem penalises it (eq. 4.9)."""
 
     kind: str
     target: np.ndarray
@@ -45,27 +58,15 @@ class Terminal:
     rest: str = "end_effector"   # 'end_effector': phi's velocity rows (eq. 4.6); 'joints': q' = 0
     posture: np.ndarray | None = None   # a posture that meets the target (end_effector), if known
 
-
-@dataclass
-class ReactionCost:
-    """Joint-reaction stress zeta (eq. 4.26) on the named joints, in their distal frames.
-
-    ``form='listing'``: mu1 (|A1| - A1)^2 + mu2 A2^2 + ... as in the Appendix A.2.2 listing
-    (weights 1e-5, 4e-5, 1.5e-5, 1e-4); ``form='linear'``: eq. 4.26,
-    mu1 (|A1| - A1)/2 + mu2 |A2| + ... (the shear taken in magnitude: eq. 4.26 as printed has
-    it signed, which is unbounded below as a cost)."""
-
-    joints: list
-    weights: list           # per joint (tension weight, shear weight)
-    form: str = "listing"
-
-
-@dataclass
-class Objective:
-    final_time_weight: float = 1.0
-    final_time_power: int = 1      # 1: int_0^tf dt (eq. 4.20); 2: p^2 (eq. 4.11)
-    reaction_weight: float = 0.0
-    reaction: ReactionCost | None = None
+    def expression(self, cm, x, p, n_q):
+        """S(x) for the final state ``x`` (CasADi), ``cm`` the model's CasadiModel."""
+        if self.kind == "end_effector":
+            d = self.target.size
+            pos, vel = cm.end_effector(x, p)
+            rest = x[n_q:2 * n_q] if self.rest == "joints" else vel[:d]
+            return ca.vertcat(pos[:d] - ca.DM(self.target), rest)
+        mask = np.nonzero(~np.isnan(self.target))[0]
+        return ca.vertcat(*[x[i] - float(self.target[i]) for i in mask])
 
 
 @dataclass
@@ -86,11 +87,11 @@ class Evaluation:
     cost: float
     final_time: float
     terminal_violation: float
-    reaction_cost: float
     path_violation: float
     tau: np.ndarray
     x: np.ndarray
     u: np.ndarray
+    terms: dict = field(default_factory=dict)   # each goal's weighted value (goals.py)
 
 
 def _per_control(name, value, default, model):
@@ -115,9 +116,14 @@ class OptimalControlProblem:
     def __init__(self, model, x0, terminal, nodes=51, control_lower=None, control_upper=None,
                  time_bounds=(0.1, 3.0), objective=None, path_constraints=(),
                  path_weight=1000.0, params=None, steps_per_interval=4,
-                 control_resolution=0.1, time_resolution=0.01, name="problem"):
+                 control_resolution=0.1, time_resolution=0.01, name="problem",
+                 transcription="multiple_shooting"):
         self.model = model
         self.name = name
+        if transcription not in TRANSCRIPTIONS:
+            raise ProblemError(f"transcription must be one of {', '.join(TRANSCRIPTIONS)}, "
+                               f"got {transcription!r}")
+        self.transcription = transcription
         self.params = dict(params or {})
         self._p = model._pvec(self.params)
         self.n_q, self.n_x, self.n_u = model.n_q, model.n_x, model.n_u
@@ -147,7 +153,8 @@ class OptimalControlProblem:
                                           [time_resolution]])
         self.terminal = terminal
         self._check_terminal()
-        self.objective = objective or Objective()
+        self.objective = objective or Objective([FinalTime()])
+        self.objective.check(model)
         self.path_constraints = list(path_constraints)
         self.path_weight = float(path_weight)
         self.steps_per_interval = int(steps_per_interval)
@@ -159,13 +166,7 @@ class OptimalControlProblem:
         self.trapezoid[[0, -1]] *= 0.5
         self._interp_grid = _interpolation(nodes, self.tau)
         self._interp_mid = _interpolation(nodes, self.tau[:-1] + self.h / 2)
-        if self.objective.reaction is not None:
-            names = model.joints
-            missing = [j for j in self.objective.reaction.joints if j not in names]
-            if missing:
-                raise ProblemError(f"unknown joints {missing} for the reaction cost; model "
-                                   f"joints: {names}")
-            self._reaction_index = [names.index(j) for j in self.objective.reaction.joints]
+        self._slopes = control_slopes(nodes, self.tau)      # (N, K): dU/dtau on the grid
         self.counters = {"cost": 0, "gradient": 0}
 
     def __getstate__(self):
@@ -173,7 +174,26 @@ class OptimalControlProblem:
         direct_hybrid.transcription_for): a worker builds its own."""
         state = dict(self.__dict__)
         state.pop("_transcriptions", None)
+        state.pop("_terminal_fn", None)
         return state
+
+    @property
+    def goals(self):
+        """The objective's CasADi functions for this model and parameters (goals.py)."""
+        return self.objective.functions(self.model, self._p)
+
+    def terminal_function(self):
+        """S(x) and dS/dx as one CasADi function of the final state (Terminal.expression)."""
+        fn = self.__dict__.get("_terminal_fn")
+        if fn is None:
+            from arm_model.casadi_backend import casadi_model
+
+            x = ca.SX.sym("x", self.n_x)
+            S = self.terminal.expression(casadi_model(self.model), x, ca.DM(self._p),
+                                         self.n_q)
+            fn = ca.Function("terminal", [x], [S, ca.jacobian(S, x)])
+            self._terminal_fn = fn
+        return fn
 
     # ---- helpers --------------------------------------------------------------------------
     def _check_terminal(self):
@@ -204,6 +224,11 @@ class OptimalControlProblem:
         U = np.asarray(U, dtype=float)
         return np.concatenate([U.reshape(U.shape[0], -1), np.asarray(p, float)[:, None]], 1)
 
+    def _control_rates(self, U, p):
+        """du/dt on the grid (P, K, m) of node controls U (P, N, m) over final times p (P,):
+        the slope of their linear interpolation (eq. 3.25; goals.control_slopes)."""
+        return np.einsum("pnm,nk->pkm", U, self._slopes) / p[:, None, None]
+
     def _f(self, x, u):
         return self.model.state_derivative(x, u, _p=self._p)
 
@@ -223,96 +248,68 @@ class OptimalControlProblem:
         sp = (h * p)[:, None]
         for k in range(K - 1):
             xs[:, k] = x
-            k1 = self._f(x, ug[:, k])
-            X2 = x + 0.5 * sp * k1
-            k2 = self._f(X2, um[:, k])
-            X3 = x + 0.5 * sp * k2
-            k3 = self._f(X3, um[:, k])
-            X4 = x + sp * k3
-            k4 = self._f(X4, ug[:, k + 1])
+            x_next, points, slopes = rk4_step(self._f, x, ug[:, k], um[:, k], ug[:, k + 1], sp)
             if keep_stages:
-                stages.append((x.copy(), X2, X3, X4, k1, k2, k3, k4))
-            x = x + (sp / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+                stages.append((x.copy(), *points, *slopes))
+            x = x_next
         xs[:, -1] = x
         return xs, ug, um, stages
 
     def _terminal(self, xK):
-        """Violation S (P, k) and dS/dx (P, k, 2n) at the final state."""
-        t = self.terminal
-        if t.kind == "end_effector":
-            d = t.target.size
-            pos, vel, dpos, dvel = self.model.end_effector_state(xK, self.params)
-            if t.rest == "joints":
-                # at rest in every joint: at a singular target (the arm stretched, eq. 4.7)
-                # a zero end-effector velocity leaves one joint-rate combination free
-                n = self.n_q
-                vel = xK[:, n:2 * n]
-                dvel = np.broadcast_to(np.eye(self.n_x)[n:2 * n], (xK.shape[0], n, self.n_x))
-                S = np.concatenate([pos[:, :d] - t.target, vel], axis=1)
-                dS = np.concatenate([dpos[:, :d], dvel], axis=1)
-            else:
-                S = np.concatenate([pos[:, :d] - t.target, vel[:, :d]], axis=1)
-                dS = np.concatenate([dpos[:, :d], dvel[:, :d]], axis=1)
-        else:
-            mask = ~np.isnan(t.target)
-            S = (xK - np.nan_to_num(t.target))[:, mask]
-            dS = np.broadcast_to(np.eye(self.n_x)[mask], (xK.shape[0],) + (mask.sum(),
-                                                                          self.n_x))
+        """Violation S (P, k) and dS/dx (P, k, 2n) at the final states xK (P, 2n), from the
+        terminal conditions' one expression (Terminal.expression)."""
+        xK = np.atleast_2d(xK)
+        P = xK.shape[0]
+        S, dS = self.terminal_function()(xK.T)
+        S = np.asarray(S).T                                   # (P, k)
+        k = S.shape[1]
+        dS = np.asarray(dS).reshape(k, P, self.n_x).transpose(1, 0, 2)
         return S, dS
 
-    def _running(self, x, u, with_gradient=False, include_path=True):
-        """Running cost L(x, u) per point (B,), optionally with dL/dx (B, 2n), dL/du (B, m)."""
-        B = x.shape[0]
-        L = np.zeros(B)
-        Lx = np.zeros((B, self.n_x)) if with_gradient else None
-        Lu = np.zeros((B, self.n_u)) if with_gradient else None
-        obj = self.objective
-        if obj.reaction is not None and obj.reaction_weight:
-            rc = obj.reaction
-            if with_gradient:
-                R, dRdx, dRdu = self.model.joint_reaction_jacobians(x, u, self.params)
-            else:
-                R = self.model.joint_reactions(x, u, self.params)
-            for (j, (w_tension, w_shear)) in zip(self._reaction_index, rc.weights):
-                axial, shear = R[:, j, 0], R[:, j, 1]
-                if rc.form == "listing":
-                    t = np.abs(axial) - axial
-                    L += obj.reaction_weight * (w_tension * t * t + w_shear * shear * shear)
-                    if with_gradient:
-                        da = obj.reaction_weight * w_tension * 2 * t * (np.sign(axial) - 1)
-                        ds = obj.reaction_weight * w_shear * 2 * shear
-                else:
-                    L += obj.reaction_weight * (w_tension * 0.5 * (np.abs(axial) - axial)
-                                                + w_shear * np.abs(shear))
-                    if with_gradient:
-                        da = obj.reaction_weight * w_tension * 0.5 * (np.sign(axial) - 1)
-                        ds = obj.reaction_weight * w_shear * np.sign(shear)
-                if with_gradient:
-                    Lx += da[:, None] * dRdx[:, j, 0] + ds[:, None] * dRdx[:, j, 1]
-                    Lu += da[:, None] * dRdu[:, j, 0] + ds[:, None] * dRdu[:, j, 1]
+    def _running(self, x, u, U=None, p=None, with_gradient=False, include_path=True):
+        """Running cost L per grid point of the designs (P, K) from their states x (P, K, 2n)
+        and controls u (P, K, m) on the grid, optionally with dL/dx (P, K, 2n), dL/du
+        (P, K, m) and dL/d(du) (P, K, m): the goals' integrands (goals.py; their control
+        slopes du/dt from the node controls U (P, N, m) and final times p, where a goal reads
+        them) plus, unless ``include_path`` is False, the path constraints' penalty
+        rho_c max(0, g)^2 (eq. 4.22)."""
+        P, K = x.shape[:2]
+        fns = self.goals
+        du = None
+        if fns.uses_rates:
+            du = self._control_rates(U, p).reshape(P * K, self.n_u)
+        xf, uf = x.reshape(P * K, self.n_x), u.reshape(P * K, self.n_u)
+        tau = np.tile(self.tau, P)
+        if with_gradient:
+            L, Lx, Lu, Ld = (a.copy() for a in fns.running(xf, uf, du, tau, gradient=True))
+        else:
+            L, Lx, Lu, Ld = fns.running(xf, uf, du, tau).copy(), None, None, None
         for c in (self.path_constraints if include_path else ()):
-            xi = x[:, c.index]
+            xi = xf[:, c.index]
             g = (xi - c.lower) * (xi - c.upper)
             viol = np.maximum(g, 0.0)
             L += self.path_weight * viol * viol
             if with_gradient:
                 Lx[:, c.index] += self.path_weight * 2 * viol * (2 * xi - c.lower - c.upper)
-        return L, Lx, Lu
+        L = L.reshape(P, K)
+        if not with_gradient:
+            return L, None, None, None
+        return (L, Lx.reshape(P, K, self.n_x), Lu.reshape(P, K, self.n_u),
+                Ld.reshape(P, K, self.n_u))
 
     def _cost_parts(self, U, p, xs, ug):
         S, _ = self._terminal(xs[:, -1])
-        L, _, _ = self._running(xs.reshape(-1, self.n_x), ug.reshape(-1, self.n_u))
-        L = L.reshape(U.shape[0], self.K)
-        return self._assemble(p, S, L), S, L
+        L = self._running(xs, ug, U, p)[0]
+        return self._assemble(p, S, L, xs[:, -1]), S, L
 
-    def _assemble(self, p, S, L, terminal_weight=None):
-        """J from the final times p, terminal violations S and running costs L on the grid."""
-        obj = self.objective
+    def _assemble(self, p, S, L, xK, terminal_weight=None):
+        """J from the final times p, terminal violations S, running costs L on the grid and
+        final states xK: the goals' endpoint parts, the integral (trapezoidal rule) and the
+        terminal penalty (eq. 4.9)."""
         if terminal_weight is None:
             terminal_weight = self.terminal.weight
-        time_term = obj.final_time_weight * p ** obj.final_time_power
-        return (time_term + p * (L @ self.trapezoid)
-                + terminal_weight * np.sum(S * S, axis=1))
+        E = self.goals.endpoint(p, xK)
+        return E + p * (L @ self.trapezoid) + terminal_weight * np.sum(S * S, axis=1)
 
     # ---- the problem protocol -------------------------------------------------------------
     def penalised_cost(self, Y):
@@ -352,8 +349,8 @@ class OptimalControlProblem:
         with np.errstate(all="ignore"):
             S, _ = (self._terminal(xs[:, -1]) if posture is None
                     else self._rest_terminal(xs[:, -1], posture))
-            L, _, _ = self._running(xs.reshape(-1, self.n_x), ug.reshape(-1, self.n_u))
-            f = self._assemble(p, S, L.reshape(U.shape[0], self.K), terminal_weight=0.0)
+            L = self._running(xs, ug, U, p)[0]
+            f = self._assemble(p, S, L, xs[:, -1], terminal_weight=0.0)
         self.counters["cost"] += U.shape[0]
         bad = ~(np.isfinite(f) & np.all(np.isfinite(S), axis=1))
         return np.where(bad, 1e12, f), np.where(bad[:, None], 1e6, S)
@@ -362,26 +359,32 @@ class OptimalControlProblem:
         U, p = self.unpack(Y)
         P = U.shape[0]
         xs, ug, um, stages = self._forward(U, p, keep_stages=True)
-        obj = self.objective
-        n_x, n_u, K = self.n_x, self.n_u, self.K
+        n_x = self.n_x
         weight = 0.0 if terminal_jacobian else self.terminal.weight
         with np.errstate(all="ignore"):
             S, dS = (self._terminal(xs[:, -1]) if posture is None
                      else self._rest_terminal(xs[:, -1], posture))
-            Lg, Lx, Lu = self._running(xs.reshape(-1, n_x), ug.reshape(-1, n_u), True)
-            Lg = Lg.reshape(P, K)
-            J = self._assemble(p, S, Lg, terminal_weight=weight)
+            Lg, Lx, Lu, Ld = self._running(xs, ug, U, p, with_gradient=True)
+            J = self._assemble(p, S, Lg, xs[:, -1], terminal_weight=weight)
+            _, E_T, E_x = self.goals.endpoint(p, xs[:, -1], gradient=True)
         self.counters["cost"] += P
         self.counters["gradient"] += P
         J = np.where(np.isfinite(J), J, 1e12)
-        Lx = Lx.reshape(P, K, n_x) * (p[:, None, None] * self.trapezoid[None, :, None])
-        Lu = Lu.reshape(P, K, n_u) * (p[:, None, None] * self.trapezoid[None, :, None])
-        dp = obj.final_time_weight * obj.final_time_power * p ** (obj.final_time_power - 1)
-        dp = dp + Lg @ self.trapezoid
-        lam = 2 * weight * np.einsum("pk,pkx->px", S, dS)   # eq. 4.19
+        scale = p[:, None, None] * self.trapezoid[None, :, None]
+        Lx, Lu, Ld = Lx * scale, Lu * scale, Ld * scale
+        dp = E_T + Lg @ self.trapezoid
+        dU_rates = 0.0
+        if self.goals.uses_rates:
+            # du_k = (U^T D)_k / p: dJ/dU_j = sum_k Ld_k D_jk / p, and -sum_k Ld_k du_k / p
+            # for p (Ld already carries p and the quadrature weights)
+            du = self._control_rates(U, p)
+            dU_rates = np.einsum("pkm,nk->pnm", Ld, self._slopes) / p[:, None, None]
+            dp = dp - np.einsum("pkm,pkm->p", Ld, du) / p
+        lam = 2 * weight * np.einsum("pk,pkx->px", S, dS) + E_x   # eq. 4.19
         with np.errstate(all="ignore"):   # a diverged trajectory's gradient is dropped below
             jac = self._stage_jacobians(stages, ug, um)
             dU, dp_sweep = self._backward(stages, jac, p, lam, Lx, Lu)
+            dU = dU + dU_rates
         grad = np.concatenate([dU.reshape(P, -1), (dp + dp_sweep)[:, None]], axis=1)
         grad = np.where(np.isfinite(grad), grad, 0.0)
         if not terminal_jacobian:
@@ -515,25 +518,6 @@ class OptimalControlProblem:
         S = np.concatenate([xK[:, :n] - posture, xK[:, n:2 * n]], axis=1)
         return S, np.broadcast_to(np.eye(self.n_x)[:2 * n], (xK.shape[0], 2 * n, self.n_x))
 
-    def local_search_batch(self, Y, iterations, life="constrained"):
-        """``iterations`` SQP iterations for every row of Y at once: the "life" of the
-        chromosomes in the hybrid GA-SQP (section 3.6.4). ``life='constrained'``: with the
-        terminal conditions explicit (arm_optimizer.constrained_sqp), the fitness of the
-        mature individual still the penalised J (eq. 4.35); ``'penalised'``: on J itself
-        (arm_optimizer.batch_sqp)."""
-        from .batch_sqp import BatchSQPResult, batch_sqp
-        from .constrained_sqp import constrained_sqp
-
-        if life == "penalised":
-            return batch_sqp(self, Y, max_iterations=iterations)
-        if life != "constrained":
-            raise ProblemError(f"unknown SQP life {life!r} (constrained or penalised)")
-        r = constrained_sqp(self, Y, max_iterations=iterations)
-        cost = self.penalised_cost(r.Y)
-        return BatchSQPResult(Y=r.Y, cost=cost, iterations=r.iterations,
-                              cost_evaluations=r.cost_evaluations + len(cost),
-                              gradient_evaluations=r.gradient_evaluations)
-
     def path_excess(self, x):
         """Largest excess of the states ``x`` (..., 2n) over the path constraints' bounds
         lower <= x_i <= upper (0 when all hold; eq. 4.22 as a bound, not its penalty)."""
@@ -562,14 +546,13 @@ class OptimalControlProblem:
         for c in self.path_constraints:
             xi = xs[0, :, c.index]
             path = max(path, float(np.max(np.maximum((xi - c.lower) * (xi - c.upper), 0.0))))
-        reaction = 0.0
-        if self.objective.reaction is not None and self.objective.reaction_weight:
-            Lr, _, _ = self._running(xs[0], ug[0], include_path=False)
-            reaction = float(p[0] * (Lr @ self.trapezoid))
+        du = self._control_rates(U, p)[0]
+        with np.errstate(all="ignore"):
+            terms = self.goals.terms(p[0], xs[0], ug[0], du, self.tau, self.trapezoid)
         return Evaluation(cost=float(J[0]), final_time=float(p[0]),
                           terminal_violation=float(np.sqrt(np.sum(S[0] ** 2))),
-                          reaction_cost=reaction, path_violation=path,
-                          tau=self.tau.copy(), x=xs[0], u=ug[0])
+                          path_violation=path, tau=self.tau.copy(), x=xs[0], u=ug[0],
+                          terms=terms)
 
 
 def _interpolation(nodes, tau):

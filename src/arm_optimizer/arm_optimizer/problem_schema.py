@@ -18,7 +18,8 @@ from typing import Callable
 
 import yaml
 
-from .problem import ProblemError
+from .errors import ProblemError
+from .problem import TRANSCRIPTIONS
 
 MAX_NODES = 2000                 # control nodes (the thesis used 51)
 MAX_STEPS_PER_INTERVAL = 512     # RK4 steps per control interval
@@ -137,6 +138,20 @@ def _reaction(d):
                    "[tension, shear] pair per joint)")
 
 
+def _reference(d):
+    tau = d["tau"]
+    if len(tau) < 2 or tau[0] != 0 or tau[-1] != 1 or \
+            any(b <= a for a, b in zip(tau, tau[1:])):
+        raise _Bad("tau must increase strictly from 0 to 1 (normalised time)")
+    rows = d.get("positions")
+    columns = [rows] if rows is not None else list(d["coordinates"].values())
+    for values in columns:
+        if len(values) != len(tau):
+            raise _Bad(f"{len(values)} reference values for {len(tau)} times")
+    if rows is not None and any(len(r) not in (2, 3) or len(r) != len(rows[0]) for r in rows):
+        raise _Bad("positions: rows of 2 or 3 coordinates, all alike")
+
+
 def through_error(postures, at):
     """What is wrong with ``sqp.through``'s postures and times, or None: the one check of
     them, by this schema and by transcription.InitialStates (which code builds directly)."""
@@ -212,8 +227,24 @@ SCHEMA = Mapping({
             "joints": ListOf(string()),
             "weights": ListOf(numbers(length=2, lo=0.0)),
         }, required=("joints", "weights"), check=_reaction),
+        "effort": Mapping({"weight": _NON_NEGATIVE, "exponent": number(lo=2.0, hi=16.0),
+                           "controls": ListOf(string())}),
+        "angle_jerk": Mapping({"weight": _NON_NEGATIVE, "coordinates": ListOf(string())}),
+        "hand_jerk": Mapping({"weight": _NON_NEGATIVE}),
+        "torque_change": Mapping({"weight": _NON_NEGATIVE}),
+        "mechanical_work": Mapping({"weight": _NON_NEGATIVE, "smoothing": _POSITIVE}),
+        "cost_of_time": Mapping({"weight": _NON_NEGATIVE, "half_time": _POSITIVE}),
+        "state_tracking": Mapping({"weight": _NON_NEGATIVE, "tau": numbers(lo=0.0, hi=1.0),
+                                   "coordinates": Mapping({}, other=numbers())},
+                                  required=("tau", "coordinates"), check=_reference),
+        "marker_tracking": Mapping({"weight": _NON_NEGATIVE, "tau": numbers(lo=0.0, hi=1.0),
+                                    "positions": ListOf(numbers())},
+                                   required=("tau", "positions"), check=_reference),
     }),
     "steps_per_interval": number(lo=1, hi=MAX_STEPS_PER_INTERVAL, integer=True),
+    # the direct transcription (transcription.py): its steps or mesh intervals per control
+    # interval are steps_per_interval
+    "transcription": string(*TRANSCRIPTIONS),
     "ga": Mapping({
         "population": number(lo=2, hi=100000, integer=True),
         "mutation_rate": _FINITE, "mean_crossovers": _FINITE,
@@ -222,7 +253,7 @@ SCHEMA = Mapping({
     }),
     "sqp": Mapping({
         "method": string("hybrid", "multistart", "ga-sqp"),
-        "initial_states": string("simulate", "interpolate"),
+        "initial_states": string("simulate", "interpolate", "bounds"),
         # postures (joint positions) the interpolated start passes through, at normalised
         # times (transcription.InitialStates): a swing-first guess
         "through": Mapping({"postures": ListOf(numbers()),
@@ -230,6 +261,7 @@ SCHEMA = Mapping({
                            required=("postures", "at"), check=_through),
         "fine_restart": string("warm", "cold"),
         "barrier": string("monotone", "adaptive"),
+        "hessian": string("exact", "limited-memory"),
         "life": string("constrained", "penalised"),
         "finish": string("constrained", "slsqp"),
         "hybrid": boolean, "compiled": boolean,

@@ -55,16 +55,20 @@ def resimulate(problem, U, final_time, x_grid=None, rtol=1e-10, atol=1e-10, samp
     dense = []
     x = np.asarray(problem.x0, dtype=float).copy()
     ok, message = True, "ok"
+    # the control interval each grid point is read from (by its normalised time: rounding
+    # in t could leave an interval with none of its points)
+    owner = np.clip(np.floor(tau_grid * (N - 1) + 1e-9).astype(int), 0, N - 2)
     with np.errstate(all="ignore"):
         for k in range(N - 1):
             t0, t1 = nodes_t[k], nodes_t[k + 1]
-            inside = (t_grid >= t0) & (t_grid <= t1)
+            inside = owner == k
             sol = solve_ivp(rhs, (t0, t1), x, method="DOP853", rtol=rtol, atol=atol,
                             args=(k,), dense_output=True)
             if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
                 ok, message = False, f"integration failed in interval {k}: {sol.message}"
                 break
-            xs[inside] = sol.sol(t_grid[inside]).T
+            if inside.any():
+                xs[inside] = sol.sol(np.clip(t_grid[inside], t0, t1)).T
             dense.append(sol.sol(np.linspace(t0, t1, samples + 1)).T)
             x = sol.y[:, -1]
     if ok:

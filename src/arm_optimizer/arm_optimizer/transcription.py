@@ -1,23 +1,36 @@
-"""Direct multiple shooting of an :class:`OptimalControlProblem` as a CasADi NLP.
+"""Direct transcriptions of an :class:`OptimalControlProblem` as CasADi NLPs (plug-ins).
 
-The same discretisation as the single-shooting problem of section 3.3 (problem.py): controls
-at N nodes evenly spaced in normalised time, linearly interpolated (eq. 3.25), the final time
-p as a variable (eq. 4.12), ``steps_per_interval`` classical RK4 steps per control interval
-in tau = t / p. Multiple shooting adds the states at every grid point x_j (j = 0..K-1, K =
-(N - 1) * steps + 1) as variables, one RK4 step per shooting interval, so the NLP is
+Every scheme discretises the same problem the same way on the control side: controls at N
+nodes evenly spaced in normalised time tau = t / T, linearly interpolated (eq. 3.25), the
+final time T as a variable (eq. 4.12). The states at the scheme's points x_j are variables
+too; the NLP is
 
-    min_w   w_t p^k + p int_0^1 w_r zeta(x, u) dtau                 (eq. 4.20, 4.26)
-    s.t.    x_0 = x0,  x_{j+1} = RK4(x_j, u(tau_j), u(tau_j + h/2), u(tau_{j+1}), p)
-            S(x_{K-1}) = 0                                           (eq. 4.6-4.7, 4.27)
-            lower_i <= q_i(tau_j) <= upper_i at every grid point     (eq. 4.22)
-            u_lower <= U <= u_upper,  p_lower <= p <= p_upper        (eq. 4.5, 4.25)
+    min_w   sum_g w_g (E_g(T, x_end) + T int_0^1 L_g(x, u) dtau)      (goals.py; eq. 4.20, 4.26)
+    s.t.    x_0 = x0,  the scheme's defects = 0                     (dynamics, eq. 2.10)
+            S(x_end) = 0                                             (eq. 4.6-4.7, 4.27)
+            lower_i <= q_i(tau_j) <= upper_i at every state point    (eq. 4.22)
+            u_lower <= U <= u_upper,  T_lower <= T <= T_upper        (eq. 4.5, 4.25)
 
-with w = (X, U, p). The terminal conditions and the path constraints are constraints, not
-penalties (the single-shooting problem's rho S^T S and its path penalty are not part of it).
+with w = (X, U, T). The goals and the terminal conditions come from their one definition
+(goals.py, problem.Terminal.expression); each scheme adds only its defects and its
+quadrature. Schemes (``transcription`` of a problem file; ``steps_per_interval`` divides each
+control interval into that many steps or mesh intervals, over which the controls stay
+linear):
+
+- ``multiple_shooting`` (:class:`MultipleShooting`): one classical RK4 step per shooting
+  interval, x_{j+1} = RK4(x_j, u(tau_j), u(tau_j + h/2), u(tau_{j+1}), T); trapezoidal rule
+  (the single-shooting problem's, problem.py, so a design has the same objective in both).
+- ``trapezoidal`` (:class:`Collocation`): x_{j+1} - x_j = h T (f_j + f_{j+1}) / 2;
+  trapezoidal rule.
+- ``hermite_simpson`` (:class:`Collocation`, separated form as OpenSim Moco's): states also at
+  the mesh midpoints, x_m = (x_j + x_{j+1}) / 2 + h T (f_j - f_{j+1}) / 8 and
+  x_{j+1} - x_j = h T (f_j + 4 f_m + f_{j+1}) / 6; Simpson's rule. The midpoint controls are
+  the linear interpolation of the nodes' (Moco's interpolated control midpoints).
+
 Objective, constraints and their exact first and second derivatives come from CasADi's
 automatic differentiation of the model's own derived expressions (arm_model.casadi_backend).
-The integral is the trapezoidal rule on the K-point grid, exactly as in problem.py, so the
-objective of a design is the same number in both transcriptions once the defects are zero.
+The RK4 step of multiple shooting is arm_model.simulate.rk4_step, the one the simulations
+and the single-shooting problem take.
 """
 from __future__ import annotations
 
@@ -27,9 +40,13 @@ import casadi as ca
 import numpy as np
 
 from arm_model.casadi_backend import casadi_model
+from arm_model.simulate import rk4_step
 
-from .problem import ProblemError
+from .errors import ProblemError
+from .goals import control_slopes
+from .problem import TRANSCRIPTIONS as SCHEMES
 from .problem_schema import THROUGH_NEEDS_INTERPOLATE, through_error
+
 
 
 @dataclass
@@ -40,11 +57,26 @@ class NLPBounds:
     ubg: np.ndarray
 
 
-class MultipleShooting:
-    """The NLP of ``problem`` by direct multiple shooting (see module docstring).
+def transcribe(problem, steps_per_interval=None, scheme=None):
+    """The transcription of ``problem`` by ``scheme`` (default: the problem's own)."""
+    scheme = scheme or getattr(problem, "transcription", "multiple_shooting")
+    if scheme == "multiple_shooting":
+        return MultipleShooting(problem, steps_per_interval)
+    if scheme in ("trapezoidal", "hermite_simpson"):
+        return Collocation(problem, steps_per_interval, scheme)
+    raise ProblemError(f"unknown transcription {scheme!r} (known: {', '.join(SCHEMES)})")
+
+
+class Transcription:
+    """What every scheme shares (module docstring): the layout of w, the bounds, the
+    objective and terminal conditions, the starts and the reporting. A scheme sets
+    ``scheme``, ``tau`` (the normalised times of its state points), ``quadrature`` (their
+    weights for int_0^1 dtau) and writes :meth:`_defects`.
 
     ``steps_per_interval`` overrides the problem's (the refinement of solver.py raises it
     when the re-simulated solution drifts from the grid's)."""
+
+    scheme = "?"
 
     def __init__(self, problem, steps_per_interval=None):
         self.problem = problem
@@ -55,7 +87,19 @@ class MultipleShooting:
         self.n_x, self.n_u, self.n_q = problem.n_x, problem.n_u, problem.n_q
         self.N = problem.nodes
         self._p = ca.DM(problem._p)
+        self.mesh = (self.N - 1) * self.spi       # steps (mesh intervals) in all
+        self._grid()
+        self.K = len(self.tau)
         self._build(cm)
+
+    def _grid(self):
+        raise NotImplementedError
+
+    def _defects(self, cm, X, U, Ux, T):
+        """The scheme's dynamics defects (CasADi, a column) of the states X (n_x, K) under
+        the node controls U (n_u, N), Ux (n_u, K) their values at the state points, final
+        time T."""
+        raise NotImplementedError
 
     # ---- layout of w ----------------------------------------------------------------------
     @property
@@ -63,7 +107,7 @@ class MultipleShooting:
         return self.n_x * self.K + self.n_u * self.N + 1
 
     def split(self, w):
-        """w -> states at the grid points (K, 2n), controls at the nodes (N, m), final time."""
+        """w -> states at the state points (K, n_x), controls at the nodes (N, m), T."""
         w = np.asarray(w, dtype=float).ravel()
         nX, nU = self.n_x * self.K, self.n_u * self.N
         X = w[:nX].reshape(self.K, self.n_x)
@@ -74,81 +118,35 @@ class MultipleShooting:
         return np.concatenate([np.ravel(X), np.ravel(U), [float(p)]])
 
     # ---- the NLP --------------------------------------------------------------------------
-    def _running_cost(self, cm, x, u):
-        """L(x, u) of problem.py's _running without the path penalty (a constraint here)."""
-        prob = self.problem
-        obj = prob.objective
-        L = 0
-        if obj.reaction is not None and obj.reaction_weight:
-            R = ca.reshape(cm.reactions(x, u, self._p), 3, cm.n_reactions).T   # (joints, 3)
-            for j, (w_t, w_s) in zip(prob._reaction_index, obj.reaction.weights):
-                axial, shear = R[j, 0], R[j, 1]
-                if obj.reaction.form == "listing":
-                    t = ca.fabs(axial) - axial
-                    L += obj.reaction_weight * (w_t * t * t + w_s * shear * shear)
-                else:
-                    L += obj.reaction_weight * (w_t * 0.5 * (ca.fabs(axial) - axial)
-                                                + w_s * ca.fabs(shear))
-        return L
-
-    def terminal_expression(self, cm, xN):
-        """S(x_N): the terminal conditions of problem._terminal as a CasADi expression."""
-        t = self.problem.terminal
-        n = self.n_q
-        if t.kind == "end_effector":
-            d = t.target.size
-            pos, vel = cm.end_effector(xN, self._p)
-            rest = xN[n:2 * n] if t.rest == "joints" else vel[:d]
-            return ca.vertcat(pos[:d] - ca.DM(t.target), rest)
-        mask = np.nonzero(~np.isnan(t.target))[0]
-        return ca.vertcat(*[xN[i] - float(t.target[i]) for i in mask])
-
     def _build(self, cm):
         prob = self.problem
-        n_x, n_u, N, spi = self.n_x, self.n_u, self.N, self.spi
-        K = (N - 1) * spi + 1
-        self.K = K
-        h = 1.0 / (K - 1)
-        # one RK4 step (controls at its start, middle and end given) and the running cost,
-        # each one SX function, mapped over the grid: small graphs, cheap exact Hessians
-        xs, u0, um, u1, T = (ca.SX.sym("x", n_x), ca.SX.sym("u0", n_u), ca.SX.sym("um", n_u),
-                             ca.SX.sym("u1", n_u), ca.SX.sym("T"))
-        f = cm.dynamics
-        k1 = f(xs, u0, self._p)
-        k2 = f(xs + 0.5 * h * T * k1, um, self._p)
-        k3 = f(xs + 0.5 * h * T * k2, um, self._p)
-        k4 = f(xs + h * T * k3, u1, self._p)
-        self.step = ca.Function("rk4_step", [xs, u0, um, u1, T],
-                                [xs + (h * T / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)])
-        self.running = ca.Function("running", [xs, u0], [self._running_cost(cm, xs, u0)])
-        # linear interpolation of the node controls at the grid and mid-step points (eq. 3.25)
-        tau = np.linspace(0.0, 1.0, K)
-        Wg = _interpolation_matrix(N, tau)                      # (N, K)
-        Wm = _interpolation_matrix(N, tau[:-1] + 0.5 * h)       # (N, K - 1)
+        n_x, n_u, N, K = self.n_x, self.n_u, self.N, self.K
         Xv = ca.MX.sym("X", n_x, K)
         Uv = ca.MX.sym("U", n_u, N)
         Tv = ca.MX.sym("T")
-        Ug = ca.mtimes(Uv, ca.sparsify(ca.DM(Wg)))
-        Um = ca.mtimes(Uv, ca.sparsify(ca.DM(Wm)))
-        x_next = self.step.map(K - 1)(Xv[:, :-1], Ug[:, :-1], Um, Ug[:, 1:],
-                                      ca.repmat(Tv, 1, K - 1))
-        defects = ca.vec(Xv[:, 1:] - x_next)
-        L = self.running.map(K)(Xv, Ug)                        # (1, K)
-        trapezoid = np.full(K, h)
-        trapezoid[[0, -1]] *= 0.5
-        obj = prob.objective
-        J = obj.final_time_weight * Tv ** obj.final_time_power + Tv * ca.mtimes(
-            L, ca.DM(trapezoid))
-        S = self.terminal_expression(cm, Xv[:, -1])
+        self.W = _interpolation_matrix(N, self.tau)                 # (N, K)
+        self.D = control_slopes(N, self.tau)       # (N, K): dU/dtau at the state points
+        Ux = ca.mtimes(Uv, ca.sparsify(ca.DM(self.W)))
+        defects = self._defects(cm, Xv, Uv, Ux, Tv)
+        fns = prob.goals
+        J = fns.endpoint_function(Tv, Xv[:, -1])
+        if fns.has_running:
+            # the controls' slope du/dt at the state points (goals that read it), tau
+            dUx = (ca.mtimes(Uv, ca.sparsify(ca.DM(self.D))) / Tv if fns.uses_rates
+                   else ca.DM.zeros(n_u, K))
+            L = fns.running_function.map(K)(Xv, Ux, dUx, ca.DM(self.tau).T)   # (1, K)
+            J = J + Tv * ca.mtimes(L, ca.DM(self.quadrature))
+        xs = ca.SX.sym("x", n_x)
+        S_fn = ca.Function("S", [xs], [prob.terminal.expression(cm, xs, self._p, self.n_q)])
+        S = S_fn(Xv[:, -1])
         g = ca.vertcat(defects, S)
         self.n_defects, self.n_terminal, self.n_path = defects.shape[0], S.shape[0], 0
-        # w = (X by grid point, U by node, T)
         w = ca.vertcat(ca.vec(Xv), ca.vec(Uv), Tv)
         self.nlp = {"x": w, "f": J, "g": g}
         self.objective_function = ca.Function("J", [w], [J])
         self.terminal_function = ca.Function("S", [w], [S])
         self.constraint_function = ca.Function("g", [w], [g])
-        # the path constraints (eq. 4.22) are bounds on the states at every grid point
+        # the path constraints (eq. 4.22) are bounds on the states at every state point
         lbw_X = np.full((K, n_x), -np.inf)
         ubw_X = np.full((K, n_x), np.inf)
         for c in prob.path_constraints:
@@ -160,6 +158,7 @@ class MultipleShooting:
             lbw=self.join(lbw_X, np.tile(prob.control_lower, (N, 1)), prob.time_bounds[0]),
             ubw=self.join(ubw_X, np.tile(prob.control_upper, (N, 1)), prob.time_bounds[1]),
             lbg=zeros, ubg=zeros.copy())
+
 
     # ---- designs ---------------------------------------------------------------------------
     def final_state_guess(self):
@@ -187,11 +186,13 @@ class MultipleShooting:
         prob = self.problem
         U, p = prob.unpack(Y)
         states = InitialStates.of(states)
+        if states.kind == "bounds":
+            return np.array([self.join(self._bounds_states(), Ui, pi) for Ui, pi in zip(U, p)])
         if states.kind == "interpolate" and states.postures:
             return self._through(U, p, states)
         if states.kind == "interpolate":
             xT = self._interpolation_end()
-            tau = np.linspace(0.0, 1.0, self.K)[:, None]
+            tau = self.tau[:, None]
             n = self.n_q
             out = []
             for Ui, pi in zip(U, p):
@@ -201,8 +202,7 @@ class MultipleShooting:
             return np.array(out)
         xs, _, _, _ = prob._forward(U, p)
         if xs.shape[1] != self.K:
-            tau = np.linspace(0.0, 1.0, self.K)
-            xs = np.stack([np.stack([np.interp(tau, prob.tau, xs[i, :, j])
+            xs = np.stack([np.stack([np.interp(self.tau, prob.tau, xs[i, :, j])
                                      for j in range(self.n_x)], axis=1)
                            for i in range(len(p))])
         X = xs.copy()
@@ -211,6 +211,25 @@ class MultipleShooting:
         for k in range(1, self.K):
             X[:, k] = np.where(bad[:, k, None], X[:, k - 1], X[:, k])
         return np.array([self.join(X[i], U[i], p[i]) for i in range(len(p))])
+
+    def _bounds_states(self):
+        """Every state at the middle of its bounds (OpenSim Moco's default guess): positions
+        at the middle of their path constraints where both bounds are finite, else x0's;
+        rates zero; activations x0's; the first point x0, the last the terminal state the
+        problem states (if it states one)."""
+        prob, n = self.problem, self.n_q
+        lo, hi = (b[:self.n_x * self.K].reshape(self.K, self.n_x)[1]
+                  for b in (self.bounds.lbw, self.bounds.ubw))
+        finite = np.isfinite(lo) & np.isfinite(hi)
+        mid = np.where(finite, 0.5 * (np.where(finite, lo, 0) + np.where(finite, hi, 0)),
+                       prob.x0)
+        mid[n:2 * n] = 0.0
+        X = np.tile(mid, (self.K, 1))
+        X[0] = prob.x0
+        xT = self.final_state_guess()
+        if xT is not None:
+            X[-1] = xT
+        return X
 
     def _interpolation_end(self):
         xT = self.final_state_guess()
@@ -232,7 +251,7 @@ class MultipleShooting:
         P = np.asarray(states.postures, dtype=float)
         knots = np.concatenate([[0.0], states.at, [1.0]])
         Q = np.vstack([prob.x0[:n], P, xT[:n]])
-        tau = np.linspace(0.0, 1.0, self.K)
+        tau = self.tau
         pos = np.stack([np.interp(tau, knots, Q[:, j]) for j in range(n)], axis=1)
         slope = np.gradient(pos, tau, axis=0)
         out = []
@@ -249,24 +268,22 @@ class MultipleShooting:
         """A start on this grid from a solution ``w`` of another transcription ``other``
         of the same problem (states interpolated linearly in tau, same node controls)."""
         X, U, p = other.split(w)
-        tau_old, tau = np.linspace(0, 1, other.K), np.linspace(0, 1, self.K)
+        tau_old, tau = other.tau, self.tau
         Xn = np.stack([np.interp(tau, tau_old, X[:, j]) for j in range(self.n_x)], axis=1)
         return self.join(Xn, U, p)
 
     def trajectory(self, w):
         """tau (K,), states (K, 2n) and interpolated controls (K, m) of w on this grid."""
         X, U, p = self.split(w)
-        tau = np.linspace(0.0, 1.0, self.K)
-        u = (_interpolation_matrix(self.N, tau).T @ U)
-        return tau, X, u
+        return self.tau.copy(), X, self.W.T @ U
 
     def objective_terms(self, w):
-        """The objective's terms at w: final-time term and the running-cost integral."""
-        X, U, p = self.split(w)
-        obj = self.problem.objective
-        time_term = obj.final_time_weight * p ** obj.final_time_power
-        return {"final_time": float(time_term),
-                "joint_reaction": float(self.objective_function(w)) - float(time_term)}
+        """Each goal's weighted value at w (goals.ObjectiveFunctions.terms), with this
+        scheme's quadrature."""
+        tau, X, u = self.trajectory(w)
+        _, U, T = self.split(w)
+        du = (self.D.T @ U) / T
+        return self.problem.goals.terms(T, X, u, du, tau, self.quadrature)
 
     def to_design(self, w):
         """The single-shooting design y = (U, p) of a multiple-shooting point."""
@@ -283,11 +300,77 @@ class MultipleShooting:
                 "terminal": float(np.linalg.norm(S)), "path": self.problem.path_excess(X)}
 
 
+class MultipleShooting(Transcription):
+    """Direct multiple shooting: one RK4 step per shooting interval (module docstring)."""
+
+    scheme = "multiple_shooting"
+
+    def _grid(self):
+        self.tau = np.linspace(0.0, 1.0, self.mesh + 1)
+        h = 1.0 / self.mesh
+        self.quadrature = np.full(self.mesh + 1, h)
+        self.quadrature[[0, -1]] *= 0.5
+
+    def _defects(self, cm, Xv, Uv, Ux, Tv):
+        n_x, n_u, K = self.n_x, self.n_u, self.K
+        h = 1.0 / (K - 1)
+        # one RK4 step (controls at its start, middle and end given), one SX function mapped
+        # over the grid: small graphs, cheap exact Hessians
+        xs, u0, um, u1, T = (ca.SX.sym("x", n_x), ca.SX.sym("u0", n_u), ca.SX.sym("um", n_u),
+                             ca.SX.sym("u1", n_u), ca.SX.sym("T"))
+        x_next, _, _ = rk4_step(lambda x, u: cm.dynamics(x, u, self._p), xs, u0, um, u1,
+                                h * T)
+        self.step = ca.Function("rk4_step", [xs, u0, um, u1, T], [x_next])
+        Wm = _interpolation_matrix(self.N, self.tau[:-1] + 0.5 * h)     # (N, K - 1)
+        Um = ca.mtimes(Uv, ca.sparsify(ca.DM(Wm)))
+        x_next = self.step.map(K - 1)(Xv[:, :-1], Ux[:, :-1], Um, Ux[:, 1:],
+                                      ca.repmat(Tv, 1, K - 1))
+        return ca.vec(Xv[:, 1:] - x_next)
+
+class Collocation(Transcription):
+    """Direct collocation, ``trapezoidal`` or ``hermite_simpson`` (module docstring)."""
+
+    def __init__(self, problem, steps_per_interval=None, scheme="hermite_simpson"):
+        if scheme not in ("trapezoidal", "hermite_simpson"):
+            raise ProblemError(f"unknown collocation scheme {scheme!r} (trapezoidal or "
+                               "hermite_simpson)")
+        self.scheme = scheme
+        super().__init__(problem, steps_per_interval)
+
+    def _grid(self):
+        M = self.mesh
+        h = 1.0 / M
+        if self.scheme == "trapezoidal":
+            self.tau = np.linspace(0.0, 1.0, M + 1)
+            self.quadrature = np.full(M + 1, h)
+            self.quadrature[[0, -1]] *= 0.5
+        else:
+            self.tau = np.linspace(0.0, 1.0, 2 * M + 1)       # mesh points and midpoints
+            self.quadrature = np.zeros(2 * M + 1)
+            self.quadrature[0:-1:2] += h / 6
+            self.quadrature[2::2] += h / 6
+            self.quadrature[1::2] = 4 * h / 6
+
+    def _defects(self, cm, Xv, Uv, Ux, Tv):
+        K = self.K
+        F = cm.dynamics.map(K)(Xv, Ux, ca.repmat(self._p, 1, K))      # (n_x, K)
+        h = 1.0 / self.mesh
+        if self.scheme == "trapezoidal":
+            d = Xv[:, 1:] - Xv[:, :-1] - (0.5 * h) * Tv * (F[:, 1:] + F[:, :-1])
+            return ca.vec(d)
+        x0, xm, x1 = Xv[:, 0:-1:2], Xv[:, 1::2], Xv[:, 2::2]
+        f0, fm, f1 = F[:, 0:-1:2], F[:, 1::2], F[:, 2::2]
+        interpolation = xm - 0.5 * (x0 + x1) - (h / 8.0) * Tv * (f0 - f1)
+        simpson = x1 - x0 - (h / 6.0) * Tv * (f0 + 4 * fm + f1)
+        return ca.vertcat(ca.vec(simpson), ca.vec(interpolation))
+
+
 @dataclass(frozen=True)
 class InitialStates:
-    """How the states of a multiple-shooting start are guessed (``sqp.initial_states`` and
-    ``sqp.through`` of a problem file; :meth:`MultipleShooting.from_designs`): ``kind``
-    'simulate' or 'interpolate'; ``postures`` (joint positions, one tuple per posture) the
+    """How the states of a direct start are guessed (``sqp.initial_states`` and
+    ``sqp.through`` of a problem file; :meth:`Transcription.from_designs`): ``kind``
+    'simulate', 'interpolate' or 'bounds' (the middle of the states' bounds, Moco's default
+    guess); ``postures`` (joint positions, one tuple per posture) the
     interpolation passes through at the normalised times ``at`` (0 < at < 1, increasing):
     a swing-first guess for a motion that has to wind back before it can rise (arm26_lift)."""
 
@@ -295,7 +378,7 @@ class InitialStates:
     postures: tuple = ()
     at: tuple = ()
 
-    KINDS = ("simulate", "interpolate")
+    KINDS = ("simulate", "interpolate", "bounds")
 
     def __post_init__(self):
         if self.kind not in self.KINDS:

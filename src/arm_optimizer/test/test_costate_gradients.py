@@ -38,7 +38,7 @@ def test_bio_gradient_with_reaction_cost_and_elbow_limit(bio):
     y = rng.uniform(0.0, 0.6, bio.n_vars)
     y[-1] = 0.45
     ev = bio.evaluate(y)
-    assert ev.reaction_cost > 0 and ev.path_violation > 0 and ev.terminal_violation > 0
+    assert ev.terms["joint_reaction"] > 0 and ev.path_violation > 0 and ev.terminal_violation > 0
     J, g = bio.cost_and_gradient(y)
     fd = _central(bio.cost, y, 1e-6)
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
@@ -112,7 +112,7 @@ def test_gradient_with_activation_dynamics_matches_finite_differences():
     y = rng.uniform(0.0, 1.0, problem.n_vars)
     y[-1] = 0.4
     ev = problem.evaluate(y)
-    assert ev.reaction_cost > 0 and ev.terminal_violation > 0
+    assert ev.terms["joint_reaction"] > 0 and ev.terminal_violation > 0
     J, g = problem.cost_and_gradient(y)
     fd = _central(problem.cost, y, 1e-6)
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())

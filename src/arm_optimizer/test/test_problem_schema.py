@@ -157,3 +157,29 @@ def test_problems_state_the_task_they_predict():
     # the summary is the record (arm_records.prediction), read back the same
     from arm_records.prediction import PredictionSummary
     assert PredictionSummary.from_dict(summary).to_dict() == summary
+
+
+def test_the_reference_page_names_every_key_of_the_problem_file():
+    """docs/problem_file.md documents every key the schema accepts (and every goal): a key
+    added without its line in the reference fails here."""
+    from pathlib import Path
+
+    from arm_optimizer.goals import GOALS
+    from arm_optimizer.problem_schema import SCHEMA, ListOf, Mapping
+
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "problem_file.md").read_text()
+    missing = []
+
+    def walk(schema, path):
+        if isinstance(schema, ListOf):
+            schema = schema.item
+        if not isinstance(schema, Mapping):
+            return
+        for key, sub in schema.fields.items():
+            if f"`{key}`" not in doc and f".{key}`" not in doc and f"`{path}{key}" not in doc:
+                missing.append(path + key)
+            walk(sub, f"{path}{key}.")
+
+    walk(SCHEMA, "")
+    missing += [g for g in GOALS if f"`{g}`" not in doc]
+    assert not missing, f"docs/problem_file.md does not name {missing}"

@@ -4,10 +4,11 @@
 # (2.6, 0.35) rad: the arm raised forward to 149 deg, high above the shoulder. Minimum time
 # (bio_reach adds joint-reaction stress; see objective below); activations strictly in [0, 1] (there are no
 # relaxed bounds: these muscles cannot push), the coordinate ranges as joint limits.
-# Status (issue 9 note): solved. `arm-optimize arm26_reach --seed 1 --json`: success, final
-# time 0.674 s; on the grid defects 3.2e-11, terminal 1.4e-24; re-simulated adaptively
-# terminal 3.9e-6, path 3.6e-8 (52 min wall, of which 17 min compiling the NLP once, 31 MB of
-# shared library; beside a second job on the other core). arm26 has no deltoid: its muscles
+# Status (issue 24 note): solved on Hermite-Simpson collocation, `arm-optimize arm26_reach
+# --seed 1`: success, final time 0.67176 s (OpenSim Moco 4.6 on the same problem: 0.671745 s),
+# re-simulated terminal 7.9e-5 after the mesh was refined to 2 per node; 36-55 s for seeds
+# 1-3 in one process, plus 106 s compiling the NLP once (multiple shooting with 8 RK4 steps
+# took 52 min for 0.674 s). arm26 has no deltoid: its muscles
 # cannot hold the arm still with the shoulder between 36 and 122 deg (bench/static_holding.py),
 # a band the path has to cross, nor at the target (149 deg, elbow 20 deg): the hand is at rest
 # there only for an instant. Not in the main job (its joints are not the trials' q1, q2).
@@ -27,7 +28,15 @@ objective:
   # and y as the shear component (bio_arm's segments lie along x); arm26's lie along y, so
   # the cost needs a choice of axes before it means the same here (issue 9 note)
   final_time: {weight: 1.0, power: 1}
-steps_per_interval: 8
+# Hermite-Simpson collocation on the 50 control intervals (the transcription OpenSim Moco
+# uses; one mesh interval per node, refined while the re-simulated motion drifts)
+transcription: hermite_simpson
+steps_per_interval: 1
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
-sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      final_candidates: 4, compiled: true, max_steps_per_interval: 32}
+# IPOPT's L-BFGS Hessian (hessian: limited-memory, OpenSim Moco's default) with room to
+# converge (final_iterations 1500): with the exact Hessian every start and GA setting tried
+# ended in the optimum at 0.673856 s; with L-BFGS the GA reaches Moco's, 0.67176 s (seed 1,
+# 55 s, one process; bench/moco_arm26.py)
+sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 1500,
+      final_candidates: 4, compiled: true, max_steps_per_interval: 32,
+      hessian: limited-memory}

@@ -30,18 +30,11 @@ objective:
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
 # 16 RK4 steps per interval: with hill_smooth, 4 and 8 drift above 1e-4 when re-simulated
 # adaptively (measured on bio_reach, strict bounds: 16 gives 2.4e-5)
+# Hermite-Simpson collocation, 16 mesh intervals per control interval, lives on 2 (as
+# bio_reach; see there)
+transcription: hermite_simpson
 steps_per_interval: 16
-# the thesis had population 120 for 285-437 generations (30-62 h); lives of IPOPT need far fewer
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 4}
-# hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
-# conditions and the elbow limit as constraints; lives start from the states interpolated
-# from x0 to the target posture at rest (initial_states: interpolate). The lives run on a
-# grid of 4 RK4 steps per interval (life_steps_per_interval: a life only has to find its
-# basin), the finish converges there and carries the best two onto the 16-step grid (warm,
-# a few iterations). The thesis's penalised single-shooting method stays available:
-# --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
-# grid refined while it drifts (to 32 RK4 steps per interval at most); a solution that
-# still drifts is reported as a failure.
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      final_candidates: 4, compiled: true, life_steps_per_interval: 4,
+      final_candidates: 4, compiled: true, life_steps_per_interval: 2,
       max_steps_per_interval: 32, life: penalised, finish: slsqp}

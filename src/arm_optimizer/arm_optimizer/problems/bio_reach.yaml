@@ -28,25 +28,24 @@ objective:
     form: listing
     joints: [joint14, joint15]                 # shoulder, elbow
     weights: [[1.0e-5, 4.0e-5], [1.5e-5, 1.0e-4]]
-# 16 RK4 steps per interval: with hill_smooth, 4 and 8 drift above 1e-4 when re-simulated
-# adaptively (measured on bio_reach, strict bounds: 16 gives 2.4e-5)
+# Hermite-Simpson collocation (transcription.py) with 16 mesh intervals per control interval
+# (800 in all): with hill_smooth the re-simulated motion needs that resolution (bench/
+# bio_tasks.py, relaxed: at 8, 4 of the first 5 seeds drifted above 1e-4 and were refined
+# to 16 on CasADi's virtual machine, 45-55 s per solve; at 16 they meet it, 2e-6 to 4e-5).
+transcription: hermite_simpson
 steps_per_interval: 16
 # the thesis had population 120 for 285-437 generations (30-62 h); lives of IPOPT need far fewer
-# (max_generations 2: measured on relaxed seeds 1 and 4, generations 3 and 4 found nothing the
-# finish used; their 18 s pay for the cold fine restart below)
 ga: {population: 16, mutation_rate: 0.02, mean_crossovers: 2, i_max: 3, max_generations: 2}
-# hybrid: the GA with IPOPT lives on the multiple-shooting transcription, the terminal
-# conditions and the elbow limit as constraints; lives start from the states interpolated
-# from x0 to the target posture at rest (initial_states: interpolate). The lives run on a
-# grid of 4 RK4 steps per interval (life_steps_per_interval: a life only has to find its
-# basin), the finish converges there and carries the best onto the 16-step grid warm (a few
-# iterations) and, beside it on the second worker, the runner-up cold (fine_restart: cold:
-# IPOPT's barrier restarted, so the iterate settles in whichever basin of the fine NLP it
-# reaches; on relaxed bio_reach this finds the best optima known, 0.50397 and 0.50402,
-# which neither the lives nor the warm finishes reach: bench/README.md). The thesis's penalised single-shooting method
-# stays available: --method ga-sqp (sqp.life/finish below). Every solution is re-simulated adaptively and the
-# grid refined while it drifts (to 32 RK4 steps per interval at most); a solution that
-# still drifts is reported as a failure.
+# hybrid: the GA with IPOPT lives on the transcription, the terminal conditions and the elbow
+# limit as constraints; lives start from the states interpolated from x0 to the target
+# posture at rest (initial_states: interpolate) on a grid of 2 mesh intervals per control
+# interval (life_steps_per_interval: a life only has to find its basin); the finish
+# converges there and carries the best two onto the 16-interval grid warm (a few iterations).
+# With multiple shooting (16 RK4 steps) the cold fine restart was needed to reach 0.50397;
+# on collocation the warm finishes reach 0.50399 (seed 0) in a quarter of the time
+# (bench/bio_tasks.py). Every solution is re-simulated adaptively and the grid refined while
+# it drifts; a solution that still drifts is reported as a failure. --method ga-sqp: the
+# thesis's single shooting (its lives and finish: sqp.life, sqp.finish).
 sqp: {method: hybrid, initial_states: interpolate, n_sqp: 20, final_iterations: 300,
-      fine_restart: cold, final_candidates: 4, compiled: true, life_steps_per_interval: 4,
+      final_candidates: 4, compiled: true, life_steps_per_interval: 2,
       max_steps_per_interval: 32, life: penalised, finish: slsqp}

@@ -16,6 +16,11 @@ final_time: {lower: 0.5, upper: 2.0, resolution: 0.01}
 objective:
   final_time: {weight: 1.0, power: 2}
 steps_per_interval: 2      # RK4 steps per control interval (violations agree with 4 and 8 to 1e-5)
+# Multiple shooting (the default transcription), which the thesis's single shooting
+# (--method ga-sqp) shares the grid with: Hermite-Simpson with one mesh interval per node was
+# a little faster for the hybrid (bench/planar_min_time.py, 20 seeds: 20/20, median 2.22 s
+# against 2.50 s), but single shooting on that one RK4 step per interval misses the
+# re-simulation check (1.1e-4 against the limit 1e-4, 3 of 3 seeds)
 # hybrid: the GA with IPOPT lives on the multiple-shooting transcription (up to 60 iterations,
 # i.e. mostly to convergence), the finish from the 2 best lives, the NLP compiled (cached).
 # One random chromosome in ~10 lands in the counter-revolving optimum (0.9166 s); the others
