@@ -11,7 +11,9 @@ random starts (direct_hybrid.run_multistart, the same NLP, on the same executor:
 workers as the hybrid's lives had) for the total wall time the seeds took, and the best
 objective of each side by side. Targets (issue 8): every result meets its
 terminal conditions to 1e-6 on the grid and 1e-4 re-simulated and its path constraints; the
-best objective at least as good as multistart IPOPT's; median wall <= 120 s per solve.
+best objective at least as good as multistart IPOPT's; issue 24: median wall <= 30 s per solve
+and the best objective no worse than the best the multiple-shooting transcription reached
+before it (PREVIOUS_BEST).
 Thesis (section 4.2.4): reach 0.328 s, lift 0.715 s.
 """
 from __future__ import annotations
@@ -30,6 +32,11 @@ from arm_optimizer.local_ipopt import IpoptSettings
 from arm_optimizer.solver import TOL_GRID, solve
 
 THESIS_TF = {"bio_reach": 0.328, "bio_lift": 0.715}
+MEDIAN_WALL_TARGET = 30.0       # s per solve (issue 24)
+#: the best objectives of the multiple-shooting transcription (RK4, 16 steps per interval),
+#: issue 24's baseline: (task, bounds) -> objective
+PREVIOUS_BEST = {("bio_reach", "relaxed"): 0.50397, ("bio_reach", "strict"): 0.80433,
+                 ("bio_lift", "relaxed"): 0.58462, ("bio_lift", "strict"): 0.92317}
 
 
 def main(argv=None):
@@ -70,9 +77,11 @@ def main(argv=None):
                       f"{'yes' if r.success else 'NO: ' + r.reason}", flush=True)
             med = float(np.median(walls))
             best = float(np.min(objs))
-            line = (f"met constraints {sum(oks)}/{len(oks)}, best objective {best:.5f}, "
-                    f"median wall {med:.1f} s (target <= 120 s)")
-            ok = all(oks) and med <= 120.0
+            before = PREVIOUS_BEST.get((task, bounds), np.inf)
+            line = (f"met constraints {sum(oks)}/{len(oks)}, best objective {best:.5f} "
+                    f"(before: {before:.5f}), median wall {med:.1f} s (target <= "
+                    f"{MEDIAN_WALL_TARGET:.0f} s)")
+            ok = all(oks) and med <= MEDIAN_WALL_TARGET and best <= before
             if not args.no_reference:
                 budget = float(np.sum(walls))
                 ref_d = load_definition(task, strict_bounds=strict, settings=settings)

@@ -8,7 +8,7 @@
    final time, terminal violation on the grid and re-simulated adaptively, generations,
    local solves and iterations, wall time per seed. Target (issue 8): at least 19 of 20
    seeds reach final time <= 0.918 s with the constraints met (grid 1e-6, re-simulated
-   1e-4), median wall time <= 5 s.
+   1e-4), median wall time <= 3 s (issue 24; 5 s before).
 2. In the same run, with the same wall-time budget (default: the GA's median wall time) and
    random starts:
    - CasADi + IPOPT, direct multiple shooting on the same discretisation (51 nodes, linear
@@ -29,11 +29,14 @@ import time
 import numpy as np
 
 from arm_optimizer.definitions import load_definition
-from arm_optimizer.solver import polish, solve
+from arm_optimizer.ga_sqp import polish
+from arm_optimizer.solver import solve
 
 OPTIMUM_TF = 0.918
 OPTIMUM_VIOLATION = 1e-4
 
+
+MEDIAN_WALL_TARGET = 3.0     # s (issue 24)
 
 def reached(tf, viol):
     return tf <= OPTIMUM_TF and viol <= OPTIMUM_VIOLATION
@@ -99,7 +102,7 @@ def casadi_solver(problem):
     target = np.concatenate([problem.terminal.target, np.zeros(n)])
     g.append(phi(X[:n, -1], X[n:, -1]) - target)
     w = ca.vertcat(ca.vec(X), ca.vec(U), T)
-    power = problem.objective.final_time_power
+    power = problem.objective.goal("final_time").power
     nlp = {"x": w, "f": T ** power, "g": ca.vertcat(*g)}
     solver = ca.nlpsol("ipopt", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": 0, "expand": True,
                                               "ipopt.max_iter": 500, "ipopt.tol": 1e-8})
@@ -217,7 +220,7 @@ def main(argv=None):
     need = int(np.ceil(0.95 * len(rows)))
     print(f"reached the optimum (tf <= {OPTIMUM_TF} s, constraints met on the grid and "
           f"re-simulated): {sum(rows)}/{len(rows)} (target >= {need}); median wall "
-          f"{med:.2f} s (target <= 5 s)", flush=True)
+          f"{med:.2f} s (target <= {MEDIAN_WALL_TARGET:g} s)", flush=True)
     budget = args.budget or med
     problem = load_definition("planar_min_time", settings=settings).problem
     refs = [] if args.references == "none" else args.references.split(",")
@@ -251,7 +254,7 @@ def main(argv=None):
         first = f"{res['first']:.2f}" if res["first"] is not None else "never"
         print(f"{name:>16s} {res['runs']:5d} {res['hits']:8d} {frac:9.1%} {first:>11s} "
               f"{res['best'][0]:8.4f}", flush=True)
-    ok = sum(rows) >= need and med <= 5.0
+    ok = sum(rows) >= need and med <= MEDIAN_WALL_TARGET
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1
 
