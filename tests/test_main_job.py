@@ -48,6 +48,20 @@ def test_main_job(tmp_path, ros_domain_id):
     assert headline["time_ratio"] > 0
     # the live pipeline: the numbers compared on the topics are those of the bags
     assert headline["comparison_inputs"] == "topics"
+    # the subject's task: the prediction starts and ends at the trials' mean postures
+    # (measured here from the trial bags: each trial's angles at its movement's start, end)
+    import numpy as np
+
+    from arm_compare.bags import read_observed
+
+    trials = [read_observed(out / "bags" / name) for name in
+              headline["subject_task"]["trials"]]
+    at = lambda tr, s: [np.interp(s, tr.t, tr.q[:, j]) for j in range(2)]  # noqa: E731
+    start = np.degrees(np.mean([at(tr, tr.start) for tr in trials], axis=0))
+    end = np.degrees(np.mean([at(tr, tr.end) for tr in trials], axis=0))
+    assert np.max(np.abs(np.array(headline["predicted_start_deg"]) - start)) <= 1.0
+    assert np.max(np.abs(np.array(headline["predicted_end_deg"]) - end)) <= 1.0
+    assert Path(headline["subject_task"]["problem_file"]).is_file()
     assert headline["bags_max_abs_difference"] <= 1e-9, json.dumps(headline, indent=1)
     assert "* path: received live on the ROS topics" in Path(headline["report"]).read_text()
     report = Path(headline["report"])

@@ -23,6 +23,7 @@ setup(
             'compare_node = arm_compare.node.compare_node:main',
             'arm-compare = arm_compare.cli:main',
             'arm-suite = arm_compare.main_job:main',
+            'arm-identify = arm_compare.identify_cli:main',
         ],
     },
 )

@@ -2,13 +2,18 @@
 observed trials of the same task, compare, and leave everything in one folder.
 
     arm-suite [-o OUT] [--task reach|lift|reach_3pt|arm26_reach|arm26_lift] [--relaxed]
-              [--full] [--bags DIR] [--seed N]
+              [--full] [--bags DIR] [--seed N] [--listing-task]
 
 Steps (each node a separate process, as `ros2 run` would start it):
   1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
      (arm-mocap convert) in OUT/session and OUT/bags;
   2. start model_server, optimizer_server, mocap_player and compare_node;
-  3. ask the model server to describe the problem's model; send the optimizer the bio_reach
+  3. the subject's task (arm_compare.subject): the observed trials' mean start posture and
+     rates and mean end posture, written into a problem file extending the task's problem
+     (OUT/problem/*.yaml; its x0 and target posture, and a `subject` record) that the goal
+     carries; --listing-task, or a model not in the trials' angles (arm26): the problem
+     file's own postures;
+     ask the model server to describe the problem's model; send the optimizer the bio_reach
      (bio_lift; --task reach_3pt: bio_reach_3pt, the same reach by bio_arm_3pt's muscles
      that only pull; arm26_reach, arm26_lift: OpenSim's arm26, whose coordinates the
      comparison measures as the trials' q1, q2, arm_compare.planar; 40 min or more each)
@@ -148,12 +153,16 @@ class Client:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def optimize(client, problem, settings, out_dir, seed, strict_bounds=True):
+def optimize(client, problem, settings, out_dir, seed, strict_bounds=True, problem_yaml=""):
+    """The optimizer's goal for the built-in ``problem``, or (``problem_yaml``) the problem
+    file given as text; its feedback printed, its result returned."""
     from rclpy.action import ActionClient
 
     from arm_interfaces.action import OptimizeMotion
 
-    goal = OptimizeMotion.Goal(problem=problem, seed=seed, population=settings["population"],
+    goal = OptimizeMotion.Goal(problem="" if problem_yaml else problem,
+                               problem_yaml=problem_yaml, seed=seed,
+                               population=settings["population"],
                                nodes=settings["nodes"], load=-1.0, bag_path=str(out_dir),
                                strict_bounds=bool(strict_bounds))
     goal.setting_names = list(settings["settings"])
@@ -179,6 +188,35 @@ def optimize(client, problem, settings, out_dir, seed, strict_bounds=True):
         print(f"== WARNING: the prediction misses its constraints: {res.message}",
               flush=True)
     return res
+
+
+def subject_problem(problem, observed, out_dir):
+    """The subject's task (arm_compare.subject) from the ``observed`` trial bags written
+    into a problem file that extends ``problem``, saved in ``out_dir``: ``(yaml text, task,
+    path)``, or ``(None, reason, None)`` when the problem's model is not in the trials'
+    angles."""
+    import yaml
+
+    from .errors import CompareError
+    from .subject import subject_task_from_bags
+
+    try:
+        task = subject_task_from_bags(observed)
+        spec = task.problem(problem)
+    except CompareError as exc:
+        return None, str(exc), None
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{spec['name']}.yaml"
+    text = yaml.safe_dump(spec, sort_keys=False, width=100)
+    path.write_text(text)
+    return text, task, path
+
+
+def _posture_deg(trajectory, index):
+    import numpy as np
+
+    return [float(np.degrees(v)) for v in trajectory.points[index].positions]
 
 
 def _joint_ranges_deg(trajectory):
@@ -304,6 +342,16 @@ def task_bags(bags_dir, task):
     raise RuntimeError(f"no trial bags of task {task} found in {bags_dir} (session.yaml)")
 
 
+def _list_deg(values):
+    import numpy as np
+
+    return [float(v) for v in np.degrees(values)]
+
+
+def _fmt_deg(values):
+    return "(" + ", ".join(f"{v:.1f}" for v in _list_deg(values)) + ")"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="arm-suite", description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--output", default="output/main_job")
@@ -312,6 +360,10 @@ def main(argv=None):
     ap.add_argument("--relaxed", action="store_true",
                     help="the thesis's relaxed activations [-1, 2] instead of [0, 1]")
     ap.add_argument("--bags", help="a folder of converted trial bags (with session.yaml)")
+    ap.add_argument("--listing-task", action="store_true",
+                    help="predict the problem file's own task (the listing's start and "
+                    "target postures) instead of the subject's (the trials' mean start and "
+                    "end postures, arm_compare.subject)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--population", type=int, help="override the GA population")
     ap.add_argument("--nodes", type=int, help="override the number of control nodes")
@@ -380,10 +432,18 @@ def main(argv=None):
         shown = {k: v or "problem file's" for k, v in settings.items() if k != "settings"}
         lo, hi = relaxed_bounds if args.relaxed else strict_bounds
         bounds = f"{'relaxed' if args.relaxed else 'strict'} [{lo:g}, {hi:g}]"
+        problem_yaml, subject, subject_file = (None, "--listing-task", None) \
+            if args.listing_task else subject_problem(problem, observed, out / "problem")
+        if problem_yaml:
+            print(f"== the subject's task from {len(subject.trials)} trials: start "
+                  f"{_fmt_deg(subject.start)}, end {_fmt_deg(subject.end)} deg, duration "
+                  f"{subject.duration:.3f} s; problem file {subject_file}", flush=True)
+        else:
+            print(f"== the problem file's own task ({subject})", flush=True)
         print(f"== optimizing {problem} (population {shown['population']}, nodes "
               f"{shown['nodes']}, activations {bounds})", flush=True)
         res = optimize(client, problem, settings, out / "optimizer", args.seed,
-                       strict_bounds=not args.relaxed)
+                       strict_bounds=not args.relaxed, problem_yaml=problem_yaml or "")
         print(f"== prediction: final time {res.final_time:.3f} s, cost {res.cost:.4g}, "
               f"violation {res.terminal_violation:.2e}, {res.generations} generations; bag "
               f"{res.bag_path}", flush=True)
@@ -409,6 +469,14 @@ def main(argv=None):
             "activation_bounds": [float(b) for b in (relaxed_bounds if args.relaxed
                                                      else strict_bounds)],
             "predicted_joint_range_deg": _joint_ranges_deg(res.trajectory),
+            "predicted_start_deg": _posture_deg(res.trajectory, 0),
+            "predicted_end_deg": _posture_deg(res.trajectory, -1),
+            "subject_task": ({"trials": [t.name for t in subject.trials],
+                              "start_deg": _list_deg(subject.start),
+                              "end_deg": _list_deg(subject.end),
+                              "duration_s": subject.duration,
+                              "problem_file": str(subject_file)}
+                             if problem_yaml else {"not_used": subject}),
             "prediction_message": res.message,
             "observed_time_mean_s": cmp.observed_time_mean,
             "time_ratio": cmp.time_ratio,

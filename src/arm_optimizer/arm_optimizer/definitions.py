@@ -282,6 +282,11 @@ def expand_extends(spec, where="problem", _seen=()):
     return out
 
 
+def builtin_spec(problem):
+    """A built-in problem's file as a mapping, its ``extends`` resolved."""
+    return _builtin_spec(problem)
+
+
 def _builtin_spec(problem):
     if problem not in YAML_PROBLEMS:
         raise ProblemError(f"unknown problem {problem!r}; built-in problems: "

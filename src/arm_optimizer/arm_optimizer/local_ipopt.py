@@ -91,7 +91,8 @@ def compiled_nlp(nlp, options=None):
     root = Path(os.environ.get("ARM_OPTIMIZER_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "arm_optimizer"))
     root.mkdir(parents=True, exist_ok=True)
-    graph = ca.Function("nlp_key", [nlp["x"]], [nlp["f"], nlp["g"]]).serialize()
+    inputs = [nlp["x"]] + ([nlp["p"]] if "p" in nlp else [])
+    graph = ca.Function("nlp_key", inputs, [nlp["f"], nlp["g"]]).serialize()
     h = hashlib.sha256()
     for part in (graph, ca.__version__, repr(sorted(dict(options or {}).items())),
                  " ".join(_CC)):
@@ -166,19 +167,21 @@ class LocalSolver:
         ``solve(..., max_iter, warm)`` uses, without solving."""
         self._solver(int(max_iter), warm)
 
-    def solve(self, w0, max_iter=500, warm=False):
+    def solve(self, w0, max_iter=500, warm=False, p=None):
         """IPOPT from ``w0``. ``warm``: ``w0`` is a converged solution of a neighbouring NLP
         (the same problem on a coarser grid): the barrier starts at ``WARM_MU_INIT``
         instead of IPOPT's 0.1, so the solve stays near it instead of first moving back
         into the interior (measured on strict bio_reach, 4 -> 16 RK4 steps per interval: 14
         iterations instead of 57, and the optimum next to the coarse one, 0.80433, not
-        0.80671 further away)."""
+        0.80671 further away). ``p``: the NLP's parameters (a transcription with
+        ``weights_as_parameters``: the goals' weights)."""
         b = self.t.bounds
+        extra = {} if p is None else {"p": np.asarray(p, dtype=float)}
         solver = self._solver(int(max_iter), warm)
         w0 = np.clip(np.asarray(w0, dtype=float), b.lbw, b.ubw)
         t0 = time.perf_counter()
         try:
-            sol = solver(x0=w0, lbx=b.lbw, ubx=b.ubw, lbg=b.lbg, ubg=b.ubg)
+            sol = solver(x0=w0, lbx=b.lbw, ubx=b.ubw, lbg=b.lbg, ubg=b.ubg, **extra)
         except RuntimeError as exc:          # a NaN in the model's derivatives, say
             return LocalResult(w=w0, objective=float("inf"), success=False,
                                status=f"error: {exc}", iterations=0,

@@ -241,6 +241,15 @@ SCHEMA = Mapping({
                                     "positions": ListOf(numbers())},
                                    required=("tau", "positions"), check=_reference),
     }),
+    # where the task came from when it is a subject's (arm_compare.subject): the trials, their
+    # mean start (posture, rates) and end posture (rad, rad/s) and durations (s); a record
+    # only, x0 and terminal carry what the problem solves
+    "subject": Mapping({
+        "task": number(lo=1, hi=9, integer=True), "trials": ListOf(string()),
+        "joints": ListOf(string()), "start_posture": numbers(), "start_rate": numbers(),
+        "end_posture": numbers(), "duration": _POSITIVE, "durations": numbers(lo=0.0),
+        "start_postures_deg": ListOf(numbers()), "end_postures_deg": ListOf(numbers()),
+    }),
     "steps_per_interval": number(lo=1, hi=MAX_STEPS_PER_INTERVAL, integer=True),
     # the direct transcription (transcription.py): its steps or mesh intervals per control
     # interval are steps_per_interval

@@ -91,16 +91,24 @@ def result_records(result, coordinates, controls, t_start_ns=None):
 LEAD_NS = 1_000_000     # the spacing of the records before the motion (1 ms)
 
 
-def write_result_bag(path, result, coordinates, controls, t_start_ns=None):
+def write_result_bag(path, result, coordinates, controls, t_start_ns=None,
+                     identification=None):
     """Write ``result`` (a :class:`arm_optimizer.solution.Solution`, or anything with
-    ``summary()``, ``evaluation`` and ``history``) to ``path``: :func:`result_records`."""
+    ``summary()``, ``evaluation`` and ``history``) to ``path``: :func:`result_records`;
+    ``identification`` (an arm_records IdentificationSummary): the prediction is an
+    identified criterion's, its summary goes on /identify/result beside the result's."""
     T = typestore().types
     records = result_records(result, coordinates, controls, t_start_ns)
+    kinds = dict(topics.OPTIMIZER_TOPICS)
+    if identification is not None:
+        kinds.update(topics.IDENTIFY_TOPICS)
+        records.insert(0, (topics.IDENTIFY_RESULT, records[0][1],
+                           {"data": identification.to_yaml()}))
     with BagWriter(path, existing="refuse") as bag:
-        for topic, typ in topics.OPTIMIZER_TOPICS.items():   # every topic, even if empty
+        for topic, typ in kinds.items():   # every topic, even if empty
             bag.connection(topic, typ)
         for topic, ns, payload in records:
-            typ = topics.OPTIMIZER_TOPICS[topic]
+            typ = kinds[topic]
             if typ == topics.STRING:
                 msg = T[typ](data=payload["data"])
             elif typ == topics.JOINT_STATE:

@@ -57,13 +57,14 @@ class NLPBounds:
     ubg: np.ndarray
 
 
-def transcribe(problem, steps_per_interval=None, scheme=None):
-    """The transcription of ``problem`` by ``scheme`` (default: the problem's own)."""
+def transcribe(problem, steps_per_interval=None, scheme=None, weights_as_parameters=False):
+    """The transcription of ``problem`` by ``scheme`` (default: the problem's own);
+    ``weights_as_parameters``: the goals' weights are the NLP's parameters (Transcription)."""
     scheme = scheme or getattr(problem, "transcription", "multiple_shooting")
     if scheme == "multiple_shooting":
-        return MultipleShooting(problem, steps_per_interval)
+        return MultipleShooting(problem, steps_per_interval, weights_as_parameters)
     if scheme in ("trapezoidal", "hermite_simpson"):
-        return Collocation(problem, steps_per_interval, scheme)
+        return Collocation(problem, steps_per_interval, scheme, weights_as_parameters)
     raise ProblemError(f"unknown transcription {scheme!r} (known: {', '.join(SCHEMES)})")
 
 
@@ -78,8 +79,12 @@ class Transcription:
 
     scheme = "?"
 
-    def __init__(self, problem, steps_per_interval=None):
+    def __init__(self, problem, steps_per_interval=None, weights_as_parameters=False):
         self.problem = problem
+        # the goals' weights as the NLP's parameters theta (nlp["p"], one per goal in the
+        # problem's order): J = sum_g theta_g (E_g + T int L_g), solved for any theta by one
+        # NLP (one compiled library), as inverse optimal control needs (identification.py)
+        self.weights_as_parameters = bool(weights_as_parameters)
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         if self.spi < 1:
             raise ProblemError(f"steps_per_interval must be at least 1, got {self.spi}")
@@ -129,13 +134,22 @@ class Transcription:
         Ux = ca.mtimes(Uv, ca.sparsify(ca.DM(self.W)))
         defects = self._defects(cm, Xv, Uv, Ux, Tv)
         fns = prob.goals
-        J = fns.endpoint_function(Tv, Xv[:, -1])
+        theta = ca.MX.sym("theta", len(fns.names)) if self.weights_as_parameters else None
+        if theta is None:
+            J = fns.endpoint_function(Tv, Xv[:, -1])
+        else:
+            J = ca.dot(theta, fns.endpoint_terms(Tv, Xv[:, -1]))
         if fns.has_running:
             # the controls' slope du/dt at the state points (goals that read it), tau
             dUx = (ca.mtimes(Uv, ca.sparsify(ca.DM(self.D))) / Tv if fns.uses_rates
                    else ca.DM.zeros(n_u, K))
-            L = fns.running_function.map(K)(Xv, Ux, dUx, ca.DM(self.tau).T)   # (1, K)
-            J = J + Tv * ca.mtimes(L, ca.DM(self.quadrature))
+            tau_row = ca.DM(self.tau).T
+            if theta is None:
+                L = fns.running_function.map(K)(Xv, Ux, dUx, tau_row)          # (1, K)
+                J = J + Tv * ca.mtimes(L, ca.DM(self.quadrature))
+            else:
+                Lg = fns.running_terms.map(K)(Xv, Ux, dUx, tau_row)           # (goals, K)
+                J = J + Tv * ca.dot(theta, ca.mtimes(Lg, ca.DM(self.quadrature)))
         xs = ca.SX.sym("x", n_x)
         S_fn = ca.Function("S", [xs], [prob.terminal.expression(cm, xs, self._p, self.n_q)])
         S = S_fn(Xv[:, -1])
@@ -143,7 +157,11 @@ class Transcription:
         self.n_defects, self.n_terminal, self.n_path = defects.shape[0], S.shape[0], 0
         w = ca.vertcat(ca.vec(Xv), ca.vec(Uv), Tv)
         self.nlp = {"x": w, "f": J, "g": g}
-        self.objective_function = ca.Function("J", [w], [J])
+        if theta is None:
+            self.objective_function = ca.Function("J", [w], [J])
+        else:
+            self.nlp["p"] = theta
+            self.objective_function = ca.Function("J", [w, theta], [J])
         self.terminal_function = ca.Function("S", [w], [S])
         self.constraint_function = ca.Function("g", [w], [g])
         # the path constraints (eq. 4.22) are bounds on the states at every state point
@@ -330,12 +348,13 @@ class MultipleShooting(Transcription):
 class Collocation(Transcription):
     """Direct collocation, ``trapezoidal`` or ``hermite_simpson`` (module docstring)."""
 
-    def __init__(self, problem, steps_per_interval=None, scheme="hermite_simpson"):
+    def __init__(self, problem, steps_per_interval=None, scheme="hermite_simpson",
+                 weights_as_parameters=False):
         if scheme not in ("trapezoidal", "hermite_simpson"):
             raise ProblemError(f"unknown collocation scheme {scheme!r} (trapezoidal or "
                                "hermite_simpson)")
         self.scheme = scheme
-        super().__init__(problem, steps_per_interval)
+        super().__init__(problem, steps_per_interval, weights_as_parameters)
 
     def _grid(self):
         M = self.mesh

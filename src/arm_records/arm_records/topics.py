@@ -44,6 +44,12 @@ OPTIMIZER_TOPICS = {
     OPTIMIZER_RESULT: STRING,
 }
 
+# ---- identification (inverse optimal control; its bag also holds the /optimizer/* topics
+# of the identified prediction)
+IDENTIFY_RESULT = "/identify/result"             # the identification summary (YAML), once
+
+IDENTIFY_TOPICS = {IDENTIFY_RESULT: STRING}
+
 # ---- the comparison bag (arm_compare, for Foxglove Studio) -----------------------------
 TF = "/tf"
 TF_STATIC = "/tf_static"

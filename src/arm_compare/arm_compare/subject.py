@@ -1,0 +1,231 @@
+"""The subject's task: where the subject's movements of a task started and ended, and how long
+they took, from the observed trials, as a problem file the optimizer solves.
+
+The thesis took its task's start and end points from its subject's reconstructed rotations and
+link lengths (eq. 4.27, section 5.3.4), not from a fixed posture. Here, per trial, the planar
+joint angles (q1, q2; section 5.8.1) at the movement's start and end (the session summary's
+movement, section 5.6.2), the joint rates at the start, and the performance time; over the
+trials their means. :meth:`SubjectTask.problem` writes them into a problem file that
+``extends`` a built-in problem: ``x0`` from the mean start (posture and rates), the terminal
+target posture from the mean end (the hand at rest where the subject's mean end posture puts
+it), and a ``subject`` section saying where they came from (every trial's values), so that
+the prediction's bag records its task with it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CompareError
+
+#: frames either side of the movement's start over which its rates are fitted (a line)
+RATE_HALF_WINDOW = 3
+
+
+@dataclass
+class TrialTask:
+    """One trial's task: its name, the posture (rad) and rates (rad/s) at the movement's start,
+    the posture at its end, and its performance time (s)."""
+    name: str
+    start: np.ndarray
+    start_rate: np.ndarray
+    end: np.ndarray
+    duration: float
+
+
+@dataclass
+class SubjectTask:
+    """The task of a set of trials (one thesis task, section 5.2.4): each trial's, and their
+    means (:attr:`start`, :attr:`start_rate`, :attr:`end`, :attr:`duration`)."""
+    task: int | None
+    joint_names: list
+    trials: list = field(default_factory=list)
+    segment_lengths: dict | None = None
+
+    @property
+    def start(self):
+        return np.mean([t.start for t in self.trials], axis=0)
+
+    @property
+    def start_rate(self):
+        return np.mean([t.start_rate for t in self.trials], axis=0)
+
+    @property
+    def end(self):
+        return np.mean([t.end for t in self.trials], axis=0)
+
+    @property
+    def duration(self):
+        return float(np.mean([t.duration for t in self.trials]))
+
+    def without(self, name):
+        """The same task without trial ``name`` (leave-one-trial-out)."""
+        rest = [t for t in self.trials if t.name != name]
+        if len(rest) == len(self.trials):
+            raise CompareError(f"no trial {name!r} among {[t.name for t in self.trials]}")
+        if not rest:
+            raise CompareError(f"without {name!r} no trial is left")
+        return SubjectTask(self.task, list(self.joint_names), rest, self.segment_lengths)
+
+    def summary(self):
+        """The problem file's ``subject`` section: the trials and their values (deg, s)."""
+        deg = np.degrees
+        return {
+            "task": self.task, "trials": [t.name for t in self.trials],
+            "joints": list(self.joint_names),
+            "start_posture": [float(v) for v in self.start],
+            "start_rate": [float(v) for v in self.start_rate],
+            "end_posture": [float(v) for v in self.end],
+            "duration": self.duration,
+            "durations": [float(t.duration) for t in self.trials],
+            "start_postures_deg": [[round(float(v), 3) for v in deg(t.start)]
+                                   for t in self.trials],
+            "end_postures_deg": [[round(float(v), 3) for v in deg(t.end)]
+                                 for t in self.trials],
+        }
+
+    def problem(self, base, name=None, duration_tolerance=None):
+        """A problem file (mapping) that ``extends`` the built-in problem ``base`` with this
+        task: ``x0`` the mean start posture and rates (the base's other states, activations
+        say, kept), the terminal condition the hand at rest at the mean end posture (kind
+        end_effector with that target_posture, the base's weight), the ``subject`` section.
+        ``duration_tolerance`` (a fraction, e.g. 0.02): the final time held within that
+        fraction of the mean duration (the observed duration as a constraint), else the
+        base's final-time bounds. CompareError if the base's model does not have the trials'
+        joints as its coordinates."""
+        from arm_optimizer.definitions import builtin_spec
+        from arm_optimizer.errors import ProblemError
+
+        try:
+            spec = builtin_spec(base)
+        except ProblemError as exc:
+            raise CompareError(str(exc)) from None
+        coords = _coordinates(spec["model"])
+        if list(coords) != list(self.joint_names):
+            raise CompareError(
+                f"problem {base}'s model {spec['model']} has coordinates "
+                f"{coords or 'of its own (an imported model)'}, not "
+                f"the trials' {list(self.joint_names)}: the subject's task is given in the "
+                "trials' planar angles, for a model whose coordinates they are (bio_arm's)")
+        n = len(coords)
+        x0 = [float(v) for v in spec.get("x0", [0.0] * (2 * n))]
+        x0[:n] = [float(v) for v in self.start]
+        x0[n:2 * n] = [float(v) for v in self.start_rate]
+        term = dict(spec.get("terminal") or {})
+        term.update({"kind": "end_effector", "target_posture": [float(v) for v in self.end]})
+        term.pop("target", None)
+        out = {"extends": base, "name": name or f"{base}_subject",
+               "description": (f"{spec.get('description', base)}; the subject's task: "
+                               f"start, end and duration of {len(self.trials)} trial(s) "
+                               f"({', '.join(t.name for t in self.trials)})"),
+               "x0": x0, "terminal": term, "subject": self.summary()}
+        if duration_tolerance is not None:
+            f = float(duration_tolerance)
+            if not 0.0 < f < 1.0:
+                raise CompareError(f"duration tolerance must lie in (0, 1), got {f}")
+            ft = dict(spec.get("final_time") or {})
+            ft.update({"lower": self.duration * (1 - f), "upper": self.duration * (1 + f)})
+            ft["resolution"] = min(float(ft.get("resolution", 0.01)),
+                                   (ft["upper"] - ft["lower"]) / 8)
+            out["final_time"] = ft
+        return out
+
+
+def _coordinates(model):
+    from arm_model.model import read_model_file
+
+    try:
+        return list(read_model_file(model).get("coordinates") or [])
+    except Exception as exc:  # noqa: BLE001 - named in the message
+        raise CompareError(f"model {model}: {exc}") from None
+
+
+def _rate_at(t, q, at):
+    """Slope (per column) of a line fitted to the samples of q nearest time ``at``."""
+    k = int(np.clip(np.searchsorted(t, at), 0, len(t) - 1))
+    lo, hi = max(0, k - RATE_HALF_WINDOW), min(len(t), k + RATE_HALF_WINDOW + 1)
+    if hi - lo < 2:
+        return np.zeros(q.shape[1])
+    return np.polyfit(t[lo:hi] - at, q[lo:hi], 1)[0]
+
+
+def trial_task(trial):
+    """The :class:`TrialTask` of an :class:`arm_records.motion.ObservedTrial`."""
+    t, q = np.asarray(trial.t, float), np.asarray(trial.q, float)
+    at = lambda s: np.array([np.interp(s, t, q[:, j]) for j in range(q.shape[1])])  # noqa
+    return TrialTask(name=trial.name, start=at(trial.start),
+                     start_rate=_rate_at(t, q, trial.start), end=at(trial.end),
+                     duration=float(trial.end - trial.start))
+
+
+def subject_task(trials):
+    """The :class:`SubjectTask` of observed trials of one task (CompareError when they are
+    of several tasks or joints, or none)."""
+    trials = list(trials)
+    if not trials:
+        raise CompareError("no observed trials: the subject's task needs one or more")
+    tasks = {tr.task for tr in trials}
+    if len(tasks) > 1:
+        raise CompareError(f"the trials are of several tasks ({sorted(map(str, tasks))}); "
+                           "the subject's task is taken from the trials of one")
+    names = {tuple(tr.joint_names) for tr in trials}
+    if len(names) > 1:
+        raise CompareError(f"the trials have different joints {sorted(names)}")
+    lengths = next((tr.segment_lengths for tr in trials if tr.segment_lengths), None)
+    return SubjectTask(task=tasks.pop(), joint_names=list(trials[0].joint_names),
+                       trials=[trial_task(tr) for tr in trials], segment_lengths=lengths)
+
+
+def subject_task_from_bags(paths):
+    """:func:`subject_task` of the trial bags ``paths`` (arm_mocap trial bags)."""
+    from .bags import read_observed
+
+    return subject_task([read_observed(Path(p)) for p in paths])
+
+
+def observations(trials, points=101):
+    """The trials' joint angles in normalised time (their movement, start to end, on
+    ``points`` samples) and durations, as the optimizer's identification takes them
+    (:class:`arm_optimizer.identification.Observations`)."""
+    from arm_optimizer.identification import Observations
+
+    from .metrics import normalised_grid, resample_normalised
+
+    trials = list(trials)
+    if not trials:
+        raise CompareError("no observed trials to identify a criterion from")
+    tau = normalised_grid(points)
+    q = np.stack([resample_normalised(tr.t, tr.q, tr.start, tr.end, tau) for tr in trials])
+    return Observations(tau=tau, q=q, durations=[tr.end - tr.start for tr in trials],
+                        names=[tr.name for tr in trials],
+                        joint_names=list(trials[0].joint_names))
+
+
+def trial_bags(paths, task=None):
+    """Trial bags from ``paths``: a bag as it is, a folder with a session summary
+    (session.yaml) its trials of ``task`` (which it then needs)."""
+    from arm_records.bagio import RecordError
+    from arm_records.session import SessionSummary
+
+    out = []
+    for p in map(Path, paths):
+        summary = p / "session.yaml"
+        if p.is_dir() and summary.is_file():
+            if task is None:
+                raise CompareError(f"{p} is a session folder: say which task's trials "
+                                   "(--task N)")
+            try:
+                s = SessionSummary.from_yaml(summary.read_text(), source=summary)
+            except RecordError as exc:
+                raise CompareError(str(exc)) from None
+            bags = [p / t.bag for t in s.trials if t.task == int(task) and t.bag]
+            if not bags:
+                raise CompareError(f"{summary} lists no trial bags of task {task}")
+            out += bags
+        elif p.exists():
+            out.append(p)
+        else:
+            raise CompareError(f"{p}: no such bag or folder")
+    return out

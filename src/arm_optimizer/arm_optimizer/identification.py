@@ -1,0 +1,482 @@
+"""Inverse optimal control: the weights of chosen criteria under which the predicted motion
+best matches observed trials (thesis section 6.4.4: "a recursive method of determining the
+weightings of the individual objective function criteria such that the resulting model
+movements best match the human movement observations", "cycling through many optimal control
+problems").
+
+Bilevel. The inner problem is the problem's optimal control with the objective
+
+    J_theta = sum_i theta_i J_i / s_i,      theta on the simplex (theta_i >= 0, sum 1),
+
+J_i a criterion (a goal of goals.py, unweighted) and s_i its scale: the criterion's value at
+the base problem's own optimum (:func:`reference_scales`), so that every normalised criterion
+is 1 there and the weights are comparable (docs/problem_file.md lists each criterion's
+units). One NLP serves every theta: the weights are its parameters
+(``transcribe(..., weights_as_parameters=True)``), compiled once; each inner solve starts
+warm from the best solution so far.
+
+The outer problem minimises the misfit of the inner solution to the observations,
+
+    F(theta) = mean_j RMS_j^2 + (100 c (T - T_obs) / T_obs)^2,
+
+RMS_j the RMS difference (deg) of joint j from the trials' mean in normalised time, T the
+predicted and T_obs the trials' mean duration, c ``duration_weight`` (1: a 1 % error in
+duration weighs as 1 deg of joint RMS), by a pattern search on the simplex: from the current
+weights every move of mass ``step`` from one criterion to another is solved (in parallel on
+the executor: processes, or Dask), the best move taken while it improves F, the step halved
+when none does, until it is below ``min_step``. The search is deterministic; bootstrap
+resampling of the trials (``seed``) gives the weights' spread.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ProblemError
+
+#: criteria an identification may choose from, with their goal settings when the base problem
+#: has none (goals.GOALS; joint_reaction needs the base's joints and weights)
+CRITERIA = {
+    "final_time": {"power": 1},
+    "joint_reaction": None,
+    "effort": {"exponent": 2},
+    "angle_jerk": {},
+    "hand_jerk": {},
+    "torque_change": {},
+    "mechanical_work": {},
+    "cost_of_time": {},
+}
+
+
+@dataclass
+class Observations:
+    """What the criterion is identified against: every trial's joint angles (rad) on the
+    normalised-time grid ``tau`` (P,), ``q`` (trials, P, n), and durations (s)."""
+    tau: np.ndarray
+    q: np.ndarray
+    durations: np.ndarray
+    names: list
+    joint_names: list
+
+    def __post_init__(self):
+        self.tau = np.asarray(self.tau, dtype=float)
+        self.q = np.asarray(self.q, dtype=float)
+        self.durations = np.asarray(self.durations, dtype=float).ravel()
+        if self.q.ndim != 3 or self.q.shape[1] != self.tau.size:
+            raise ProblemError(f"observations: q must be (trials, {self.tau.size}, joints), "
+                               f"got {self.q.shape}")
+        if self.q.shape[0] < 1 or self.durations.size != self.q.shape[0]:
+            raise ProblemError(f"observations: {self.q.shape[0]} trials, "
+                               f"{self.durations.size} durations")
+        if not (np.all(np.isfinite(self.q)) and np.all(self.durations > 0)):
+            raise ProblemError("observations: angles must be finite, durations positive")
+        if len(self.names) != self.q.shape[0]:
+            raise ProblemError("observations: one name per trial")
+
+    @property
+    def mean(self):
+        return self.q.mean(axis=0)
+
+    @property
+    def duration(self):
+        return float(self.durations.mean())
+
+    def subset(self, idx):
+        idx = list(idx)
+        return Observations(self.tau, self.q[idx], self.durations[idx],
+                            [self.names[i] for i in idx], list(self.joint_names))
+
+
+@dataclass
+class Fit:
+    """How well a predicted motion matches observations: RMS per joint (deg) against the
+    trials' mean in normalised time, predicted and observed duration (s), and the loss F."""
+    rms_deg: list
+    duration: float
+    observed_duration: float
+    loss: float
+
+    @property
+    def duration_error(self):
+        return (self.duration - self.observed_duration) / self.observed_duration
+
+
+def fit(tau, q, T, obs, duration_weight=1.0):
+    """:class:`Fit` of the motion ``q`` (K, >= n) at normalised times ``tau`` (K,) with final
+    time T against ``obs`` (the first n coordinates are the observed joints)."""
+    n = obs.q.shape[2]
+    qp = np.column_stack([np.interp(obs.tau, tau, q[:, j]) for j in range(n)])
+    err = np.degrees(qp - obs.mean)
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    d = (float(T) - obs.duration) / obs.duration
+    loss = float(np.mean(rms ** 2) + (100.0 * duration_weight * d) ** 2)
+    return Fit([float(v) for v in rms], float(T), obs.duration, loss)
+
+
+def criteria_problem(spec, criteria, strict_bounds=True):
+    """The problem of a problem file mapping ``spec`` (``extends`` resolved) with its
+    objective replaced by ``criteria`` (names of :data:`CRITERIA`), each at weight 1 (the
+    basis J_i of the module docstring), and the definition of ``spec`` itself (its own
+    objective); with ``strict_bounds`` the file's strict control bounds where it states
+    them."""
+    import yaml
+
+    from .definitions import build_problem, expand_extends, load_definition
+
+    spec = expand_extends(dict(spec))
+    own = dict(spec.get("objective") or {})
+    objective = {}
+    for name in criteria:
+        if name not in CRITERIA:
+            raise ProblemError(f"unknown criterion {name!r} (known: {', '.join(CRITERIA)})")
+        settings = own.get(name, CRITERIA[name])
+        if settings is None:
+            raise ProblemError(f"criterion {name} needs its settings in the problem's "
+                               f"objective ({spec.get('name', 'problem')} has none)")
+        objective[name] = {**dict(settings), "weight": 1.0}
+    if len(set(criteria)) != len(criteria) or len(criteria) < 2:
+        raise ProblemError(f"identification needs two or more distinct criteria, got "
+                           f"{list(criteria)}")
+    strict = _strict(spec, strict_bounds)
+    basis = build_problem({**spec, "objective": objective}, strict_bounds=strict)
+    base = load_definition(problem_yaml=yaml.safe_dump(spec), strict_bounds=strict)
+    return basis, base
+
+
+def _strict(spec, strict_bounds):
+    """Strict control bounds when asked for and the problem states them."""
+    return bool(strict_bounds) and "strict_lower" in (spec.get("controls") or {})
+
+
+@dataclass
+class InnerResult:
+    theta: list
+    w: np.ndarray
+    success: bool
+    violation: float
+    final_time: float
+    tau: np.ndarray
+    q: np.ndarray
+    iterations: int
+    seconds: float
+
+
+class WeightedProblem:
+    """The inner problem (module docstring): ``problem`` (its goals the criteria, in order)
+    transcribed once with its weights as parameters, solved for any theta. Shipped to the
+    executor's workers as their context; the NLP is built (and compiled) in each lazily."""
+
+    def __init__(self, problem, scales, steps_per_interval=None, compiled=True,
+                 iterations=500):
+        self.problem = problem
+        self.criteria = list(problem.goals.names)
+        self.scales = np.asarray(scales, dtype=float)
+        if self.scales.shape != (len(self.criteria),) or not np.all(self.scales > 0):
+            raise ProblemError(f"scales: one positive number per criterion "
+                               f"{self.criteria}, got {scales}")
+        self.spi = int(steps_per_interval or problem.steps_per_interval)
+        self.compiled, self.iterations = bool(compiled), int(iterations)
+        self._nlp = None
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_nlp"] = None
+        return state
+
+    def nlp(self):
+        if self._nlp is None:
+            from .local_ipopt import LocalSolver
+            from .transcription import transcribe
+
+            t = transcribe(self.problem, self.spi, weights_as_parameters=True)
+            self._nlp = (t, LocalSolver(t, compiled=self.compiled))
+        return self._nlp
+
+    def start(self):
+        """An initial guess (:func:`initial_guess`) on this NLP's grid."""
+        return initial_guess(self.problem, self.nlp()[0])
+
+    def solve(self, theta, w0):
+        t, solver = self.nlp()
+        theta = np.asarray(theta, dtype=float)
+        p = theta / self.scales
+        t0 = time.perf_counter()
+        r = solver.solve(w0, max_iter=self.iterations, warm=True, p=p)
+        iters = r.iterations
+        if not (r.success and r.violation <= 1e-6):
+            r2 = solver.solve(w0, max_iter=self.iterations, warm=False, p=p)
+            iters += r2.iterations
+            if r2.success or r2.objective < r.objective:
+                r = r2
+        tau, X, _ = t.trajectory(r.w)
+        _, _, T = t.split(r.w)
+        return InnerResult([float(v) for v in theta], r.w, bool(r.success),
+                           float(r.violation), float(T), tau, X[:, :t.n_q], iters,
+                           time.perf_counter() - t0)
+
+    def terms(self, w):
+        """The criteria's raw values J_i at an NLP point w (weights 1)."""
+        t, _ = self.nlp()
+        tau, X, u = t.trajectory(w)
+        _, U, T = t.split(w)
+        return self.problem.goals.terms(T, X, u, (t.D.T @ U) / T, tau, t.quadrature)
+
+
+def initial_guess(problem, transcription):
+    """Controls and final time at the middle of their bounds; the states interpolated to
+    the target posture where the problem states one, else those controls simulated."""
+    U = 0.5 * (problem.control_lower + problem.control_upper)
+    y = np.concatenate([np.tile(U, problem.nodes), [np.mean(problem.time_bounds)]])
+    states = "interpolate" if transcription.final_state_guess() is not None else "simulate"
+    return transcription.from_designs(y[None], states=states)[0]
+
+
+def _inner_task(ctx, payload):
+    theta, w0 = payload
+    return ctx.solve(theta, w0)
+
+
+def reference_scales(basis, base, steps_per_interval=None, compiled=True, executor=None):
+    """The scales s_i (module docstring): each criterion's value at the optimum of the
+    definition ``base`` (the problem with its own objective, solved as its file says: the
+    suite's solver, re-simulated), and that optimum as a point of the inner NLP (on
+    ``steps_per_interval``). ProblemError when that solve misses its constraints or a
+    criterion is zero there."""
+    from .solver import solve
+    from .transcription import transcribe
+
+    sol = solve(base, executor=executor)
+    if not sol.success:
+        raise ProblemError(f"the reference solve of {base.name} (for the criteria's scales) "
+                           f"failed: {sol.reason}")
+    spi = int(steps_per_interval or basis.steps_per_interval)
+    t = transcribe(basis, spi)
+    ev = sol.evaluation
+    X = np.stack([np.interp(t.tau, ev.tau, ev.x[:, j]) for j in range(t.n_x)], axis=1)
+    w = t.join(X, ev.U, ev.final_time)
+    wp = WeightedProblem(basis, np.ones(len(basis.goals.names)), spi, compiled)
+    values = wp.terms(w)
+    scales = np.array([abs(values[n]) for n in basis.goals.names])
+    if not np.all(scales > 0):
+        zero = [n for n, s in zip(basis.goals.names, scales) if not s > 0]
+        raise ProblemError(f"criteria {zero} are zero at {base.name}'s optimum: no scale")
+    return scales, w
+
+
+def simplex_moves(theta, step):
+    """Every point theta + m (e_j - e_i), m = min(step, theta_i), i != j, theta_i > 0."""
+    theta = np.asarray(theta, dtype=float)
+    out = []
+    for i in range(theta.size):
+        m = min(step, theta[i])
+        if m <= 1e-12:
+            continue
+        for j in range(theta.size):
+            if i != j:
+                c = theta.copy()
+                c[i] -= m
+                c[j] += m
+                c[i] = max(c[i], 0.0)
+                out.append(c / c.sum())
+    return out
+
+
+@dataclass
+class Identification:
+    """The result: the criteria, their identified weights (on the simplex) and scales, the
+    fit of the best inner solution, its motion, the search's history and cost."""
+    criteria: list
+    weights: list
+    scales: list
+    fit: Fit
+    final_time: float
+    tau: np.ndarray
+    q: np.ndarray
+    w: np.ndarray
+    inner_success: bool
+    evaluations: int
+    iterations: int
+    seconds: float
+    history: list = field(default_factory=list)
+    bootstrap: list = field(default_factory=list)     # weights identified on resamples
+    message: str = ""
+    steps_per_interval: int = 0
+
+    def shares(self):
+        """{criterion: weight}."""
+        return dict(zip(self.criteria, self.weights))
+
+    def spread(self):
+        """Standard deviation of each weight over the bootstrap (NaN without one)."""
+        if not self.bootstrap:
+            return [float("nan")] * len(self.criteria)
+        return [float(v) for v in np.std(np.asarray(self.bootstrap), axis=0, ddof=1)] \
+            if len(self.bootstrap) > 1 else [0.0] * len(self.criteria)
+
+
+def _search(wp, obs, theta0, w_start, executor, step, min_step, max_iterations,
+            duration_weight, callback, t_start, cache):
+    """The pattern search of the module docstring from theta0 (its inner solve warm from
+    w_start); returns (theta, InnerResult, Fit, history, evaluations)."""
+    from .executors import SerialExecutor
+
+    executor = executor or SerialExecutor()
+
+    def evaluate(thetas, w0):
+        todo = [th for th in thetas if _key(th) not in cache]
+        if todo:
+            results = executor.map(_inner_task, [(th, w0) for th in todo], context=wp)
+            for th, r in zip(todo, results):
+                ok = r.success and r.violation <= 1e-6
+                f = fit(r.tau, r.q, r.final_time, obs, duration_weight) if ok else None
+                cache[_key(th)] = (r, f)
+        return [cache[_key(th)] for th in thetas]
+
+    theta = np.asarray(theta0, dtype=float)
+    (best, best_fit), = evaluate([theta], w_start)
+    if best_fit is None:
+        raise ProblemError(f"the inner problem at the starting weights {theta.tolist()} was "
+                           f"not solved (violation {best.violation:.1e})")
+    history = []
+    it = 0
+    while step >= min_step and it < max_iterations:
+        it += 1
+        moves = simplex_moves(theta, step)
+        results = evaluate(moves, best.w)
+        scored = [(f.loss, k) for k, (r, f) in enumerate(results) if f is not None]
+        improved = False
+        if scored:
+            loss, k = min(scored)
+            if loss < best_fit.loss - 1e-9:
+                theta, (best, best_fit) = moves[k], results[k]
+                improved = True
+        if not improved:
+            step /= 2.0
+        info = {"iteration": it, "step": step, "weights": [float(v) for v in theta],
+                "loss": best_fit.loss, "rms_deg": best_fit.rms_deg,
+                "duration": best_fit.duration, "solved": len(scored),
+                "tried": len(moves), "evaluations": len(cache),
+                "elapsed": time.perf_counter() - t_start}
+        history.append(info)
+        if callback is not None and callback(info) is False:
+            break
+    return theta, best, best_fit, history
+
+
+def _key(theta):
+    return tuple(np.round(np.asarray(theta, dtype=float), 9))
+
+
+def identify(spec, observations, criteria, scales=None, executor=None, start=None,
+             step=0.25, min_step=0.01, max_iterations=60, duration_weight=1.0,
+             steps_per_interval=None, compiled=True, bootstrap=0, seed=0, callback=None,
+             strict_bounds=True):
+    """Identify the weights of ``criteria`` on the problem file mapping ``spec`` (its task:
+    start, target, bounds; module docstring) that best match ``observations``.
+
+    ``scales``: the s_i (default :func:`reference_scales`; the inner solves start from the
+    base problem's optimum either way); ``start``: the starting weights (default equal); ``bootstrap``: that many resamples of the trials (with replacement, by
+    ``seed``), each identified from the result with a step of 2 ``min_step``, for the
+    weights' spread. ``callback(info)`` after every outer iteration (False stops)."""
+    t_start = time.perf_counter()
+    basis, base = criteria_problem(spec, criteria, strict_bounds)
+    k = len(criteria)
+    # the base problem's optimum: the scales (unless given) and the first inner solve's start
+    # (an inner solve from a cold guess may land in another basin of a problem with several)
+    ref_scales, w_ref = reference_scales(basis, base, steps_per_interval, compiled, executor)
+    scales = ref_scales if scales is None else scales
+    wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
+    theta0 = np.full(k, 1.0 / k) if start is None else np.asarray(start, dtype=float)
+    if theta0.shape != (k,) or np.any(theta0 < 0) or not math.isclose(theta0.sum(), 1.0):
+        raise ProblemError(f"start: {k} non-negative weights summing to 1, got {start}")
+    cache = {}
+    theta, best, best_fit, history = _search(wp, observations, theta0, w_ref, executor, step,
+                                             min_step, max_iterations, duration_weight,
+                                             callback, t_start, cache)
+    resampled = []
+    if bootstrap:
+        rng = np.random.default_rng(seed)
+        n = observations.q.shape[0]
+        for b in range(int(bootstrap)):
+            sub = observations.subset(rng.integers(0, n, n))
+            th, _, _, _ = _search(wp, sub, theta, best.w, executor, 2 * min_step, min_step,
+                                  max_iterations, duration_weight, None, t_start, {})
+            resampled.append([float(v) for v in th])
+    return Identification(
+        criteria=list(criteria), weights=[float(v) for v in theta],
+        scales=[float(s) for s in scales], fit=best_fit, final_time=best.final_time,
+        tau=best.tau, q=best.q, w=best.w, inner_success=best.success,
+        evaluations=len(cache), iterations=len(history),
+        seconds=time.perf_counter() - t_start, history=history, bootstrap=resampled,
+        message=f"{len(history)} outer iterations, {len(cache)} inner solves",
+        steps_per_interval=wp.spi)
+
+
+def forward(spec, criteria, weights, scales, steps_per_interval=None, compiled=True,
+            strict_bounds=True, w0=None):
+    """The inner problem solved once at ``weights`` (a prediction under a known criterion,
+    e.g. to generate trials with known weights): ``(InnerResult, WeightedProblem)``."""
+    basis, _ = criteria_problem(spec, criteria, strict_bounds)
+    wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
+    return wp.solve(np.asarray(weights, dtype=float),
+                    wp.start() if w0 is None else w0), wp
+
+
+def weighted_spec(spec, criteria, weights, scales, name=None):
+    """The problem file (mapping) of ``spec`` whose objective is the criteria at the goal
+    weights theta_i / s_i: the identified criterion as a problem anyone can solve again."""
+    from .definitions import expand_extends
+
+    spec = expand_extends(dict(spec))
+    own = dict(spec.get("objective") or {})
+    objective = {}
+    for c, th, sc in zip(criteria, weights, scales):
+        settings = dict(own.get(c) or CRITERIA[c] or {})
+        settings["weight"] = float(th) / float(sc)
+        objective[c] = settings
+    out = {**spec, "objective": objective, "name": name or f"{spec.get('name', 'problem')}"
+           "_identified"}
+    out["description"] = (f"{spec.get('description', out['name'])}; objective identified "
+                          "from trials: " + ", ".join(f"{c} {th:.3f}" for c, th in
+                                                      zip(criteria, weights)))
+    return out
+
+
+def confirm(spec, ident, strict_bounds=True):
+    """The identified criterion checked at the problem file's own grid: the inner problem
+    (one compiled NLP for any weights) solved at the identified weights on the problem's
+    steps per interval, warm from the identification's motion, re-simulated adaptively and
+    judged like every prediction (solution.checked_solution: ``success`` says whether it
+    meets its constraints). Returns the :class:`solution.Solution` and the
+    :class:`definitions.Definition` of :func:`weighted_spec` it is a solution of."""
+    import yaml
+
+    from .definitions import load_definition
+    from .solution import Trajectory, checked_solution
+    from .transcription import transcribe
+
+    t0 = time.perf_counter()
+    text = yaml.safe_dump(weighted_spec(spec, ident.criteria, ident.weights, ident.scales))
+    definition = load_definition(problem_yaml=text,
+                                 strict_bounds=_strict(yaml.safe_load(text), strict_bounds))
+    prob = definition.problem
+    basis, _ = criteria_problem(spec, ident.criteria, strict_bounds)
+    spi = int(prob.steps_per_interval)
+    wp = WeightedProblem(basis, ident.scales, spi)
+    fine, _ = wp.nlp()
+    coarse = transcribe(basis, ident.steps_per_interval or spi)
+    if ident.w.size != coarse.n_w:
+        raise ProblemError("the identification's solution does not fit its problem's grid")
+    r = wp.solve(ident.weights, fine.from_coarser(coarse, ident.w))
+    tau, X, u = fine.trajectory(r.w)
+    _, U, T = fine.split(r.w)
+    raw = wp.terms(r.w)
+    terms = {c: float(th) / float(sc) * raw[c]
+             for c, th, sc in zip(ident.criteria, ident.weights, ident.scales)}
+    return checked_solution(definition, "identification", prob, fine.to_design(r.w),
+                            sum(terms.values()), Trajectory(tau, X, u, T, U),
+                            fine.violations(r.w), terms, spi, time.perf_counter() - t0, None,
+                            1, 0, r.iterations, 1, False), definition

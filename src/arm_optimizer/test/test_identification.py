@@ -1,0 +1,108 @@
+"""Inverse optimal control (arm_optimizer.identification): the weights-as-parameters NLP
+is the weighted problem's, and weights a motion was generated with are recovered from it.
+
+Ground truth: the generator's weights (the motion is the forward solution at those weights,
+on a finer grid than the identification's, with seeded angle noise), not what the
+identification says of them."""
+import numpy as np
+import pytest
+import yaml
+
+from arm_optimizer.definitions import builtin_spec, load_definition
+from arm_optimizer.errors import ProblemError
+from arm_optimizer.identification import (Observations, criteria_problem, fit, forward,
+                                          identify, reference_scales, simplex_moves,
+                                          weighted_spec)
+from arm_optimizer.transcription import transcribe
+
+CRITERIA = ["final_time", "effort", "torque_change"]
+
+
+def planar_spec():
+    """planar_min_time to a target state (the arm stretched along y, at rest) with the
+    joints bounded: one motion per criterion, not one per number of turns of a joint."""
+    spec = builtin_spec("planar_min_time")
+    spec["terminal"] = {"kind": "state", "target": [np.pi / 2, 0.0, 0.0, 0.0],
+                        "weight": 1000.0}
+    spec["path_constraints"] = [{"coordinate": "q1", "lower": -0.5, "upper": 2.0},
+                                {"coordinate": "q2", "lower": -2.5, "upper": 2.5}]
+    return spec
+
+
+@pytest.fixture(scope="module")
+def planar():
+    spec = planar_spec()
+    basis, base = criteria_problem(spec, CRITERIA)
+    scales, w_ref = reference_scales(basis, base)
+    return spec, basis, scales, w_ref
+
+
+def test_weights_as_parameters_is_the_weighted_problem(planar):
+    spec, basis, scales, w_ref = planar
+    theta = np.array([0.2, 0.5, 0.3])
+    para = transcribe(basis, weights_as_parameters=True)
+    weighted = load_definition(problem_yaml=yaml.safe_dump(
+        weighted_spec(spec, CRITERIA, theta, scales))).problem
+    plain = transcribe(weighted)
+    rng = np.random.default_rng(3)
+    for w in (w_ref, w_ref + 0.05 * rng.standard_normal(w_ref.size)):
+        a = float(para.objective_function(w, theta / scales))
+        b = float(plain.objective_function(w))
+        assert a == pytest.approx(b, rel=1e-12)
+    # at the base problem's optimum every normalised criterion is 1
+    from arm_optimizer.identification import WeightedProblem
+
+    raw = WeightedProblem(basis, scales, compiled=False).terms(w_ref)
+    assert [raw[c] / s for c, s in zip(CRITERIA, scales)] == pytest.approx([1, 1, 1])
+
+
+def test_simplex_moves_stay_on_the_simplex():
+    moves = simplex_moves([0.5, 0.5, 0.0], 0.25)
+    assert len(moves) == 4          # from 0 and 1 to each other and to 2; none from 2
+    for m in moves:
+        assert m.min() >= 0 and m.sum() == pytest.approx(1.0)
+    assert any(np.allclose(m, [0.25, 0.5, 0.25]) for m in moves)
+
+
+def test_known_weights_are_recovered(planar):
+    spec, basis, scales, _ = planar
+    true = np.array([0.5, 0.3, 0.2])
+    # the generator: the forward solution at the true weights on a grid twice as fine
+    r, _ = forward(spec, CRITERIA, true, scales, steps_per_interval=4, compiled=True)
+    assert r.success and r.violation < 1e-8
+    tau = np.linspace(0, 1, 101)
+    q = np.column_stack([np.interp(tau, r.tau, r.q[:, j]) for j in range(2)])
+    rng = np.random.default_rng(7)
+    trials = q[None] + np.radians(0.2) * rng.standard_normal((3, 101, 2))
+    obs = Observations(tau, trials, [r.final_time] * 3, ["a", "b", "c"], ["q1", "q2"])
+    seen = []
+    res = identify(spec, obs, CRITERIA, scales=scales, steps_per_interval=2,
+                   callback=seen.append)
+    err = np.abs(np.array(res.weights) - true).sum()
+    assert err <= 0.05, (res.weights, true)
+    assert max(res.fit.rms_deg) <= 1.0
+    assert abs(res.fit.duration_error) <= 0.01
+    assert res.inner_success
+    # the search reported every outer iteration, and its loss never rose
+    assert len(seen) == res.iterations >= 2
+    losses = [s["loss"] for s in seen]
+    assert all(b <= a + 1e-12 for a, b in zip(losses, losses[1:]))
+    # the identified motion is the forward solution at the identified weights
+    again, _ = forward(spec, CRITERIA, res.weights, scales, steps_per_interval=2, w0=res.w)
+    assert fit(again.tau, again.q, again.final_time, obs).loss == \
+        pytest.approx(res.fit.loss, rel=1e-4)
+
+
+def test_bad_requests_are_named(planar):
+    spec, _, scales, _ = planar
+    obs = Observations(np.linspace(0, 1, 5), np.zeros((1, 5, 2)), [1.0], ["a"], ["q1", "q2"])
+    with pytest.raises(ProblemError, match="unknown criterion 'speed'"):
+        identify(spec, obs, ["final_time", "speed"], scales=scales)
+    with pytest.raises(ProblemError, match="two or more"):
+        identify(spec, obs, ["final_time"], scales=scales[:1])
+    with pytest.raises(ProblemError, match="needs its settings"):
+        criteria_problem(spec, ["final_time", "joint_reaction"])
+    with pytest.raises(ProblemError, match="start"):
+        identify(spec, obs, CRITERIA, scales=scales, start=[0.5, 0.6, 0.1])
+    with pytest.raises(ProblemError, match="durations"):
+        Observations(np.linspace(0, 1, 5), np.zeros((2, 5, 2)), [1.0], ["a", "b"], ["q"])
