@@ -86,15 +86,18 @@ class SubjectTask:
                                  for t in self.trials],
         }
 
-    def problem(self, base, name=None, duration_tolerance=None):
+    def problem(self, base, name=None, duration_tolerance=None, body=None, strength=None):
         """A problem file (mapping) that ``extends`` the built-in problem ``base`` with this
         task: ``x0`` the mean start posture and rates (the base's other states, activations
         say, kept), the terminal condition the hand at rest at the mean end posture (kind
         end_effector with that target_posture, the base's weight), the ``subject`` section.
         ``duration_tolerance`` (a fraction, e.g. 0.02): the final time held within that
         fraction of the mean duration (the observed duration as a constraint), else the
-        base's final-time bounds. CompareError if the base's model does not have the trials'
-        joints as its coordinates."""
+        base's final-time bounds. ``body`` (arm_model.scaling.Body): the model scaled to the
+        subject (``params``: de Leva's masses and inertias, the subject's segment lengths,
+        muscle points and rest lengths scaled; ``strength``: 'mass' scales the muscles'
+        forces too), recorded in the ``subject`` section. CompareError if the base's model
+        does not have the trials' joints as its coordinates."""
         from arm_optimizer.definitions import builtin_spec
         from arm_optimizer.errors import ProblemError
 
@@ -121,6 +124,23 @@ class SubjectTask:
                                f"start, end and duration of {len(self.trials)} trial(s) "
                                f"({', '.join(t.name for t in self.trials)})"),
                "x0": x0, "terminal": term, "subject": self.summary()}
+        if body is not None:
+            from arm_model.errors import ModelError
+            from arm_model.model import load_builtin
+            from arm_model.scaling import body_parameters
+
+            try:
+                params = body_parameters(load_builtin(spec["model"]), body, strength,
+                                         dict(spec.get("params") or {}))
+            except ModelError as exc:
+                raise CompareError(f"scaling {spec['model']} to the subject: {exc}") from None
+            out["params"] = params
+            rec = {"mass": float(body.mass), "sex": body.sex,
+                   "lengths": {k: float(v) for k, v in body.lengths.items()},
+                   "table": "de Leva 1996, Table 4", "strength": strength or "none"}
+            if body.height is not None:
+                rec["height"] = float(body.height)
+            out["subject"]["body"] = rec
         if duration_tolerance is not None:
             f = float(duration_tolerance)
             if not 0.0 < f < 1.0:
@@ -229,3 +249,38 @@ def trial_bags(paths, task=None):
         else:
             raise CompareError(f"{p}: no such bag or folder")
     return out
+
+
+def session_body(bags, mass=None, height=None, sex=None):
+    """The subject's body (arm_model.scaling.Body) from the session summary beside the
+    trial bags (its ``subject`` and ``segment_lengths``), each of ``mass``, ``height``,
+    ``sex`` given here overriding it; None when no body mass is known. CompareError when
+    the session has no segment lengths to scale by."""
+    from arm_model.errors import ModelError
+    from arm_model.scaling import Body
+    from arm_records.bagio import RecordError
+    from arm_records.session import SessionSummary
+
+    summary = None
+    for b in map(Path, bags):
+        f = b.parent / "session.yaml"
+        if f.is_file():
+            try:
+                summary = SessionSummary.from_yaml(f.read_text(), source=f)
+            except RecordError as exc:
+                raise CompareError(str(exc)) from None
+            break
+    known = dict((summary.subject if summary is not None else None) or {})
+    mass = mass if mass is not None else known.get("mass")
+    if mass is None:
+        return None
+    lengths = summary.segment_lengths if summary is not None else None
+    if not lengths:
+        raise CompareError("scaling to the subject needs the session's segment lengths "
+                           "(session.yaml beside the bags)")
+    try:
+        return Body.from_session(lengths, mass,
+                                 height if height is not None else known.get("height"),
+                                 sex or known.get("sex") or "male")
+    except ModelError as exc:
+        raise CompareError(f"the subject's body: {exc}") from None

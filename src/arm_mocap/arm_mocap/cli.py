@@ -64,7 +64,10 @@ def _convert(args):
     summary, bags = convert(args.inputs, args.output, sequences=args.sequences,
                             strict=args.strict, fraction=args.threshold_fraction,
                             progress=progress, pairs=list(zip(args.markers, args.analog)),
-                            protocol=args.protocol, static=args.static)
+                            protocol=args.protocol, static=args.static,
+                            subject={"mass": args.subject_mass,
+                                     "height": args.subject_height,
+                                     "sex": args.subject_sex})
     out = Path(args.output)
     print(f"{len(bags)} bag(s) in {out} ({time.perf_counter() - t0:.1f} s); summary "
           f"{out / 'session.yaml'}")
@@ -100,13 +103,71 @@ def _info(args):
     return 0
 
 
+CRITERION_KEYS = {"criteria", "weights", "scales", "problems", "steps_per_interval"}
+
+
+def criterion_profiles(path):
+    """``({task: profile}, criterion)`` of a criterion file (YAML: ``criteria``, ``weights``
+    on the simplex, optional ``scales``, ``problems`` {task: built-in problem, e.g. 1:
+    bio_reach, 7: bio_lift}, optional ``steps_per_interval``): each planar task's trials
+    timed by that criterion's optimal motion between their start and end postures
+    (arm_optimizer.identification.CriterionMotion), all tasks on one normalisation (the
+    file's scales, else those of its first task's problem). ``criterion`` is the file with
+    the scales used, for the session's truth. MocapError names what is wrong."""
+    import yaml
+
+    from .protocol import TASKS
+
+    try:
+        spec = yaml.safe_load(open(path).read())
+    except (OSError, yaml.YAMLError) as exc:
+        raise MocapError(f"--criterion {path}: {exc}") from None
+    if not isinstance(spec, dict) or not {"criteria", "weights", "problems"} <= set(spec):
+        raise MocapError(f"--criterion {path}: a mapping with criteria, weights, problems "
+                         "(and optionally scales, steps_per_interval)")
+    unknown = set(spec) - CRITERION_KEYS
+    if unknown:
+        raise MocapError(f"--criterion {path}: unknown keys {sorted(unknown)}")
+    problems = spec["problems"]
+    if not isinstance(problems, dict) or not problems:
+        raise MocapError(f"--criterion {path}: problems must map tasks to problems")
+    try:
+        from arm_optimizer.definitions import builtin_spec
+        from arm_optimizer.errors import ProblemError
+        from arm_optimizer.identification import CriterionMotion
+    except ImportError as exc:
+        raise MocapError(f"--criterion needs arm_optimizer ({exc})") from None
+    profiles, scales = {}, spec.get("scales")
+    spi = int(spec.get("steps_per_interval", 4))
+    try:
+        for task, problem in problems.items():
+            if not (isinstance(task, int) and task in TASKS and TASKS[task].planar):
+                raise MocapError(f"--criterion {path}: task {task!r} is not a planar task")
+            motion = CriterionMotion(builtin_spec(str(problem)), spec["criteria"],
+                                     spec["weights"], scales, steps_per_interval=spi)
+            scales = [float(v) for v in motion.scales]
+
+            def profile(start, end, motion=motion):
+                r = motion(start, end)
+                return r.tau, r.q, r.final_time
+            profiles[task] = profile
+    except ProblemError as exc:
+        raise MocapError(f"--criterion {path}: {exc}") from None
+    return profiles, {"criteria": list(spec["criteria"]),
+                      "weights": [float(w) for w in spec["weights"]], "scales": scales,
+                      "problems": {int(k): str(v) for k, v in problems.items()},
+                      "steps_per_interval": spi}
+
+
 def _synth(args):
     from .synth import generate_session, write_session
 
     t0 = time.perf_counter()
+    profiles, criterion = (criterion_profiles(args.criterion) if args.criterion
+                           else (None, None))
     session = generate_session(args.seed, order=args.order, noise_mm=args.noise,
                                occlusion=not args.no_occlusion, sta_scale=args.sta_scale,
-                               naming=args.naming)
+                               naming=args.naming, profiles=profiles, criterion=criterion)
     if args.format == "c3d":
         from .synth.c3d import write_c3d_session
         files = write_c3d_session(session, args.output)
@@ -175,6 +236,10 @@ def build_parser():
                         "position; any rate (resampled to the marker frames when not an "
                         "integer multiple)")
     c.add_argument("-o", "--output", required=True, metavar="OUT")
+    c.add_argument("--subject-mass", type=_positive, default=None, metavar="KG",
+                   help="the subject's body mass, recorded in session.yaml (for scaling)")
+    c.add_argument("--subject-height", type=_positive, default=None, metavar="M")
+    c.add_argument("--subject-sex", choices=["male", "female"], default=None)
     c.add_argument("--sequences", default="thesis", choices=["thesis", "isb"],
                    help="Euler sequences of /mocap/joint_angles (default: the thesis's)")
     c.add_argument("--threshold-fraction", type=_open_fraction, default=0.05,
@@ -197,6 +262,10 @@ def build_parser():
     s.add_argument("--no-occlusion", action="store_true")
     s.add_argument("--format", choices=["ndi", "c3d"], default="ndi",
                    help="NDI files (default) or one C3D file per trial with ISB landmarks")
+    s.add_argument("--criterion", metavar="FILE", default=None,
+                   help="time the planar tasks' trials by a criterion's optimal motion "
+                   "(YAML: criteria, weights, problems {task: problem}, optional scales; "
+                   "arm_mocap.cli.criterion_profiles) instead of minimum jerk")
     s.add_argument("--naming", choices=["numbered", "thesis"], default="numbered",
                    help="file names: c#001.cal ... (numbered) or Table B.3 in full: c#.cal, "
                         "a range-of-motion trial c#rom.tsk, c#001.tsk ..., o#.0mg (thesis)")
@@ -207,6 +276,17 @@ def build_parser():
     r.add_argument("--strict", action="store_true")
     r.set_defaults(func=_read)
     return p
+
+
+def _positive(text):
+    """argparse type: a finite positive number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (0.0 < v < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
 
 
 def _open_fraction(text):

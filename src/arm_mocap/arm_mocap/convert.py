@@ -79,12 +79,14 @@ def save_task_stats(path, stats):
 
 
 def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAMP_OFFSET,
-            fraction=0.05, progress=None, pairs=(), protocol=None, static=None):
+            fraction=0.05, progress=None, pairs=(), protocol=None, static=None,
+            subject=None):
     """Convert; returns (summary dict, [bag paths]). ``pairs``: (marker file, analog file)
     of another lab's naming, each one recording (session.process_pair). ``protocol``: the
     marker protocol of a session (arm_mocap.protocols; default thesis18), read and checked
     before anything is converted; a C3D-labelled protocol (vicon_upper) reconstructs the C3D
-    recordings given (``static``: the static trial, else the first recording)."""
+    recordings given (``static``: the static trial, else the first recording). ``subject``:
+    the subject's body (mass kg, height m, sex) for the session summary."""
     from .protocols import load_protocol
 
     if not inputs and not pairs:
@@ -136,6 +138,9 @@ def convert(inputs, out_dir, sequences="thesis", strict=False, stamp_offset=STAM
     place_on_session_clock((result.trials if result else []) + recordings, stamp_offset)
     record = session_summary(result, recordings, stamp_offset=stamp_offset,
                              sequences=sequences)
+    if subject:
+        record.subject = {k: v for k, v in dict(subject).items() if v is not None}
+        record.validate()
     summary, text = record.to_dict(), record.to_yaml()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

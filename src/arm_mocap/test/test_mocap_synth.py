@@ -117,3 +117,22 @@ def test_mocap_synth_emg_follows_the_motion():
     assert peaks[7] > peaks[1]                                     # the 5 kg load
     rest = next(x for x in s.trials if x.kind == "calibration")
     assert rest.activation[:, i].max() < peaks[1]
+
+
+def test_mocap_synth_counter_movement_reverses_the_shoulder():
+    """The reach and the lift pull the humerus back before it swings forward (section
+    5.8.2), more so in the loaded lift: the generator's true q1 falls below its value at
+    the movement's onset before it rises, in every trial of tasks 1 and 7."""
+    s = session(1)
+    dips = {1: [], 7: []}
+    for tr in s.task_trials:
+        if tr.task not in dips:
+            continue
+        t = np.arange(len(tr.planar)) / s.rate
+        q1 = tr.planar[:, 0]
+        onset = int(np.searchsorted(t, tr.motion.onset))
+        peak = int(np.argmax(q1))
+        dips[tr.task].append(np.degrees(q1[onset] - q1[onset:peak].min()))
+    for task, d in dips.items():
+        assert len(d) == 5 and min(d) >= 1.0, (task, d)
+    assert np.mean(dips[7]) > np.mean(dips[1])

@@ -144,6 +144,23 @@ def _convert_command(args):
     return 0
 
 
+def _scale_command(args):
+    from .model import load_builtin
+    from .scaling import Body, body_parameters, scaled_model_text
+
+    body = Body(mass=args.mass, height=args.height, sex=args.sex,
+                lengths={"upper_arm": args.humerus, "forearm": args.forearm})
+    out = Path(args.output)
+    if out.exists():
+        raise ModelError(f"{out} exists")
+    model = load_builtin(args.model)
+    overrides = body_parameters(model, body, strength=args.strength)
+    out.write_text(scaled_model_text(args.model, overrides, out.stem, body))
+    print(f"wrote {out}: {args.model} scaled to {args.mass} kg, upper arm {args.humerus} m, "
+          f"forearm {args.forearm} m ({len(overrides)} parameters)")
+    return 0
+
+
 def _list_command(args):
     from .model import builtin_names
 
@@ -209,6 +226,20 @@ def main(argv=None):
                    help=".osim: a point on BODY that becomes the end-effector node (carries "
                         "the load eff_load)")
     p.set_defaults(func=_convert_command)
+    p = sub.add_parser("scale", help="a built-in planar arm scaled to a subject (de Leva "
+                       "1996 masses and inertias, segment lengths, muscle points)")
+    p.add_argument("model", choices=["bio_arm", "bio_arm_3pt"])
+    p.add_argument("--mass", type=float, required=True, help="body mass (kg)")
+    p.add_argument("--height", type=float, default=None, help="stature (m), recorded")
+    p.add_argument("--sex", choices=["male", "female"], default="male")
+    p.add_argument("--humerus", type=float, required=True,
+                   help="shoulder to elbow joint centre (m)")
+    p.add_argument("--forearm", type=float, required=True,
+                   help="elbow to wrist joint centre (m)")
+    p.add_argument("--strength", choices=["none", "mass"], default="none",
+                   help="mass: maximum muscle forces scaled by body mass / the table's")
+    p.add_argument("-o", "--output", required=True, help="the model file to write (.yaml)")
+    p.set_defaults(func=_scale_command)
     p = sub.add_parser("list", help="list the built-in models")
     p.set_defaults(func=_list_command)
     p = sub.add_parser("moment-arms", help="plot every muscle's moment arm over each "

@@ -167,15 +167,16 @@ class LocalSolver:
         ``solve(..., max_iter, warm)`` uses, without solving."""
         self._solver(int(max_iter), warm)
 
-    def solve(self, w0, max_iter=500, warm=False, p=None):
+    def solve(self, w0, max_iter=500, warm=False, p=None, bounds=None):
         """IPOPT from ``w0``. ``warm``: ``w0`` is a converged solution of a neighbouring NLP
         (the same problem on a coarser grid): the barrier starts at ``WARM_MU_INIT``
         instead of IPOPT's 0.1, so the solve stays near it instead of first moving back
         into the interior (measured on strict bio_reach, 4 -> 16 RK4 steps per interval: 14
         iterations instead of 57, and the optimum next to the coarse one, 0.80433, not
         0.80671 further away). ``p``: the NLP's parameters (a transcription with
-        ``weights_as_parameters``: the goals' weights)."""
-        b = self.t.bounds
+        ``weights_as_parameters``: the goals' weights and the terminal target); ``bounds``
+        (transcription.NLPBounds): instead of the transcription's (another x0, say)."""
+        b = bounds or self.t.bounds
         extra = {} if p is None else {"p": np.asarray(p, dtype=float)}
         solver = self._solver(int(max_iter), warm)
         w0 = np.clip(np.asarray(w0, dtype=float), b.lbw, b.ubw)

@@ -249,6 +249,11 @@ SCHEMA = Mapping({
         "joints": ListOf(string()), "start_posture": numbers(), "start_rate": numbers(),
         "end_posture": numbers(), "duration": _POSITIVE, "durations": numbers(lo=0.0),
         "start_postures_deg": ListOf(numbers()), "end_postures_deg": ListOf(numbers()),
+        # the body the model was scaled to (arm_model.scaling; params carries the values)
+        "body": Mapping({"mass": _POSITIVE, "height": number(lo=0.0, lo_open=True),
+                         "sex": string("male", "female"),
+                         "lengths": Mapping({}, other=_POSITIVE), "table": string(),
+                         "strength": string("none", "mass")}),
     }),
     "steps_per_interval": number(lo=1, hi=MAX_STEPS_PER_INTERVAL, integer=True),
     # the direct transcription (transcription.py): its steps or mesh intervals per control

@@ -81,9 +81,10 @@ class Transcription:
 
     def __init__(self, problem, steps_per_interval=None, weights_as_parameters=False):
         self.problem = problem
-        # the goals' weights as the NLP's parameters theta (nlp["p"], one per goal in the
-        # problem's order): J = sum_g theta_g (E_g + T int L_g), solved for any theta by one
-        # NLP (one compiled library), as inverse optimal control needs (identification.py)
+        # the goals' weights as the NLP's parameters theta (nlp["p"] = [theta; target], one
+        # weight per goal in the problem's order, then the terminal target's values):
+        # J = sum_g theta_g (E_g + T int L_g), solved for any theta and any task by one NLP
+        # (one compiled library), as inverse optimal control needs (identification.py)
         self.weights_as_parameters = bool(weights_as_parameters)
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         if self.spi < 1:
@@ -153,6 +154,18 @@ class Transcription:
         xs = ca.SX.sym("x", n_x)
         S_fn = ca.Function("S", [xs], [prob.terminal.expression(cm, xs, self._p, self.n_q)])
         S = S_fn(Xv[:, -1])
+        target = None
+        if theta is not None:
+            # the terminal target a parameter too (after theta): S's first rows are
+            # "value - target" for both kinds, so S + (target - parameter) there. The NLP's
+            # expressions then hold nothing of the task (x0 is a bound): one compiled library
+            # serves every start and target of the model
+            t_const = np.asarray(prob.terminal.target, dtype=float)
+            t_const = t_const[~np.isnan(t_const)]
+            target = ca.MX.sym("target", t_const.size)
+            shift = ca.vertcat(ca.DM(t_const) - target, ca.DM.zeros(S.shape[0] - t_const.size))
+            S = S + shift
+            self.target_values = t_const
         g = ca.vertcat(defects, S)
         self.n_defects, self.n_terminal, self.n_path = defects.shape[0], S.shape[0], 0
         w = ca.vertcat(ca.vec(Xv), ca.vec(Uv), Tv)
@@ -160,10 +173,17 @@ class Transcription:
         if theta is None:
             self.objective_function = ca.Function("J", [w], [J])
         else:
-            self.nlp["p"] = theta
+            self.nlp["p"] = ca.vertcat(theta, target)
             self.objective_function = ca.Function("J", [w, theta], [J])
-        self.terminal_function = ca.Function("S", [w], [S])
-        self.constraint_function = ca.Function("g", [w], [g])
+        if target is None:
+            self.terminal_function = ca.Function("S", [w], [S])
+            self.constraint_function = ca.Function("g", [w], [g])
+        else:       # of w at the problem's own target
+            tv = ca.DM(self.target_values)
+            self.terminal_function = ca.Function(
+                "S", [w], [ca.substitute([S], [target], [tv])[0]])
+            self.constraint_function = ca.Function(
+                "g", [w], [ca.substitute([g], [target], [tv])[0]])
         # the path constraints (eq. 4.22) are bounds on the states at every state point
         lbw_X = np.full((K, n_x), -np.inf)
         ubw_X = np.full((K, n_x), np.inf)

@@ -137,6 +137,9 @@ class SessionSummary(Checked):
     segment_lengths: dict = opt("mapping")
     calibration: dict = opt("mapping")
     tasks: dict = opt("mapping")
+    # the subject's body, as the lab measured it (arm-mocap convert --subject-mass/-height/
+    # -sex): mass (kg), height (m), sex; what scaling a model to the subject needs
+    subject: dict = opt("mapping")
     trials: list = opt("list", factory=list)
     warnings: list = opt("list[str]", factory=list)
 
@@ -156,6 +159,15 @@ class SessionSummary(Checked):
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             self.fail("trials", f"trial name(s) {', '.join(dup)} appear more than once", source)
+        if self.subject is not None:
+            for k, v in self.subject.items():
+                if k not in ("mass", "height", "sex"):
+                    self.fail("subject", f"unknown field {k!r} (mass, height, sex)", source)
+                if k == "sex" and v not in ("male", "female"):
+                    self.fail("subject", f"sex must be male or female, got {v!r}", source)
+                if k in ("mass", "height") and (isinstance(v, bool) or
+                                                not isinstance(v, (int, float)) or not v > 0):
+                    self.fail("subject", f"{k} must be a positive number, got {v!r}", source)
         if self.segment_lengths is not None:
             for k, v in self.segment_lengths.items():
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:

@@ -123,9 +123,10 @@ ROM_MOTION = dict(start=REST, end=dict(REST, phi=35.0, alpha=135.0, psi=25.0, el
                   time=2.2, elbow_bump=95.0, bump=(25.0, 0.0, 25.0))
 
 
-def task_motion(task, rng, rate, variability=1.0):
-    """A trial of ``task`` (1..9): rest, the movement, rest; jittered per trial."""
-    return spec_motion(TASK_MOTIONS[int(task)], rng, rate, variability)
+def task_motion(task, rng, rate, variability=1.0, profile=None):
+    """A trial of ``task`` (1..9): rest, the movement, rest; jittered per trial.
+    ``profile``: the criterion that times a planar task (see :func:`spec_motion`)."""
+    return spec_motion(TASK_MOTIONS[int(task)], rng, rate, variability, profile)
 
 
 def rom_motion(rng, rate, variability=1.0):
@@ -133,8 +134,16 @@ def rom_motion(rng, rate, variability=1.0):
     return spec_motion(ROM_MOTION, rng, rate, variability)
 
 
-def spec_motion(spec, rng, rate, variability=1.0):
-    """A trial of a motion ``spec`` (an entry of :data:`TASK_MOTIONS`), jittered per trial."""
+def spec_motion(spec, rng, rate, variability=1.0, profile=None):
+    """A trial of a motion ``spec`` (an entry of :data:`TASK_MOTIONS`), jittered per trial.
+
+    ``profile`` (planar tasks): a callable ``profile(start, end) -> (tau, q, T)`` giving
+    the motion of a criterion between the trial's start and end postures in bio_arm's
+    planar angles (q1 = shoulder elevation - 90 deg from the anterior axis, q2 = elbow
+    flexion; rad): q (K, 2) at normalised times tau (K,), lasting T s. The shoulder then
+    turns about the plane's axis as q1 does, the elbow flexes as q2, in T (a motion that
+    is the outcome of a criterion, arm_optimizer.identification.CriterionMotion); without
+    it, the minimum-jerk profile with its bumps."""
     sd = 3.0 * variability
     p0 = _perturb(spec["start"], rng, sd)
     p1 = _perturb(spec["end"], rng, sd)
@@ -153,6 +162,12 @@ def spec_motion(spec, rng, rate, variability=1.0):
                 p0[k] += plane_shift
                 p1[k] += plane_shift
     T = spec["time"] * (1.0 + 0.03 * variability * rng.normal())
+    planned = None
+    if profile is not None and planar:
+        q_start = np.radians([p0["alpha"] - 90.0, p0["elbow"]])
+        q_end = np.radians([p1["alpha"] - 90.0, p1["elbow"]])
+        ptau, pq, T = profile(q_start, q_end)
+        planned = (np.asarray(ptau, float), np.asarray(pq, float), q_start, q_end)
     rest0 = rng.uniform(0.5, 0.8)
     rest1 = rng.uniform(0.5, 0.8)
     n = int(round((rest0 + T + rest1) * rate))
@@ -164,9 +179,18 @@ def spec_motion(spec, rng, rate, variability=1.0):
     R0 = shoulder_rotation(*(p0[k] for k in ("phi", "alpha", "psi", "yaw")))
     R1 = shoulder_rotation(*(p1[k] for k in ("phi", "alpha", "psi", "yaw")))
     v = (R0.inv() * R1).as_rotvec()
+    # the counter movement (section 5.8.2): the humerus pulled back before it swings forward,
+    # a dip of `counter` of the rotation over the first 35 % of the movement's time. In time,
+    # not in s: s rises as tau^3 there, so the dip really reverses the shoulder (in s,
+    # sigma = s - c sin(pi s / 0.35) is monotone for c <= 0.35 / pi and never did)
     counter = spec.get("counter", 0.0) * (1.0 + 0.2 * rng.normal())
-    cm = np.where(s < 0.35, -counter * np.sin(np.pi * np.clip(s / 0.35, 0, 1)), 0.0)
+    cm = -counter * np.sin(np.pi * np.clip(tau / 0.35, 0.0, 1.0))
     sigma = s + cm
+    if planned is not None:
+        # the criterion's shoulder: its q1 as the fraction of the rotation from start to end
+        ptau, pq, q_start, q_end = planned
+        tq = np.clip(tau, 0.0, 1.0)
+        sigma = (np.interp(tq, ptau, pq[:, 0]) - q_start[0]) / (q_end[0] - q_start[0])
     R_sh = R0 * Rotation.from_rotvec(sigma[:, None] * v[None, :])
     if not planar and "bump" in spec:
         b = np.asarray(spec["bump"], float) * DEG * (1.0 + 0.1 * rng.normal())
@@ -181,6 +205,9 @@ def spec_motion(spec, rng, rate, variability=1.0):
     eb = spec.get("elbow_bump", 0.0) * (1.0 + 0.1 * variability * rng.normal())
     elbow = (p0["elbow"] + (p1["elbow"] - p0["elbow"]) * s + eb * bump) * DEG
     elbow = np.maximum(elbow, 2.0 * DEG)
+    if planned is not None:
+        ptau, pq, _, _ = planned
+        elbow = np.interp(np.clip(tau, 0.0, 1.0), ptau, pq[:, 1])
     pron = (p0["pron"] + (p1["pron"] - p0["pron"]) * s) * DEG
     z = np.zeros(n)
     R_el = Rotation.from_rotvec(np.stack([z, z, elbow], -1)) * Rotation.from_rotvec(
@@ -195,7 +222,9 @@ def spec_motion(spec, rng, rate, variability=1.0):
     return TrialMotion(t=t, R={"sternoclavicular": R_sc, "shoulder": R_sh, "elbow": R_el,
                                "wrist": R_wr},
                        thorax_R=th_R, thorax_shift=th_shift, onset=rest0, offset=rest0 + T,
-                       planar=planar, params={"start": p0, "end": p1, "time": T},
+                       planar=planar, params={"start": p0, "end": p1, "time": T,
+                                              "profile": "criterion" if planned is not None
+                                              else "minimum_jerk"},
                        elbow_flexion=elbow, pronation=pron, wrist_flexion=wflex)
 
 

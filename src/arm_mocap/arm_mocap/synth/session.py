@@ -167,11 +167,13 @@ def _planar_truth(trial, subject):
 
 def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, tasks=None,
                      noise_mm=0.4, occlusion=True, sta_scale=1.0, variability=1.0,
-                     rate=MARKER_RATE, naming="numbered"):
+                     rate=MARKER_RATE, naming="numbered", profiles=None, criterion=None):
     """A :class:`SynthSession` (see the module docstring). ``naming="thesis"``: the files
     as Table B.3 writes them (``c#.cal``, ``c#.end``, ``o#.0mg``) and a range-of-motion trial
     ``c#rom.tsk`` after the calibration (a functional trial, no task); the other trials are
-    those of the numbered session of the same seed."""
+    those of the numbered session of the same seed. ``profiles``: {task: profile} for
+    planar tasks whose motion a criterion gives (motion.spec_motion); ``criterion``: what
+    generated them (a mapping), recorded in the truth."""
     if naming not in NAMINGS:
         raise ValueError(f"naming must be one of {', '.join(NAMINGS)}, got {naming!r}")
     seed = int(seed)
@@ -229,7 +231,8 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
         rng = np.random.default_rng(trial_seeds[2 + i])
         reps[task] = reps.get(task, 0) + 1
         tr = SynthTrial(i + 1, "task", task=int(task), repetition=reps[task],
-                        motion=task_motion(task, rng, rate, variability))
+                        motion=task_motion(task, rng, rate, variability,
+                                           (profiles or {}).get(int(task))))
         finish(tr, rng, TASKS[task].load_kg)
         if tr.motion.planar:
             tr.plane_normal, tr.planar = _planar_truth(tr, subject)
@@ -242,7 +245,7 @@ def generate_session(seed, order="random", trials_per_task=TRIALS_PER_TASK, task
                         options={"order": order, "trials_per_task": trials_per_task,
                                  "tasks": tasks, "noise_mm": noise_mm, "occlusion": occlusion,
                                  "sta_scale": sta_scale, "variability": variability,
-                                 "naming": naming})
+                                 "naming": naming, "criterion": criterion})
 
 
 # ----------------------------------------------------------------------------- writing
@@ -267,7 +270,8 @@ def truth_dict(session, arrays=True):
              "start_time": t.start_time.isoformat()}
         if t.kind == "task":
             d.update(task=t.task, task_name=TASKS[t.task].name, repetition=t.repetition,
-                     timing=t.timing.to_dict())
+                     timing=t.timing.to_dict(),
+                     profile=t.motion.params.get("profile", "minimum_jerk"))
         if t.planar is not None:
             d["plane_normal"] = [float(x) for x in t.plane_normal]
         if arrays:

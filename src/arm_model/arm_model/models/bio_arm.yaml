@@ -49,7 +49,8 @@ parameters:
   # masses (kg) and inertias (kg m^2) as printed
   m1: 2.7
   m2: 1.8
-  m3: 0.4 + eff_load
+  m_hand: 0.4          # the hand (m3 less the load in it; arm_model.scaling sets it)
+  m3: m_hand + eff_load
   J1: (1/12)*m1*(3*(2*r11y)**2 + (r3 - r2)**2)
   J2: (1/12)*m2*(3*(1.5*r10y)**2 + (r5 - r4)**2)
   J3: (1/2)*m3*0.004**2
