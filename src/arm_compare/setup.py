@@ -24,6 +24,7 @@ setup(
             'arm-compare = arm_compare.cli:main',
             'arm-suite = arm_compare.main_job:main',
             'arm-identify = arm_compare.identify_cli:main',
+            'identify_server = arm_compare.node.identify_server:main',
         ],
     },
 )

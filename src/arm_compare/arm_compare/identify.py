@@ -38,7 +38,7 @@ class IdentifyRun:
     files: dict
 
 
-def _held_out(trials, task, base, criteria, ident, executor, spi, callback):
+def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body=None):
     """Leave-one-trial-out: per trial, the weights identified on the others (from the
     full identification's weights, on its scales), then that trial predicted from its own
     start and end with them and compared with it alone."""
@@ -47,11 +47,12 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback):
     out = []
     for k, tr in enumerate(trials):
         rest = [t for i, t in enumerate(trials) if i != k]
-        fold = identify(task.without(tr.name).problem(base), observations(rest), criteria,
+        fold = identify(task.without(tr.name).problem(base, body=body), observations(rest),
+                        criteria,
                         scales=ident.scales, executor=executor, start=ident.weights,
                         step=0.125, steps_per_interval=spi)
         own = subject_task([tr])
-        r, _ = forward(own.problem(base), criteria, fold.weights, fold.scales,
+        r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
                        steps_per_interval=spi, w0=fold.w)
         from arm_optimizer.identification import fit
 
@@ -70,10 +71,12 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback):
 
 def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, executor=None,
                        steps_per_interval=4, bootstrap=0, seed=0, leave_one_out=False,
-                       confirm=True, figures=True, callback=None, executor_name=None):
+                       confirm=True, figures=True, callback=None, executor_name=None,
+                       body=None):
     """Identify, check and write (module docstring); returns an :class:`IdentifyRun`.
     ``trials``: ObservedTrial records of one task; ``problem``: the built-in problem whose
-    model, bounds and constraints the prediction keeps (bio_reach for task 1)."""
+    model, bounds and constraints the prediction keeps (bio_reach for task 1); ``body``
+    (arm_model.scaling.Body): the model scaled to the subject."""
     from arm_optimizer.errors import ProblemError
     from arm_optimizer.identification import identify
     from arm_records.identification import IdentificationSummary
@@ -84,14 +87,14 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
     if (out_dir / "prediction").exists():
         raise CompareError(f"{out_dir / 'prediction'} exists: choose a new output folder")
     task = subject_task(trials)
-    spec = task.problem(problem)
+    spec = task.problem(problem, body=body)
     obs = observations(trials)
     try:
         ident = identify(spec, obs, list(criteria), executor=executor,
                          steps_per_interval=steps_per_interval, bootstrap=bootstrap,
                          seed=seed, callback=callback)
         held = (_held_out(trials, task, problem, list(criteria), ident, executor,
-                          steps_per_interval, callback) if leave_one_out else [])
+                          steps_per_interval, callback, body) if leave_one_out else [])
     except ProblemError as exc:
         raise CompareError(str(exc)) from None
     solution = definition = None

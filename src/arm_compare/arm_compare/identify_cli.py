@@ -88,7 +88,8 @@ def _progress(info):
                  else "not solved"), file=sys.stderr, flush=True)
         return
     w = ", ".join(f"{v:.3f}" for v in info["weights"])
-    print(f"iteration {info['iteration']:3d}  step {info['step']:.3f}  weights [{w}]  "
+    print(f"iteration {info['iteration']:3d} {info.get('phase', ''):>12}  step "
+          f"{info['step']:.3f}  weights [{w}]  "
           f"F {info['loss']:.3f}  RMS {', '.join(f'{v:.1f}' for v in info['rms_deg'])} deg  "
           f"T {info['duration']:.3f} s  solves {info['evaluations']}  "
           f"{info['elapsed']:.0f} s", file=sys.stderr, flush=True)

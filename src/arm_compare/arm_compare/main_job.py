@@ -190,19 +190,21 @@ def optimize(client, problem, settings, out_dir, seed, strict_bounds=True, probl
     return res
 
 
-def subject_problem(problem, observed, out_dir):
+def subject_problem(problem, observed, out_dir, listing_body=False):
     """The subject's task (arm_compare.subject) from the ``observed`` trial bags written
-    into a problem file that extends ``problem``, saved in ``out_dir``: ``(yaml text, task,
-    path)``, or ``(None, reason, None)`` when the problem's model is not in the trials'
-    angles."""
+    into a problem file that extends ``problem``, saved in ``out_dir``, with the model scaled
+    to the subject's body when the session states its mass (unless ``listing_body``):
+    ``(yaml text, task, path)``, or ``(None, reason, None)`` when the problem's model is not
+    in the trials' angles."""
     import yaml
 
     from .errors import CompareError
-    from .subject import subject_task_from_bags
+    from .subject import session_body, subject_task_from_bags
 
     try:
         task = subject_task_from_bags(observed)
-        spec = task.problem(problem)
+        body = None if listing_body else session_body(observed)
+        spec = task.problem(problem, body=body)
     except CompareError as exc:
         return None, str(exc), None
     out_dir = Path(out_dir)
@@ -364,6 +366,8 @@ def main(argv=None):
                     help="predict the problem file's own task (the listing's start and "
                     "target postures) instead of the subject's (the trials' mean start and "
                     "end postures, arm_compare.subject)")
+    ap.add_argument("--listing-body", action="store_true",
+                    help="keep the model's own body instead of scaling it to the subject")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--population", type=int, help="override the GA population")
     ap.add_argument("--nodes", type=int, help="override the number of control nodes")
@@ -400,8 +404,12 @@ def main(argv=None):
             if not (bags_dir / "session.yaml").is_file():
                 _run([installed("arm_mocap", "arm-mocap"), "synth", "--seed", str(args.seed),
                       "-o", str(out / "session")], "synthetic session")
+                # the synthetic subject's height and mass (its truth) recorded at
+                # conversion, as a lab would give its subject's
+                truth = json.loads((out / "session" / "truth.json").read_text())["subject"]
                 _run([installed("arm_mocap", "arm-mocap"), "convert", str(out / "session"),
-                      "-o", str(bags_dir)], "convert to bags")
+                      "-o", str(bags_dir), "--subject-mass", str(truth["mass_kg"]),
+                      "--subject-height", str(truth["height_m"])], "convert to bags")
         observed = task_bags(bags_dir, task)
         print(f"== {len(observed)} observed trials of task {task} in {bags_dir}", flush=True)
         print("== starting nodes", flush=True)
@@ -433,11 +441,20 @@ def main(argv=None):
         lo, hi = relaxed_bounds if args.relaxed else strict_bounds
         bounds = f"{'relaxed' if args.relaxed else 'strict'} [{lo:g}, {hi:g}]"
         problem_yaml, subject, subject_file = (None, "--listing-task", None) \
-            if args.listing_task else subject_problem(problem, observed, out / "problem")
+            if args.listing_task else subject_problem(problem, observed, out / "problem",
+                                                      args.listing_body)
+        body = None
         if problem_yaml:
+            import yaml
+
+            body = yaml.safe_load(problem_yaml)["subject"].get("body")
             print(f"== the subject's task from {len(subject.trials)} trials: start "
                   f"{_fmt_deg(subject.start)}, end {_fmt_deg(subject.end)} deg, duration "
                   f"{subject.duration:.3f} s; problem file {subject_file}", flush=True)
+            print("== the subject's body: " + (
+                f"{body['mass']:.1f} kg, upper arm {body['lengths']['upper_arm']:.3f} m, "
+                f"forearm {body['lengths']['forearm']:.3f} m ({body['table']})" if body
+                else "the listing's (no body mass in the session)"), flush=True)
         else:
             print(f"== the problem file's own task ({subject})", flush=True)
         print(f"== optimizing {problem} (population {shown['population']}, nodes "
@@ -475,7 +492,7 @@ def main(argv=None):
                               "start_deg": _list_deg(subject.start),
                               "end_deg": _list_deg(subject.end),
                               "duration_s": subject.duration,
-                              "problem_file": str(subject_file)}
+                              "problem_file": str(subject_file), "body": body}
                              if problem_yaml else {"not_used": subject}),
             "prediction_message": res.message,
             "observed_time_mean_s": cmp.observed_time_mean,

@@ -87,8 +87,8 @@ class SubjectTask:
         }
 
     def problem(self, base, name=None, duration_tolerance=None, body=None, strength=None):
-        """A problem file (mapping) that ``extends`` the built-in problem ``base`` with this
-        task: ``x0`` the mean start posture and rates (the base's other states, activations
+        """A problem file (mapping) that ``extends`` the built-in problem ``base`` (or, a
+        mapping, is that problem file) with this task: ``x0`` the mean start posture and rates (the base's other states, activations
         say, kept), the terminal condition the hand at rest at the mean end posture (kind
         end_effector with that target_posture, the base's weight), the ``subject`` section.
         ``duration_tolerance`` (a fraction, e.g. 0.02): the final time held within that
@@ -98,17 +98,19 @@ class SubjectTask:
         muscle points and rest lengths scaled; ``strength``: 'mass' scales the muscles'
         forces too), recorded in the ``subject`` section. CompareError if the base's model
         does not have the trials' joints as its coordinates."""
-        from arm_optimizer.definitions import builtin_spec
+        from arm_optimizer.definitions import builtin_spec, expand_extends
         from arm_optimizer.errors import ProblemError
 
         try:
-            spec = builtin_spec(base)
+            spec = expand_extends(dict(base)) if isinstance(base, dict) else \
+                builtin_spec(base)
         except ProblemError as exc:
             raise CompareError(str(exc)) from None
+        base_name = str(spec.get("name", "problem")) if isinstance(base, dict) else base
         coords = _coordinates(spec["model"])
         if list(coords) != list(self.joint_names):
             raise CompareError(
-                f"problem {base}'s model {spec['model']} has coordinates "
+                f"problem {base_name}'s model {spec['model']} has coordinates "
                 f"{coords or 'of its own (an imported model)'}, not "
                 f"the trials' {list(self.joint_names)}: the subject's task is given in the "
                 "trials' planar angles, for a model whose coordinates they are (bio_arm's)")
@@ -119,11 +121,13 @@ class SubjectTask:
         term = dict(spec.get("terminal") or {})
         term.update({"kind": "end_effector", "target_posture": [float(v) for v in self.end]})
         term.pop("target", None)
-        out = {"extends": base, "name": name or f"{base}_subject",
-               "description": (f"{spec.get('description', base)}; the subject's task: "
+        # extends a built-in by name; a problem given as a mapping is written out whole
+        out = {"extends": base} if not isinstance(base, dict) else dict(spec)
+        out.update({"name": name or f"{base_name}_subject",
+               "description": (f"{spec.get('description', base_name)}; the subject's task: "
                                f"start, end and duration of {len(self.trials)} trial(s) "
                                f"({', '.join(t.name for t in self.trials)})"),
-               "x0": x0, "terminal": term, "subject": self.summary()}
+               "x0": x0, "terminal": term, "subject": self.summary()})
         if body is not None:
             from arm_model.errors import ModelError
             from arm_model.model import load_builtin
@@ -163,9 +167,14 @@ def _coordinates(model):
 
 
 def _rate_at(t, q, at):
-    """Slope (per column) of a line fitted to the samples of q nearest time ``at``."""
-    k = int(np.clip(np.searchsorted(t, at), 0, len(t) - 1))
-    lo, hi = max(0, k - RATE_HALF_WINDOW), min(len(t), k + RATE_HALF_WINDOW + 1)
+    """The rates (per column) at time ``at``, the movement's start: the slope of a line
+    fitted to the samples up to it (2 RATE_HALF_WINDOW frames back: how fast the subject was
+    moving as the movement began; a window reaching into the movement would take its
+    acceleration for a rate), or to those after it when the recording starts there."""
+    k = int(np.clip(np.searchsorted(t, at, side="right"), 1, len(t)))
+    lo, hi = max(0, k - 2 * RATE_HALF_WINDOW - 1), k
+    if hi - lo < 3:
+        lo, hi = k - 1, min(len(t), k + RATE_HALF_WINDOW)
     if hi - lo < 2:
         return np.zeros(q.shape[1])
     return np.polyfit(t[lo:hi] - at, q[lo:hi], 1)[0]

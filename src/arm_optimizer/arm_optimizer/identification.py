@@ -24,8 +24,11 @@ predicted and T_obs the trials' mean duration, c ``duration_weight`` (1: a 1 % e
 duration weighs as 1 deg of joint RMS), by a pattern search on the simplex: from the current
 weights every move of mass ``step`` from one criterion to another is solved (in parallel on
 the executor: processes, or Dask), the best move taken while it improves F, the step halved
-when none does, until it is below ``min_step``. The search is deterministic; bootstrap
-resampling of the trials (``seed``) gives the weights' spread.
+when none does, until it is below ``min_step``; then Gauss-Newton on the residuals (their
+Jacobian in the simplex's tangent directions by forward differences of warm inner solves, in
+parallel; the step by least squares with the weights kept non-negative; a line search of
+three lengths, in parallel). The search is deterministic; bootstrap resampling of the trials
+(``seed``) gives the weights' spread.
 """
 from __future__ import annotations
 
@@ -116,6 +119,16 @@ def fit(tau, q, T, obs, duration_weight=1.0):
     return Fit([float(v) for v in rms], float(T), obs.duration, loss)
 
 
+def residuals(tau, q, T, obs, duration_weight=1.0):
+    """The residual vector r with ||r||^2 = the loss F of :func:`fit`: the joint errors (deg)
+    on the observations' grid over sqrt(joints x points), then the duration term."""
+    n = obs.q.shape[2]
+    qp = np.column_stack([np.interp(obs.tau, tau, q[:, j]) for j in range(n)])
+    err = np.degrees(qp - obs.mean).ravel() / math.sqrt(qp.size)
+    d = 100.0 * duration_weight * (float(T) - obs.duration) / obs.duration
+    return np.concatenate([err, [d]])
+
+
 def criteria_problem(spec, criteria, strict_bounds=True):
     """The problem of a problem file mapping ``spec`` (``extends`` resolved) with its
     objective replaced by ``criteria`` (names of :data:`CRITERIA`), each at weight 1 (the
@@ -157,6 +170,7 @@ class InnerResult:
     w: np.ndarray
     success: bool
     violation: float
+    objective: float
     final_time: float
     tau: np.ndarray
     q: np.ndarray
@@ -239,8 +253,8 @@ class WeightedProblem:
         tau, X, _ = t.trajectory(r.w)
         _, _, T = t.split(r.w)
         return InnerResult([float(v) for v in theta], r.w, bool(r.success),
-                           float(r.violation), float(T), tau, X[:, :t.n_q], iters,
-                           time.perf_counter() - t0)
+                           float(r.violation), float(r.objective), float(T), tau,
+                           X[:, :t.n_q], iters, time.perf_counter() - t0)
 
     def terms(self, w):
         """The criteria's raw values J_i at an NLP point w (weights 1)."""
@@ -260,8 +274,13 @@ def initial_guess(problem, transcription):
 
 
 def _inner_task(ctx, payload):
-    theta, w0 = payload
-    return ctx.solve(theta, w0)
+    """Worker task: the inner problem at theta from each start, the solution of the lowest
+    objective among those that meet the constraints (a criterion's prediction is its
+    optimum: of two local optima, the better)."""
+    theta, starts = payload
+    results = [ctx.solve(theta, w0) for w0 in starts]
+    ok = [r for r in results if r.success and r.violation <= 1e-6]
+    return min(ok, key=lambda r: r.objective) if ok else results[0]
 
 
 def reference_scales(basis, base, steps_per_interval=None, compiled=True, executor=None):
@@ -342,53 +361,132 @@ class Identification:
             if len(self.bootstrap) > 1 else [0.0] * len(self.criteria)
 
 
-def _search(wp, obs, theta0, w_start, executor, step, min_step, max_iterations,
-            duration_weight, callback, t_start, cache):
-    """The pattern search of the module docstring from theta0 (its inner solve warm from
-    w_start); returns (theta, InnerResult, Fit, history, evaluations)."""
-    from .executors import SerialExecutor
+class _Search:
+    """The outer problem on one set of observations: inner solves cached by weights and run
+    in parallel on the executor, the pattern search and the Gauss-Newton refinement (module
+    docstring); ``history`` one row per outer iteration."""
 
-    executor = executor or SerialExecutor()
+    def __init__(self, wp, obs, executor, duration_weight, callback, t_start, w_ref=None):
+        from .executors import SerialExecutor
 
-    def evaluate(thetas, w0):
-        todo = [th for th in thetas if _key(th) not in cache]
+        self.wp, self.obs, self.w_ref = wp, obs, w_ref
+        self.executor = executor or SerialExecutor()
+        self.duration_weight, self.callback, self.t_start = duration_weight, callback, t_start
+        self.cache, self.history = {}, []
+        self.stopped = False
+
+    def evaluate(self, thetas, w0, also_reference=True):
+        """Inner solves at ``thetas``, warm from w0 and (``also_reference``) from the base
+        problem's optimum too: the better optimum of the two (_inner_task)."""
+        starts = [w0] + ([self.w_ref] if also_reference and self.w_ref is not None
+                         and self.w_ref is not w0 else [])
+        todo = [th for th in thetas if _key(th) not in self.cache]
         if todo:
-            results = executor.map(_inner_task, [(th, w0) for th in todo], context=wp)
+            results = self.executor.map(_inner_task, [(th, starts) for th in todo],
+                                        context=self.wp)
             for th, r in zip(todo, results):
                 ok = r.success and r.violation <= 1e-6
-                f = fit(r.tau, r.q, r.final_time, obs, duration_weight) if ok else None
-                cache[_key(th)] = (r, f)
-        return [cache[_key(th)] for th in thetas]
+                f = fit(r.tau, r.q, r.final_time, self.obs, self.duration_weight) \
+                    if ok else None
+                self.cache[_key(th)] = (r, f)
+        return [self.cache[_key(th)] for th in thetas]
 
-    theta = np.asarray(theta0, dtype=float)
-    (best, best_fit), = evaluate([theta], w_start)
-    if best_fit is None:
-        raise ProblemError(f"the inner problem at the starting weights {theta.tolist()} was "
-                           f"not solved (violation {best.violation:.1e})")
-    history = []
-    it = 0
-    while step >= min_step and it < max_iterations:
-        it += 1
-        moves = simplex_moves(theta, step)
-        results = evaluate(moves, best.w)
-        scored = [(f.loss, k) for k, (r, f) in enumerate(results) if f is not None]
-        improved = False
-        if scored:
-            loss, k = min(scored)
-            if loss < best_fit.loss - 1e-9:
+    def report(self, phase, step, theta, best_fit, solved, tried):
+        info = {"iteration": len(self.history) + 1, "phase": phase, "step": float(step),
+                "weights": [float(v) for v in theta], "loss": best_fit.loss,
+                "rms_deg": best_fit.rms_deg, "duration": best_fit.duration,
+                "solved": solved, "tried": tried, "evaluations": len(self.cache),
+                "elapsed": time.perf_counter() - self.t_start}
+        self.history.append(info)
+        if self.callback is not None and self.callback(info) is False:
+            self.stopped = True
+
+    def start(self, theta, w_start):
+        theta = np.asarray(theta, dtype=float)
+        (best, best_fit), = self.evaluate([theta], w_start)
+        if best_fit is None:
+            raise ProblemError(f"the inner problem at the starting weights {theta.tolist()} "
+                               f"was not solved (violation {best.violation:.1e})")
+        return theta, best, best_fit
+
+    def pattern(self, theta, best, best_fit, step, min_step, max_iterations):
+        """Moves of mass ``step`` between criteria, the best taken, the step halved when none
+        improves, down to ``min_step``."""
+        it = 0
+        while step >= min_step and it < max_iterations and not self.stopped:
+            it += 1
+            moves = simplex_moves(theta, step)
+            results = self.evaluate(moves, best.w)
+            scored = [(f.loss, k) for k, (r, f) in enumerate(results) if f is not None]
+            if scored and min(scored)[0] < best_fit.loss - 1e-9:
+                k = min(scored)[1]
                 theta, (best, best_fit) = moves[k], results[k]
-                improved = True
-        if not improved:
-            step /= 2.0
-        info = {"iteration": it, "step": step, "weights": [float(v) for v in theta],
-                "loss": best_fit.loss, "rms_deg": best_fit.rms_deg,
-                "duration": best_fit.duration, "solved": len(scored),
-                "tried": len(moves), "evaluations": len(cache),
-                "elapsed": time.perf_counter() - t_start}
-        history.append(info)
-        if callback is not None and callback(info) is False:
-            break
-    return theta, best, best_fit, history
+            else:
+                step /= 2.0
+            self.report("pattern", step, theta, best_fit, len(scored), len(moves))
+        return theta, best, best_fit
+
+    def gauss_newton(self, theta, best, best_fit, h=0.01, iterations=8):
+        """Gauss-Newton on the simplex: the residuals' Jacobian in the simplex's tangent
+        directions by forward differences of warm inner solves (in parallel), the step by
+        least squares with theta + step >= 0, a line search of three lengths (in parallel);
+        stops when a step improves F by less than 1e-6 relative."""
+        from scipy.optimize import minimize
+
+        k = theta.size
+        basis = np.linalg.svd(np.eye(k) - 1.0 / k)[0][:, :k - 1]      # orthonormal, sum 0
+        for _ in range(iterations):
+            if self.stopped:
+                break
+            r0 = residuals(best.tau, best.q, best.final_time, self.obs, self.duration_weight)
+            probes, signs = [], []
+            for i in range(k - 1):
+                d = basis[:, i] * h
+                sign = 1.0 if np.all(theta + d >= 0) else -1.0
+                if not np.all(theta + sign * d >= 0):
+                    d = d * min(1.0, 0.5 * theta[theta > 0].min() / np.abs(d).max())
+                probes.append(np.clip(theta + sign * d, 0.0, None))
+                signs.append(sign * np.linalg.norm(d) / h)
+            res = self.evaluate(probes, best.w, also_reference=False)   # the same basin
+            if any(f is None for _, f in res):
+                break
+            J = np.column_stack([
+                (residuals(r.tau, r.q, r.final_time, self.obs, self.duration_weight) - r0)
+                / (sg * h) for (r, _), sg in zip(res, signs)])
+
+            def obj(z):
+                v = r0 + J @ z
+                return float(v @ v)
+
+            cons = [{"type": "ineq", "fun": lambda z: theta + basis @ z}]
+            z = minimize(obj, np.zeros(k - 1), constraints=cons, method="SLSQP").x
+            cands = [np.clip(theta + a * (basis @ z), 0.0, None) for a in (1.0, 0.5, 0.25)]
+            cands = [c / c.sum() for c in cands]
+            out = self.evaluate(cands, best.w)
+            scored = [(f.loss, i) for i, (_, f) in enumerate(out) if f is not None]
+            if not scored or min(scored)[0] >= best_fit.loss * (1 - 1e-6):
+                self.report("gauss-newton", 0.0, theta, best_fit, len(scored), len(cands))
+                break
+            i = min(scored)[1]
+            step = float(np.abs(cands[i] - theta).sum())
+            theta, (best, best_fit) = cands[i], out[i]
+            self.report("gauss-newton", step, theta, best_fit, len(scored), len(cands))
+        return theta, best, best_fit
+
+
+def _search(wp, obs, theta0, w_start, executor, step, min_step, max_iterations,
+            duration_weight, callback, t_start, refine=True, w_ref=None):
+    """The pattern search then (``refine``) Gauss-Newton, from theta0 (its inner solve warm
+    from w_start; every candidate also from ``w_ref``, default w_start); returns (theta,
+    InnerResult, Fit, history, inner solves)."""
+    search = _Search(wp, obs, executor, duration_weight, callback, t_start,
+                     w_start if w_ref is None else w_ref)
+    theta, best, best_fit = search.start(theta0, w_start)
+    theta, best, best_fit = search.pattern(theta, best, best_fit, step, min_step,
+                                           max_iterations)
+    if refine and theta.size > 1:
+        theta, best, best_fit = search.gauss_newton(theta, best, best_fit)
+    return theta, best, best_fit, search.history, len(search.cache)
 
 
 def _key(theta):
@@ -398,14 +496,15 @@ def _key(theta):
 def identify(spec, observations, criteria, scales=None, executor=None, start=None,
              step=0.25, min_step=0.01, max_iterations=60, duration_weight=1.0,
              steps_per_interval=None, compiled=True, bootstrap=0, seed=0, callback=None,
-             strict_bounds=True):
+             strict_bounds=True, refine=True):
     """Identify the weights of ``criteria`` on the problem file mapping ``spec`` (its task:
     start, target, bounds; module docstring) that best match ``observations``.
 
     ``scales``: the s_i (default :func:`reference_scales`; the inner solves start from the
     base problem's optimum either way); ``start``: the starting weights (default equal); ``bootstrap``: that many resamples of the trials (with replacement, by
     ``seed``), each identified from the result with a step of 2 ``min_step``, for the
-    weights' spread. ``callback(info)`` after every outer iteration (False stops)."""
+    weights' spread. ``refine``: Gauss-Newton after the pattern search. ``callback(info)``
+    after every outer iteration (False stops)."""
     t_start = time.perf_counter()
     basis, base = criteria_problem(spec, criteria, strict_bounds)
     k = len(criteria)
@@ -417,26 +516,27 @@ def identify(spec, observations, criteria, scales=None, executor=None, start=Non
     theta0 = np.full(k, 1.0 / k) if start is None else np.asarray(start, dtype=float)
     if theta0.shape != (k,) or np.any(theta0 < 0) or not math.isclose(theta0.sum(), 1.0):
         raise ProblemError(f"start: {k} non-negative weights summing to 1, got {start}")
-    cache = {}
-    theta, best, best_fit, history = _search(wp, observations, theta0, w_ref, executor, step,
-                                             min_step, max_iterations, duration_weight,
-                                             callback, t_start, cache)
+    theta, best, best_fit, history, solves = _search(
+        wp, observations, theta0, w_ref, executor, step, min_step, max_iterations,
+        duration_weight, callback, t_start, refine)
     resampled = []
     if bootstrap:
         rng = np.random.default_rng(seed)
         n = observations.q.shape[0]
         for b in range(int(bootstrap)):
             sub = observations.subset(rng.integers(0, n, n))
-            th, _, _, _ = _search(wp, sub, theta, best.w, executor, 2 * min_step, min_step,
-                                  max_iterations, duration_weight, None, t_start, {})
+            th, _, _, _, used = _search(wp, sub, theta, best.w, executor, 2 * min_step,
+                                        min_step, max_iterations, duration_weight, None,
+                                        t_start, refine, w_ref=w_ref)
+            solves += used
             resampled.append([float(v) for v in th])
     return Identification(
         criteria=list(criteria), weights=[float(v) for v in theta],
         scales=[float(s) for s in scales], fit=best_fit, final_time=best.final_time,
         tau=best.tau, q=best.q, w=best.w, inner_success=best.success,
-        evaluations=len(cache), iterations=len(history),
+        evaluations=solves, iterations=len(history),
         seconds=time.perf_counter() - t_start, history=history, bootstrap=resampled,
-        message=f"{len(history)} outer iterations, {len(cache)} inner solves",
+        message=f"{len(history)} outer iterations, {solves} inner solves",
         steps_per_interval=wp.spi)
 
 

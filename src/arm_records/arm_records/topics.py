@@ -82,6 +82,8 @@ COMPARE_TOPICS_SERVICE = "/compare_node/compare_topics"   # std_srvs/srv/Trigger
 COMPARE_RESET_SERVICE = "/compare_node/reset_topics"      # std_srvs/srv/Trigger
 COMPARE_STATUS_SERVICE = "/compare_node/topics_status"    # std_srvs/srv/Trigger
 MODEL_NODE = "model_server"
+IDENTIFY_NODE = "identify_server"
+IDENTIFY_ACTION = "/identify_server/identify"   # arm_interfaces/action/IdentifyCriterion
 
 
 def model_service(name):

@@ -50,6 +50,8 @@ class Subject:
     markers: dict                    # marker number -> position in its body frame
     thorax_origin: np.ndarray        # global position of the thorax origin (marker 18 skin point)
     sta_directions: dict = field(default_factory=dict)   # marker -> (4, 3) basis coefficients
+    height: float = 1.75             # m: 1.75 m times the subject's scale
+    mass: float = 68.9               # kg: a body-mass index of 22.5 at that height
 
     def to_dict(self):
         return {
@@ -65,6 +67,8 @@ class Subject:
                                  "in_body": [float(x) for x in self.markers[m]]}
                         for m in sorted(self.markers)},
             "thorax_origin": [float(x) for x in self.thorax_origin],
+            "height_m": float(self.height),
+            "mass_kg": float(self.mass),
         }
 
 
@@ -113,4 +117,5 @@ def make_subject(rng):
                                   "wrist": wr},
                    markers=markers,
                    thorax_origin=np.array([200.0, 700.0, 0.0]) + rng.normal(0, 5.0, 3),
-                   sta_directions=sta)
+                   sta_directions=sta, height=1.75 * scale,
+                   mass=22.5 * (1.75 * scale) ** 2)
