@@ -77,7 +77,8 @@ def test_identify_server_recovers_known_weights(start_node, ros_node, tmp_path, 
     feedback = []
     goal = IdentifyCriterion.Goal(problem_yaml=yaml.safe_dump(_spec()),
                                   observed_bags=[str(b) for b in bags], criteria=CRITERIA,
-                                  steps_per_interval=2, output_dir=str(tmp_path / "ident"))
+                                  steps_per_interval=2, output_dir=str(tmp_path / "ident"),
+                                  movement="whole")   # the bags' movements: rest to rest
     res = _send(ros_node, goal, feedback)
     assert res.success, res.message
     assert list(res.criteria) == CRITERIA

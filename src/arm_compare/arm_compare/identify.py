@@ -38,7 +38,8 @@ class IdentifyRun:
     files: dict
 
 
-def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body=None):
+def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body=None,
+              movement="hand_speed"):
     """Leave-one-trial-out: per trial, the weights identified on the others (from the
     full identification's weights, on its scales), then that trial predicted from its own
     start and end with them and compared with it alone."""
@@ -47,17 +48,17 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
     out = []
     for k, tr in enumerate(trials):
         rest = [t for i, t in enumerate(trials) if i != k]
-        fold = identify(task.without(tr.name).problem(base, body=body), observations(rest),
-                        criteria,
+        fold = identify(task.without(tr.name).problem(base, body=body),
+                        observations(rest, movement=movement), criteria,
                         scales=ident.scales, executor=executor, start=ident.weights,
                         step=0.125, steps_per_interval=spi)
         own = subject_task([tr])
         r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
                        steps_per_interval=spi, w0=fold.w)
-        from arm_optimizer.identification import fit
+        from arm_optimizer.identification import inner_fit
 
         ok = r.success and r.violation <= 1e-6
-        f = fit(r.tau, r.q, r.final_time, observations([tr])) if ok else None
+        f = inner_fit(r, observations([tr], movement=movement)) if ok else None
         row = {"trial": tr.name, "weights": [float(v) for v in fold.weights],
                "solved": bool(ok)}
         if f is not None:
@@ -72,11 +73,12 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
 def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, executor=None,
                        steps_per_interval=4, bootstrap=0, seed=0, leave_one_out=False,
                        confirm=True, figures=True, callback=None, executor_name=None,
-                       body=None):
+                       body=None, movement="hand_speed"):
     """Identify, check and write (module docstring); returns an :class:`IdentifyRun`.
     ``trials``: ObservedTrial records of one task; ``problem``: the built-in problem whose
     model, bounds and constraints the prediction keeps (bio_reach for task 1); ``body``
-    (arm_model.scaling.Body): the model scaled to the subject."""
+    (arm_model.scaling.Body): the model scaled to the subject; ``movement``: how the trials
+    were cut, and a prediction alike (subject.observations)."""
     from arm_optimizer.errors import ProblemError
     from arm_optimizer.identification import identify
     from arm_records.identification import IdentificationSummary
@@ -88,13 +90,14 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
         raise CompareError(f"{out_dir / 'prediction'} exists: choose a new output folder")
     task = subject_task(trials)
     spec = task.problem(problem, body=body)
-    obs = observations(trials)
+    obs = observations(trials, movement=movement)
     try:
         ident = identify(spec, obs, list(criteria), executor=executor,
                          steps_per_interval=steps_per_interval, bootstrap=bootstrap,
                          seed=seed, callback=callback)
         held = (_held_out(trials, task, problem, list(criteria), ident, executor,
-                          steps_per_interval, callback, body) if leave_one_out else [])
+                          steps_per_interval, callback, body, movement)
+                if leave_one_out else [])
     except ProblemError as exc:
         raise CompareError(str(exc)) from None
     solution = definition = None
@@ -106,7 +109,10 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
         from arm_optimizer.identification import fit
 
         tr = solution.evaluation
-        f = fit(tr.tau, tr.x[:, :len(task.joint_names)], tr.final_time, obs)
+        n = len(task.joint_names)
+        prob = definition.problem
+        f = fit(tr.tau, tr.x[:, :n], tr.final_time, obs,
+                hand=prob.model.end_effector(tr.x[:, :n], prob.params))
         confirmed = {"success": bool(solution.success), "reason": solution.reason,
                      "final_time": float(solution.final_time),
                      "rms_deg": dict(zip(task.joint_names, f.rms_deg)),
@@ -174,15 +180,12 @@ def identification_figure(path, summary, ident, obs, solution, task):
         for q in obs.q:
             ax.plot(obs.tau, np.degrees(q[:, j]), color="0.75", lw=0.8)
         ax.plot(obs.tau, np.degrees(obs.mean[:, j]), color="k", lw=2, label="trials' mean")
-        ax.plot(ident.tau, np.degrees(ident.q[:, j]), color="C3", lw=1.8, ls="--",
-                label=f"identified ({ident.final_time:.3f} s)")
-        if solution is not None:
-            ev = solution.evaluation
-            ax.plot(ev.tau, np.degrees(ev.x[:, j]), color="C0", lw=1.0,
-                    label=f"re-solved ({solution.final_time:.3f} s)")
+        qm, dur = obs.measured(ident.tau, ident.q, ident.final_time, ident.hand)
+        ax.plot(obs.tau, np.degrees(qm[:, j]), color="C3", lw=1.8, ls="--",
+                label=f"identified ({dur:.3f} s moving, of {ident.final_time:.3f} s)")
         ax.set_title(f"{task.joint_names[j]}: RMS {summary.rms_deg[task.joint_names[j]]:.1f}"
                      " deg")
-        ax.set_xlabel("normalised time")
+        ax.set_xlabel("normalised time of the movement (as the trials were cut)")
         ax.set_ylabel("deg")
         if j == 0:
             ax.legend(fontsize=7)

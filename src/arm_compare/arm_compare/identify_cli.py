@@ -4,7 +4,7 @@
     arm-identify weights BAGS... [--task N] --problem P -o DIR [--criteria A,B,...]
                  [--executor serial|processes[:N]|dask-local[:N]|dask://HOST:PORT]
                  [--steps-per-interval N] [--bootstrap B] [--seed S] [--leave-one-out]
-                 [--no-confirm] [--no-figures]
+                 [--movement hand_speed|whole] [--scale-body] [--no-confirm] [--no-figures]
 
 BAGS are arm_mocap trial bags of one task, or a converted session folder (with
 session.yaml) and --task. ``task`` writes the problem file of the subject's task (the
@@ -75,6 +75,12 @@ def build_parser():
     w.add_argument("--bootstrap", type=_count(0, 1000), default=0)
     w.add_argument("--seed", type=_count(0, 2 ** 31), default=0)
     w.add_argument("--leave-one-out", action="store_true")
+    w.add_argument("--movement", choices=["hand_speed", "whole"], default="hand_speed",
+                   help="how the trials were cut (arm-mocap's hand-speed rule, or rest to "
+                   "rest); a prediction is measured alike")
+    w.add_argument("--scale-body", action="store_true",
+                   help="the model scaled to the session's subject (session.yaml's subject "
+                   "mass and segment lengths)")
     w.add_argument("--no-confirm", action="store_true")
     w.add_argument("--no-figures", action="store_true")
     return ap
@@ -102,7 +108,7 @@ def main(argv=None):
     import yaml
 
     from .bags import read_observed
-    from .subject import subject_task, trial_bags
+    from .subject import session_body, subject_task, trial_bags
 
     try:
         bags = trial_bags(args.bags, args.task)
@@ -131,7 +137,9 @@ def main(argv=None):
                 steps_per_interval=args.steps_per_interval, bootstrap=args.bootstrap,
                 seed=args.seed, leave_one_out=args.leave_one_out,
                 confirm=not args.no_confirm, figures=not args.no_figures,
-                callback=_progress, executor_name=executor.describe())
+                callback=_progress, executor_name=executor.describe(),
+                body=session_body(bags) if args.scale_body else None,
+                movement=args.movement)
     except CompareError as exc:
         print(f"arm-identify: error: {exc}", file=sys.stderr)
         return 2

@@ -214,10 +214,44 @@ def subject_task_from_bags(paths):
     return subject_task([read_observed(Path(p)) for p in paths])
 
 
-def observations(trials, points=101):
+class HandSpeedWindow:
+    """The rule that cut the trials into movements (section 5.6.2; arm_mocap.trials), applied
+    to a predicted motion: its hand path sampled at the trials' ``rate`` with ``pad`` s of
+    rest before and after (a prediction starts and ends at rest), in mm, the speed smoothed
+    as the trials' (trials.hand_speed), start and end where it crosses ``fraction`` of its
+    peak for more than five frames (trials.movement_from_speed). ``(t_start, t_end)`` in the
+    motion's time, or None."""
+
+    def __init__(self, rate, fraction=0.05, pad=0.5):
+        self.rate, self.fraction, self.pad = float(rate), float(fraction), float(pad)
+
+    def __call__(self, t, hand):
+        from arm_mocap.trials import hand_speed, movement_from_speed
+
+        t = np.asarray(t, dtype=float)
+        tt = np.arange(-self.pad, t[-1] + self.pad, 1.0 / self.rate)
+        P = np.column_stack([np.interp(tt, t, 1000.0 * np.asarray(hand)[:, j])
+                             for j in range(3)])
+        mv = movement_from_speed(hand_speed(P, self.rate), self.rate, self.fraction)
+        if mv is None:
+            return None
+        return float(tt[mv.start]), float(tt[min(mv.end, len(tt) - 1)])
+
+
+MOVEMENTS = ("hand_speed", "whole")
+
+
+def observations(trials, points=101, fraction=0.05, movement="hand_speed"):
     """The trials' joint angles in normalised time (their movement, start to end, on
     ``points`` samples) and durations, as the optimizer's identification takes them
-    (:class:`arm_optimizer.identification.Observations`)."""
+    (:class:`arm_optimizer.identification.Observations`), with the window that measures a
+    prediction the same way (:class:`HandSpeedWindow`, at the trials' frame rate and the
+    conversion's threshold ``fraction``, arm-mocap convert's default 5 %). ``movement``
+    'whole': the trials' movements are whole motions, rest to rest (generated, not cut by
+    the hand-speed rule), and so is a prediction's."""
+    if movement not in MOVEMENTS:
+        raise CompareError(f"movement must be one of {', '.join(MOVEMENTS)}, got "
+                           f"{movement!r}")
     from arm_optimizer.identification import Observations
 
     from .metrics import normalised_grid, resample_normalised
@@ -227,9 +261,12 @@ def observations(trials, points=101):
         raise CompareError("no observed trials to identify a criterion from")
     tau = normalised_grid(points)
     q = np.stack([resample_normalised(tr.t, tr.q, tr.start, tr.end, tau) for tr in trials])
+    rate = 1.0 / float(np.median(np.diff(trials[0].t)))
     return Observations(tau=tau, q=q, durations=[tr.end - tr.start for tr in trials],
                         names=[tr.name for tr in trials],
-                        joint_names=list(trials[0].joint_names))
+                        joint_names=list(trials[0].joint_names),
+                        window=HandSpeedWindow(rate, fraction)
+                        if movement == "hand_speed" else None)
 
 
 def trial_bags(paths, task=None):

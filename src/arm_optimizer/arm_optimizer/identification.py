@@ -57,12 +57,18 @@ CRITERIA = {
 @dataclass
 class Observations:
     """What the criterion is identified against: every trial's joint angles (rad) on the
-    normalised-time grid ``tau`` (P,), ``q`` (trials, P, n), and durations (s)."""
+    normalised-time grid ``tau`` (P,), ``q`` (trials, P, n), and durations (s).
+
+    ``window``: how the trials' movements were cut, applied to a prediction alike:
+    ``window(t, hand) -> (t_start, t_end)`` of a motion whose hand positions (K, 3) are at
+    times t (K,) (arm_compare.subject: the hand-speed rule of section 5.6.2 that cut the
+    trials); None: a prediction's whole motion, 0 to its final time."""
     tau: np.ndarray
     q: np.ndarray
     durations: np.ndarray
     names: list
     joint_names: list
+    window: object = None
 
     def __post_init__(self):
         self.tau = np.asarray(self.tau, dtype=float)
@@ -90,7 +96,21 @@ class Observations:
     def subset(self, idx):
         idx = list(idx)
         return Observations(self.tau, self.q[idx], self.durations[idx],
-                            [self.names[i] for i in idx], list(self.joint_names))
+                            [self.names[i] for i in idx], list(self.joint_names),
+                            self.window)
+
+    def measured(self, tau, q, T, hand=None):
+        """A prediction as the trials were measured: its joint angles on this grid over its
+        movement (the window's, else the whole motion) and that movement's duration."""
+        n = self.q.shape[2]
+        lo, hi = 0.0, 1.0
+        if self.window is not None and hand is not None:
+            w = self.window(np.asarray(tau) * float(T), hand)
+            if w is not None:
+                lo, hi = w[0] / float(T), w[1] / float(T)
+        tq = lo + self.tau * (hi - lo)
+        qp = np.column_stack([np.interp(tq, tau, q[:, j]) for j in range(n)])
+        return qp, float(T) * (hi - lo)
 
 
 @dataclass
@@ -107,26 +127,31 @@ class Fit:
         return (self.duration - self.observed_duration) / self.observed_duration
 
 
-def fit(tau, q, T, obs, duration_weight=1.0):
+def fit(tau, q, T, obs, duration_weight=1.0, hand=None):
     """:class:`Fit` of the motion ``q`` (K, >= n) at normalised times ``tau`` (K,) with final
-    time T against ``obs`` (the first n coordinates are the observed joints)."""
-    n = obs.q.shape[2]
-    qp = np.column_stack([np.interp(obs.tau, tau, q[:, j]) for j in range(n)])
+    time T (hand positions ``hand`` (K, 3), for the observations' window) against ``obs``
+    (the first n coordinates are the observed joints), measured as the trials were
+    (Observations.measured)."""
+    qp, duration = obs.measured(tau, q, T, hand)
     err = np.degrees(qp - obs.mean)
     rms = np.sqrt(np.mean(err ** 2, axis=0))
-    d = (float(T) - obs.duration) / obs.duration
+    d = (duration - obs.duration) / obs.duration
     loss = float(np.mean(rms ** 2) + (100.0 * duration_weight * d) ** 2)
-    return Fit([float(v) for v in rms], float(T), obs.duration, loss)
+    return Fit([float(v) for v in rms], float(duration), obs.duration, loss)
 
 
-def residuals(tau, q, T, obs, duration_weight=1.0):
+def residuals(tau, q, T, obs, duration_weight=1.0, hand=None):
     """The residual vector r with ||r||^2 = the loss F of :func:`fit`: the joint errors (deg)
     on the observations' grid over sqrt(joints x points), then the duration term."""
-    n = obs.q.shape[2]
-    qp = np.column_stack([np.interp(obs.tau, tau, q[:, j]) for j in range(n)])
+    qp, duration = obs.measured(tau, q, T, hand)
     err = np.degrees(qp - obs.mean).ravel() / math.sqrt(qp.size)
-    d = 100.0 * duration_weight * (float(T) - obs.duration) / obs.duration
+    d = 100.0 * duration_weight * (duration - obs.duration) / obs.duration
     return np.concatenate([err, [d]])
+
+
+def inner_fit(r, obs, duration_weight=1.0):
+    """:func:`fit` of an :class:`InnerResult`."""
+    return fit(r.tau, r.q, r.final_time, obs, duration_weight, r.hand)
 
 
 def criteria_problem(spec, criteria, strict_bounds=True):
@@ -176,6 +201,7 @@ class InnerResult:
     q: np.ndarray
     iterations: int
     seconds: float
+    hand: np.ndarray = None          # (K, 3) end-effector positions (m)
 
 
 class WeightedProblem:
@@ -252,9 +278,12 @@ class WeightedProblem:
                 r = r2
         tau, X, _ = t.trajectory(r.w)
         _, _, T = t.split(r.w)
+        hand = None
+        if self.problem.model.spec.end_effector is not None:
+            hand = self.problem.model.end_effector(X[:, :t.n_q], self.problem.params)
         return InnerResult([float(v) for v in theta], r.w, bool(r.success),
                            float(r.violation), float(r.objective), float(T), tau,
-                           X[:, :t.n_q], iters, time.perf_counter() - t0)
+                           X[:, :t.n_q], iters, time.perf_counter() - t0, hand)
 
     def terms(self, w):
         """The criteria's raw values J_i at an NLP point w (weights 1)."""
@@ -348,6 +377,7 @@ class Identification:
     bootstrap: list = field(default_factory=list)     # weights identified on resamples
     message: str = ""
     steps_per_interval: int = 0
+    hand: np.ndarray = None             # (K, 3) the motion's end-effector positions
 
     def shares(self):
         """{criterion: weight}."""
@@ -386,8 +416,7 @@ class _Search:
                                         context=self.wp)
             for th, r in zip(todo, results):
                 ok = r.success and r.violation <= 1e-6
-                f = fit(r.tau, r.q, r.final_time, self.obs, self.duration_weight) \
-                    if ok else None
+                f = inner_fit(r, self.obs, self.duration_weight) if ok else None
                 self.cache[_key(th)] = (r, f)
         return [self.cache[_key(th)] for th in thetas]
 
@@ -438,7 +467,8 @@ class _Search:
         for _ in range(iterations):
             if self.stopped:
                 break
-            r0 = residuals(best.tau, best.q, best.final_time, self.obs, self.duration_weight)
+            r0 = residuals(best.tau, best.q, best.final_time, self.obs, self.duration_weight,
+                           best.hand)
             probes, signs = [], []
             for i in range(k - 1):
                 d = basis[:, i] * h
@@ -451,8 +481,8 @@ class _Search:
             if any(f is None for _, f in res):
                 break
             J = np.column_stack([
-                (residuals(r.tau, r.q, r.final_time, self.obs, self.duration_weight) - r0)
-                / (sg * h) for (r, _), sg in zip(res, signs)])
+                (residuals(r.tau, r.q, r.final_time, self.obs, self.duration_weight, r.hand)
+                 - r0) / (sg * h) for (r, _), sg in zip(res, signs)])
 
             def obj(z):
                 v = r0 + J @ z
@@ -537,7 +567,7 @@ def identify(spec, observations, criteria, scales=None, executor=None, start=Non
         evaluations=solves, iterations=len(history),
         seconds=time.perf_counter() - t_start, history=history, bootstrap=resampled,
         message=f"{len(history)} outer iterations, {solves} inner solves",
-        steps_per_interval=wp.spi)
+        steps_per_interval=wp.spi, hand=best.hand)
 
 
 def forward(spec, criteria, weights, scales, steps_per_interval=None, compiled=True,

@@ -123,7 +123,8 @@ class IdentifyServer(Node):
                     steps_per_interval=int(goal.steps_per_interval) or 4,
                     bootstrap=int(goal.bootstrap), seed=int(goal.seed),
                     leave_one_out=bool(goal.leave_one_out), callback=progress,
-                    executor_name=executor.describe(), body=body)
+                    executor_name=executor.describe(), body=body,
+                    movement=goal.movement or "hand_speed")
         except CompareError as exc:
             return self._abort(goal_handle, result, str(exc))
         except Exception as exc:  # noqa: BLE001 - the server keeps serving
