@@ -51,7 +51,8 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
         fold = identify(task.without(tr.name).problem(base, body=body),
                         observations(rest, movement=movement), criteria,
                         scales=ident.scales, executor=executor, start=ident.weights,
-                        step=0.125, steps_per_interval=spi)
+                        step=0.125, steps_per_interval=spi,
+                        reference=(np.asarray(ident.scales), ident.w))
         own = subject_task([tr])
         r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
                        steps_per_interval=spi, w0=fold.w)

@@ -2,7 +2,8 @@
 observed trials of the same task, compare, and leave everything in one folder.
 
     arm-suite [-o OUT] [--task reach|lift|reach_3pt|arm26_reach|arm26_lift] [--relaxed]
-              [--full] [--bags DIR] [--seed N] [--listing-task]
+              [--full] [--bags DIR] [--seed N] [--listing-task] [--listing-body]
+              [--identify]
 
 Steps (each node a separate process, as `ros2 run` would start it):
   1. unless --bags is given: a synthetic session (arm-mocap synth) converted to bags
@@ -28,7 +29,10 @@ Steps (each node a separate process, as `ros2 run` would start it):
      figures and the Foxglove bag in OUT/compare/comparison-*; then the same comparison
      from the bags (~/compare, OUT/compare/from_bags), and the largest difference of the
      two paths' numbers in the headline (bags_max_abs_difference);
-  6. print where everything is and the headline numbers; stop every process (also on Ctrl-C).
+  6. with --identify: start identify_server and send it the task's trials (inverse optimal
+     control, arm_compare.identify: the weights of final time, joint reactions, effort and
+     angle jerk whose prediction best matches the trials; the report in OUT/identify);
+  7. print where everything is and the headline numbers; stop every process (also on Ctrl-C).
 """
 from __future__ import annotations
 
@@ -221,6 +225,37 @@ def _posture_deg(trajectory, index):
     return [float(np.degrees(v)) for v in trajectory.points[index].positions]
 
 
+def identify(client, bags, problem, out_dir, scale_body, timeout=3 * 3600):
+    """The identify_server's goal: the criterion of the task's trials (its feedback
+    printed); its result."""
+    from rclpy.action import ActionClient
+
+    from arm_interfaces.action import IdentifyCriterion
+
+    goal = IdentifyCriterion.Goal(problem=problem, observed_bags=[str(b) for b in bags],
+                                  output_dir=str(out_dir), scale_body=bool(scale_body))
+    ac = ActionClient(client.node, IdentifyCriterion, names.IDENTIFY_ACTION)
+    if not ac.wait_for_server(timeout_sec=60):
+        raise TimeoutError("identify action server not available")
+
+    def on_feedback(msg):
+        f = msg.feedback
+        if f.phase == "held-out":
+            return
+        w = ", ".join(f"{v:.3f}" for v in f.weights)
+        print(f"   iteration {f.iteration:3d} {f.phase:>12}  weights [{w}]  F {f.loss:.3g}  "
+              f"RMS {', '.join(f'{v:.1f}' for v in f.rms_deg)} deg  T {f.duration:.3f} s  "
+              f"{f.evaluations} solves  {f.elapsed:.0f} s", flush=True)
+
+    handle = client.spin_until(ac.send_goal_async(goal, feedback_callback=on_feedback), 60)
+    if not handle.accepted:
+        raise RuntimeError("identify_server rejected the goal")
+    out = client.spin_until(handle.get_result_async(), timeout)
+    if out.status != 4:
+        raise RuntimeError(f"identify_server: {out.result.message}")
+    return out.result
+
+
 def _joint_ranges_deg(trajectory):
     """[min, max] in degrees of every coordinate of the predicted JointTrajectory."""
     import numpy as np
@@ -368,6 +403,10 @@ def main(argv=None):
                     "end postures, arm_compare.subject)")
     ap.add_argument("--listing-body", action="store_true",
                     help="keep the model's own body instead of scaling it to the subject")
+    ap.add_argument("--identify", action="store_true",
+                    help="also identify the criterion from the trials (identify_server: "
+                    "inverse optimal control over final time, joint reactions, effort and "
+                    "angle jerk; thesis 6.4.4), reported beside the prediction")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--population", type=int, help="override the GA population")
     ap.add_argument("--nodes", type=int, help="override the number of control nodes")
@@ -419,6 +458,9 @@ def main(argv=None):
                     f"output_dir:={out / 'optimizer'}", "-p", "executor:=processes")
         procs.start("arm_mocap", "mocap_player")
         procs.start("arm_compare", "compare_node", "-p", f"output_dir:={out / 'compare'}")
+        if args.identify:
+            procs.start("arm_compare", "identify_server", "-p",
+                        f"output_dir:={out / 'identify'}", "-p", "executor:=processes:2")
         procs.wait_ready("model_server", "model server ready")
         procs.wait_ready("optimizer_server", "optimizer server ready")
         client = Client()
@@ -479,6 +521,14 @@ def main(argv=None):
                                            json.loads(c.comparison.metrics_json))
         print(f"   largest difference of the two paths' numbers: {difference:.3g}"
               + (f" ({where})" if difference else ""), flush=True)
+        ident = None
+        if args.identify:
+            procs.wait_ready("identify_server", "identify server ready")
+            print("== identifying the criterion from the trials (identify_server)",
+                  flush=True)
+            ident = identify(client, observed, problem, out / "identify" / "task",
+                             scale_body=bool(body))
+            print(f"   {ident.message}", flush=True)
         headline = {
             "task": task, "problem": problem, "trials": len(observed),
             "predicted_final_time_s": res.final_time,
@@ -508,6 +558,13 @@ def main(argv=None):
             "optimizer_bag": res.bag_path,
             "comparison_bag": cmp.bag_path, "wall_time_s": time.monotonic() - t0,
         }
+        if ident is not None:
+            headline["identification"] = {
+                "criteria": list(ident.criteria), "weights": list(ident.weights),
+                "rms_deg": dict(zip(ident.joint_names, ident.rms_deg)),
+                "duration_s": ident.duration, "observed_duration_s": ident.observed_duration,
+                "confirmed": bool(ident.confirmed), "report": ident.report_path,
+                "bag": ident.bag_path, "wall_time_s": ident.wall_time}
         (out / "headline.json").write_text(json.dumps(headline, indent=1))
         print("\n== done in %.0f s" % headline["wall_time_s"])
         print(f"   output folder: {out}")
@@ -516,6 +573,12 @@ def main(argv=None):
               f"{cmp.observed_time_mean:.3f} s (ratio {cmp.time_ratio:.2f})")
         for j, v in headline["rms_error_deg"].items():
             print(f"   RMS error {j}: {v:.1f} deg")
+        if ident is not None:
+            print("   identified:    " + ", ".join(f"{c} {w:.3f}" for c, w in
+                                                  zip(ident.criteria, ident.weights))
+                  + "; RMS " + ", ".join(f"{j} {v:.1f} deg" for j, v in
+                                         zip(ident.joint_names, ident.rms_deg))
+                  + f"; report {ident.report_path}")
         return 0
     except KeyboardInterrupt:
         interrupted = True

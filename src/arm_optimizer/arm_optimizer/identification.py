@@ -526,21 +526,28 @@ def _key(theta):
 def identify(spec, observations, criteria, scales=None, executor=None, start=None,
              step=0.25, min_step=0.01, max_iterations=60, duration_weight=1.0,
              steps_per_interval=None, compiled=True, bootstrap=0, seed=0, callback=None,
-             strict_bounds=True, refine=True):
+             strict_bounds=True, refine=True, reference=None):
     """Identify the weights of ``criteria`` on the problem file mapping ``spec`` (its task:
     start, target, bounds; module docstring) that best match ``observations``.
 
     ``scales``: the s_i (default :func:`reference_scales`; the inner solves start from the
     base problem's optimum either way); ``start``: the starting weights (default equal); ``bootstrap``: that many resamples of the trials (with replacement, by
     ``seed``), each identified from the result with a step of 2 ``min_step``, for the
-    weights' spread. ``refine``: Gauss-Newton after the pattern search. ``callback(info)``
-    after every outer iteration (False stops)."""
+    weights' spread. ``refine``: Gauss-Newton after the pattern search. ``reference``:
+    ``(scales, w)`` instead of :func:`reference_scales` (the same model and criteria on a
+    neighbouring task: leave-one-out folds). ``callback(info)`` after every outer iteration
+    (False stops)."""
     t_start = time.perf_counter()
     basis, base = criteria_problem(spec, criteria, strict_bounds)
     k = len(criteria)
     # the base problem's optimum: the scales (unless given) and the first inner solve's start
-    # (an inner solve from a cold guess may land in another basin of a problem with several)
-    ref_scales, w_ref = reference_scales(basis, base, steps_per_interval, compiled, executor)
+    # (an inner solve from a cold guess may land in another basin of a problem with several);
+    # ``reference`` (scales, w) of a neighbouring identification skips that solve
+    if reference is not None:
+        ref_scales, w_ref = reference
+    else:
+        ref_scales, w_ref = reference_scales(basis, base, steps_per_interval, compiled,
+                                             executor)
     scales = ref_scales if scales is None else scales
     wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
     theta0 = np.full(k, 1.0 / k) if start is None else np.asarray(start, dtype=float)
