@@ -182,9 +182,19 @@ def predicted_from_topics(path, topics, trajectory_topic=T_.OPTIMIZER_TRAJECTORY
     if summary is not None and summary.coordinates and list(summary.coordinates) != names:
         warnings.append(f"summary coordinates {summary.coordinates} differ from the "
                         f"trajectory's joint names {names}")
+    identification = None
+    if T_.IDENTIFY_RESULT in topics and topics[T_.IDENTIFY_RESULT][1]:
+        from arm_records.identification import IdentificationSummary
+
+        try:
+            identification = IdentificationSummary.from_yaml(
+                topics[T_.IDENTIFY_RESULT][1][-1][1].data, source=T_.IDENTIFY_RESULT).to_dict()
+        except RecordError as exc:
+            warnings.append(f"{exc}; the identification is ignored")
     t = t - t[0]
     try:
         return PredictedMotion(source=str(path), t=t, q=q, qd=qd, joint_names=names,
+                               identification=identification,
                                controls=controls, control_names=cnames, feedback=feedback,
                                summary=summary,
                                problem=summary.problem if summary is not None else None,

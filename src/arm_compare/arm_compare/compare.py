@@ -236,6 +236,7 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
         "counter_movement": counter,
         "emg": emg,
         "convergence": conv,
+        "identification": predicted.identification,
         "warnings": warnings,
     }
     result = ComparisonResult(metrics=metrics, out_dir=out, warnings=warnings)

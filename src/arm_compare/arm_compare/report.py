@@ -122,6 +122,12 @@ def write_report(path, m):
               ] + fig("convergence", "convergence")
     else:
         L += ["No per-generation feedback in the prediction.", ""]
+    if m.get("identification"):
+        from arm_records.identification import IdentificationSummary
+
+        from .identify import report_section
+
+        L += [report_section(IdentificationSummary.from_dict(m["identification"]))]
     if m.get("warnings"):
         L += ["## Warnings", ""] + [f"* {w}" for w in m["warnings"]] + [""]
     L += ["## Files", "", "* `metrics.json`: every number above (angles in rad)",

@@ -106,3 +106,30 @@ def test_bad_requests_are_named(planar):
         identify(spec, obs, CRITERIA, scales=scales, start=[0.5, 0.6, 0.1])
     with pytest.raises(ProblemError, match="durations"):
         Observations(np.linspace(0, 1, 5), np.zeros((2, 5, 2)), [1.0], ["a", "b"], ["q"])
+
+
+def test_the_same_identification_on_a_dask_scheduler(planar):
+    """The inner solves on a Dask cluster given by its scheduler address (a loopback
+    LocalCluster here, as a real cluster's address would be given): the same weights as on
+    one process (the search is deterministic)."""
+    from dask.distributed import LocalCluster
+
+    from arm_optimizer.executors import make_executor
+
+    spec, basis, scales, _ = planar
+    r, _ = forward(spec, CRITERIA, [0.4, 0.4, 0.2], scales, steps_per_interval=2)
+    tau = np.linspace(0, 1, 51)
+    q = np.column_stack([np.interp(tau, r.tau, r.q[:, j]) for j in range(2)])
+    obs = Observations(tau, q[None], [r.final_time], ["a"], ["q1", "q2"])
+    kw = dict(scales=scales, steps_per_interval=2, min_step=0.05, refine=False)
+    serial = identify(spec, obs, CRITERIA, **kw)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           host="127.0.0.1", dashboard_address=None)
+    try:
+        with make_executor(cluster.scheduler_address) as ex:
+            assert ex.parallelism == 2
+            on_dask = identify(spec, obs, CRITERIA, executor=ex, **kw)
+    finally:
+        cluster.close()
+    assert on_dask.weights == pytest.approx(serial.weights, abs=1e-12)
+    assert on_dask.fit.loss == pytest.approx(serial.fit.loss, rel=1e-9)

@@ -55,6 +55,9 @@ class PredictedMotion(Checked):
     problem: str = opt("str")
     task: int = opt("int")
     warnings: list = opt("list[str]", factory=list)
+    # the prediction is an identified criterion's: its IdentificationSummary as a mapping
+    # (arm_records.identification; the bag's /identify/result)
+    identification: dict = opt("mapping")
 
     def validate(self, source=None):
         if self.t.size < 2:

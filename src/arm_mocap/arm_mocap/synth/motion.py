@@ -216,6 +216,12 @@ def spec_motion(spec, rng, rate, variability=1.0, profile=None):
     wflex = (p0["wflex"] + (p1["wflex"] - p0["wflex"]) * s + wb * bump) * DEG
     wdev = (p0["wdev"] + (p1["wdev"] - p0["wdev"]) * s
             + rng.uniform(-8, 8) * variability * bump) * DEG
+    if planned is not None:
+        # the criterion's model has its wrist welded: the hand held at the start's wrist
+        # posture, so the hand marker moves as the model's hand does (its speed cuts the
+        # movement, section 5.6.2)
+        wflex = np.full(n, p0["wflex"] * DEG)
+        wdev = np.full(n, p0["wdev"] * DEG)
     R_wr = Rotation.from_rotvec(np.stack([z, z, wflex], -1)) * Rotation.from_rotvec(
         np.stack([wdev, z, z], -1))
     th_R, th_shift = _sway(rng, t)
