@@ -61,7 +61,17 @@ def test_main_job(tmp_path, ros_domain_id):
     end = np.degrees(np.mean([at(tr, tr.end) for tr in trials], axis=0))
     assert np.max(np.abs(np.array(headline["predicted_start_deg"]) - start)) <= 1.0
     assert np.max(np.abs(np.array(headline["predicted_end_deg"]) - end)) <= 1.0
-    assert Path(headline["subject_task"]["problem_file"]).is_file()
+    problem_file = Path(headline["subject_task"]["problem_file"])
+    assert problem_file.is_file()
+    # the subject's body: the synthetic subject's mass (its truth), de Leva's upper-arm mass
+    # fraction (2.71 %) in the problem the prediction solved
+    import yaml
+
+    truth = json.loads((out / "session" / "truth.json").read_text())["subject"]
+    body = headline["subject_task"]["body"]
+    assert body["mass"] == truth["mass_kg"]
+    params = yaml.safe_load(problem_file.read_text())["params"]
+    assert abs(params["m1"] - 0.0271 * truth["mass_kg"]) < 1e-9
     assert headline["bags_max_abs_difference"] <= 1e-9, json.dumps(headline, indent=1)
     assert "* path: received live on the ROS topics" in Path(headline["report"]).read_text()
     report = Path(headline["report"])
