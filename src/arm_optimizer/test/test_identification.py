@@ -133,3 +133,24 @@ def test_the_same_identification_on_a_dask_scheduler(planar):
         cluster.close()
     assert on_dask.weights == pytest.approx(serial.weights, abs=1e-12)
     assert on_dask.fit.loss == pytest.approx(serial.fit.loss, rel=1e-9)
+
+
+def test_bootstrap_gives_the_weights_spread(planar):
+    """Resampling the trials (seeded) re-identifies from the result: one weight vector per
+    resample on the simplex, their spread per criterion, the same with the same seed."""
+    spec, basis, scales, _ = planar
+    r, _ = forward(spec, CRITERIA, [0.4, 0.4, 0.2], scales, steps_per_interval=2)
+    tau = np.linspace(0, 1, 51)
+    q = np.column_stack([np.interp(tau, r.tau, r.q[:, j]) for j in range(2)])
+    rng = np.random.default_rng(2)
+    trials = q[None] + np.radians(1.0) * rng.standard_normal((4, 51, 2))
+    obs = Observations(tau, trials, [r.final_time] * 4, list("abcd"), ["q1", "q2"])
+    kw = dict(scales=scales, steps_per_interval=2, min_step=0.05, refine=False,
+              bootstrap=2, seed=11)
+    a = identify(spec, obs, CRITERIA, **kw)
+    assert len(a.bootstrap) == 2
+    for w in a.bootstrap:
+        assert min(w) >= 0 and sum(w) == pytest.approx(1.0)
+    assert len(a.spread()) == 3 and all(np.isfinite(a.spread()))
+    b = identify(spec, obs, CRITERIA, **kw)
+    assert b.bootstrap == a.bootstrap
