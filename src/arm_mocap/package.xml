@@ -14,6 +14,8 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>arm_records</exec_depend>
+  <!-- arm-mocap synth --criterion: trials timed by a criterion's optimal motion -->
+  <exec_depend>arm_optimizer</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
