@@ -87,9 +87,10 @@ class SubjectTask:
         }
 
     def problem(self, base, name=None, duration_tolerance=None, body=None, strength=None):
-        """A problem file (mapping) that ``extends`` the built-in problem ``base`` (or, a
-        mapping, is that problem file) with this task: ``x0`` the mean start posture and rates (the base's other states, activations
-        say, kept), the terminal condition the hand at rest at the mean end posture (kind
+        """A problem file (mapping) that ``extends`` the built-in problem ``base`` (or, for
+        a mapping, is that problem file) with this task: ``x0`` the mean start posture and
+        rates (the base's other states, activations say, kept), the terminal condition the
+        hand at rest at the mean end posture (kind
         end_effector with that target_posture, the base's weight), the ``subject`` section.
         ``duration_tolerance`` (a fraction, e.g. 0.02): the final time held within that
         fraction of the mean duration (the observed duration as a constraint), else the
@@ -123,11 +124,12 @@ class SubjectTask:
         term.pop("target", None)
         # extends a built-in by name; a problem given as a mapping is written out whole
         out = {"extends": base} if not isinstance(base, dict) else dict(spec)
-        out.update({"name": name or f"{base_name}_subject",
-               "description": (f"{spec.get('description', base_name)}; the subject's task: "
-                               f"start, end and duration of {len(self.trials)} trial(s) "
-                               f"({', '.join(t.name for t in self.trials)})"),
-               "x0": x0, "terminal": term, "subject": self.summary()})
+        out.update({
+            "name": name or f"{base_name}_subject",
+            "description": (f"{spec.get('description', base_name)}; the subject's task: "
+                            f"start, end and duration of {len(self.trials)} trial(s) "
+                            f"({', '.join(t.name for t in self.trials)})"),
+            "x0": x0, "terminal": term, "subject": self.summary()})
         if body is not None:
             from arm_model.errors import ModelError
             from arm_model.model import load_builtin
@@ -138,7 +140,7 @@ class SubjectTask:
                                          dict(spec.get("params") or {}))
             except ModelError as exc:
                 raise CompareError(f"scaling {spec['model']} to the subject: {exc}") from None
-            out["params"] = params
+            out["params"] = {**dict(spec.get("params") or {}), **params}
             rec = {"mass": float(body.mass), "sex": body.sex,
                    "lengths": {k: float(v) for k, v in body.lengths.items()},
                    "table": "de Leva 1996, Table 4", "strength": strength or "none"}

@@ -134,5 +134,7 @@ def test_mocap_synth_counter_movement_reverses_the_shoulder():
         peak = int(np.argmax(q1))
         dips[tr.task].append(np.degrees(q1[onset] - q1[onset:peak].min()))
     for task, d in dips.items():
-        assert len(d) == 5 and min(d) >= 1.0, (task, d)
+        # by more than arm_compare's counter-movement amplitude (0.5 deg): a reversal the
+        # comparison can see, not noise
+        assert len(d) == 5 and min(d) >= 0.5, (task, d)
     assert np.mean(dips[7]) > np.mean(dips[1])

@@ -180,11 +180,12 @@ def spec_motion(spec, rng, rate, variability=1.0, profile=None):
     R1 = shoulder_rotation(*(p1[k] for k in ("phi", "alpha", "psi", "yaw")))
     v = (R0.inv() * R1).as_rotvec()
     # the counter movement (section 5.8.2): the humerus pulled back before it swings forward,
-    # a dip of `counter` of the rotation over the first 35 % of the movement's time. In time,
+    # a dip of `counter` of the rotation over the first 35 % of the movement's time (a sin^2
+    # bump: it leaves rest with zero speed). In time,
     # not in s: s rises as tau^3 there, so the dip really reverses the shoulder (in s,
     # sigma = s - c sin(pi s / 0.35) is monotone for c <= 0.35 / pi and never did)
     counter = spec.get("counter", 0.0) * (1.0 + 0.2 * rng.normal())
-    cm = -counter * np.sin(np.pi * np.clip(tau / 0.35, 0.0, 1.0))
+    cm = -counter * np.sin(np.pi * np.clip(tau / 0.35, 0.0, 1.0)) ** 2   # from rest, smooth
     sigma = s + cm
     if planned is not None:
         # the criterion's shoulder: its q1 as the fraction of the rotation from start to end

@@ -64,13 +64,24 @@ class TrueTiming:
                 "peak_wrist_speed_mm_s": self.peak_speed}
 
 
-def true_timing(motion, pose, rate, fraction=0.05):
-    """:class:`TrueTiming` of a generated task trial (its truth, not the detector's)."""
+def true_timing(motion, pose, rate, fraction=0.05, min_run=6):
+    """:class:`TrueTiming` of a generated task trial (its truth, not the detector's): the
+    instants the true wrist centre's speed crosses ``fraction`` of its peak, upward at the
+    start of the first run of more than five frames above it (section 5.6.2's "for more than
+    five continuous time frames": the counter movement's brief backward swing, whose speed
+    falls to nought where it reverses, does not start the movement unless it lasts), and
+    downward at the end of the last such run."""
     wrist = pose.joints["wrist"]
     v = np.linalg.norm(np.gradient(wrist, 1.0 / rate, axis=0), axis=1)
     thr = fraction * float(v.max())
-    above = np.flatnonzero(v > thr)
-    i, j = int(above[0]), int(above[-1])
+    above = v > thr
+    runs = [k for k in range(len(v) - min_run + 1) if above[k:k + min_run].all()]
+    i = runs[0]
+    while i > 0 and above[i - 1]:
+        i -= 1
+    j = runs[-1] + min_run - 1
+    while j < len(v) - 1 and above[j + 1]:
+        j += 1
     start = i - (v[i] - thr) / (v[i] - v[i - 1]) if i > 0 else 0.0
     end = j + (v[j] - thr) / (v[j] - v[j + 1]) if j < len(v) - 1 else float(len(v) - 1)
     return TrueTiming(onset=float(motion.onset), offset=float(motion.offset),
