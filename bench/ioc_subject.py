@@ -1,6 +1,6 @@
 """The synthetic subject's criterion identified from its trials (issue 25, thesis 6.4.4).
 
-    python bench/ioc_subject.py [-o DIR] [--seed 1] [--skip-speedup]
+    python bench/ioc_subject.py [-o DIR] [--seed 1] [--skip-speedup] [--executor SPEC]
 
 1. A synthetic session whose planar trials (tasks 1 and 7) are the optimal motions of a
    known criterion (``arm-mocap synth --criterion``: final time, joint reactions, effort,
@@ -47,6 +47,8 @@ def main(argv=None):
     ap.add_argument("-o", "--output", default="output/ioc_subject")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--skip-speedup", action="store_true")
+    ap.add_argument("--executor", default="processes:2",
+                    help="where the task-1 identification's inner solves run")
     args = ap.parse_args(argv)
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -67,7 +69,7 @@ def main(argv=None):
     ident = out / "task1"
     if not (ident / "identification.yaml").is_file():
         _, dt = run(["arm-identify", "weights", str(bags), "--task", "1", "--problem",
-                     "bio_reach", "-o", str(ident), "--executor", "processes:2",
+                     "bio_reach", "-o", str(ident), "--executor", args.executor,
                      "--leave-one-out"])
         print(f"task 1 identification with leave-one-out: {dt:.0f} s")
     s = yaml.safe_load((ident / "identification.yaml").read_text())
