@@ -14,7 +14,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>arm_records</exec_depend>
-  <!-- arm-mocap synth --criterion: trials timed by a criterion's optimal motion -->
+  <!-- arm-mocap synth with a criterion file: trials timed by its optimal motion -->
   <exec_depend>arm_optimizer</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
