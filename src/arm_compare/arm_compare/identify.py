@@ -43,7 +43,7 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
     """Leave-one-trial-out: per trial, the weights identified on the others (from the
     full identification's weights, on its scales), then that trial predicted from its own
     start and end with them and compared with it alone."""
-    from arm_optimizer.identification import forward, identify
+    from arm_optimizer.identification import forward, identify, inner_fit
 
     out = []
     for k, tr in enumerate(trials):
@@ -56,8 +56,6 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
         own = subject_task([tr])
         r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
                        steps_per_interval=spi, w0=fold.w)
-        from arm_optimizer.identification import inner_fit
-
         ok = r.success and r.violation <= 1e-6
         f = inner_fit(r, observations([tr], movement=movement)) if ok else None
         row = {"trial": tr.name, "weights": [float(v) for v in fold.weights],
@@ -160,13 +158,13 @@ def write_outputs(out_dir, summary, spec, ident, solution, obs, task, figures=Tr
                                         identification=summary)
     if figures:
         files["figure"] = identification_figure(out_dir / "figures" / "identification.png",
-                                                summary, ident, obs, solution, task)
+                                                summary, ident, obs, task)
     files["report"] = out_dir / "identification.md"
     files["report"].write_text(report_section(summary, files))
     return files
 
 
-def identification_figure(path, summary, ident, obs, solution, task):
+def identification_figure(path, summary, ident, obs, task):
     import matplotlib
 
     matplotlib.use("Agg")
