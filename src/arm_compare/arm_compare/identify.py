@@ -38,24 +38,31 @@ class IdentifyRun:
     files: dict
 
 
+#: how the predictions are fitted to the trials: each trial from its own start and end
+#: (``trials``), or one prediction of the mean task against the trials' mean (``mean``)
+FITS = ("trials", "mean")
+
+
 def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body=None,
-              movement="hand_speed"):
+              movement="hand_speed", fit="trials"):
     """Leave-one-trial-out: per trial, the weights identified on the others (from the
     full identification's weights, on its scales), then that trial predicted from its own
-    start and end with them and compared with it alone."""
+    start and end with them (the best optimum from the fold's predictions, of its mean
+    task and of each of its trials) and compared with it alone."""
     from arm_optimizer.identification import forward, identify, inner_fit
 
     out = []
     for k, tr in enumerate(trials):
         rest = [t for i, t in enumerate(trials) if i != k]
         fold = identify(task.without(tr.name).problem(base, body=body),
-                        observations(rest, movement=movement), criteria,
+                        observations(rest, movement=movement,
+                                     own_tasks=fit == "trials"), criteria,
                         scales=ident.scales, executor=executor, start=ident.weights,
                         step=0.125, steps_per_interval=spi,
                         reference=(np.asarray(ident.scales), ident.w))
         own = subject_task([tr])
         r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
-                       steps_per_interval=spi, w0=fold.w)
+                       steps_per_interval=spi, w0=[fold.w] + list(fold.trial_w))
         ok = r.success and r.violation <= 1e-6
         f = inner_fit(r, observations([tr], movement=movement)) if ok else None
         row = {"trial": tr.name, "weights": [float(v) for v in fold.weights],
@@ -72,12 +79,13 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
 def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, executor=None,
                        steps_per_interval=4, bootstrap=0, seed=0, leave_one_out=False,
                        confirm=True, figures=True, callback=None, executor_name=None,
-                       body=None, movement="hand_speed"):
+                       body=None, movement="hand_speed", fit="trials"):
     """Identify, check and write (module docstring); returns an :class:`IdentifyRun`.
     ``trials``: ObservedTrial records of one task; ``problem``: the built-in problem whose
     model, bounds and constraints the prediction keeps (bio_reach for task 1); ``body``
     (arm_model.scaling.Body): the model scaled to the subject; ``movement``: how the trials
-    were cut, and a prediction alike (subject.observations)."""
+    were cut, and a prediction alike (subject.observations); ``fit``: one of
+    :data:`FITS`."""
     from arm_optimizer.errors import ProblemError
     from arm_optimizer.identification import identify
     from arm_records.identification import IdentificationSummary
@@ -87,15 +95,17 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
     out_dir = Path(out_dir)
     if (out_dir / "prediction").exists():
         raise CompareError(f"{out_dir / 'prediction'} exists: choose a new output folder")
+    if fit not in FITS:
+        raise CompareError(f"fit must be one of {', '.join(FITS)}, got {fit!r}")
     task = subject_task(trials)
     spec = task.problem(problem, body=body)
-    obs = observations(trials, movement=movement)
+    obs = observations(trials, movement=movement, own_tasks=fit == "trials")
     try:
         ident = identify(spec, obs, list(criteria), executor=executor,
                          steps_per_interval=steps_per_interval, bootstrap=bootstrap,
                          seed=seed, callback=callback)
         held = (_held_out(trials, task, problem, list(criteria), ident, executor,
-                          steps_per_interval, callback, body, movement)
+                          steps_per_interval, callback, body, movement, fit)
                 if leave_one_out else [])
     except ProblemError as exc:
         raise CompareError(str(exc)) from None
@@ -105,12 +115,12 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
         from arm_optimizer.identification import confirm as confirm_solve
 
         solution, definition = confirm_solve(spec, ident)
-        from arm_optimizer.identification import fit
+        from arm_optimizer.identification import fit as motion_fit
 
         tr = solution.evaluation
         n = len(task.joint_names)
         prob = definition.problem
-        f = fit(tr.tau, tr.x[:, :n], tr.final_time, obs,
+        f = motion_fit(tr.tau, tr.x[:, :n], tr.final_time, obs,
                 hand=prob.model.end_effector(tr.x[:, :n], prob.params))
         confirmed = {"success": bool(solution.success), "reason": solution.reason,
                      "final_time": float(solution.final_time),
@@ -123,7 +133,9 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
         weights=list(ident.weights), scales=list(ident.scales),
         rms_deg=dict(zip(task.joint_names, ident.fit.rms_deg)),
         duration=float(ident.fit.duration), observed_duration=float(obs.duration),
-        loss=float(ident.fit.loss), trials=list(obs.names),
+        loss=float(ident.fit.loss), trials=list(obs.names), fit=fit,
+        per_trial=[{**row, "rms_deg": dict(zip(task.joint_names, row["rms_deg"]))}
+                   for row in ident.trials] or None,
         spread=ident.spread() if ident.bootstrap else None,
         bootstrap=ident.bootstrap or None, held_out=held or None, confirmed=confirmed,
         evaluations=ident.evaluations, iterations=ident.iterations,
@@ -223,8 +235,15 @@ def report_section(summary, files=None):
               "objective there.", ""]
     rms = ", ".join(f"{j} {v:.1f} deg" for j, v in summary.rms_deg.items())
     d = 100 * (summary.duration - summary.observed_duration) / summary.observed_duration
-    lines.append(f"Fit on the training trials: RMS {rms}; duration {summary.duration:.3f} s "
-                 f"against {summary.observed_duration:.3f} s ({d:+.1f} %).")
+    how = ("each trial predicted from its own start and end" if summary.fit == "trials"
+           else "one prediction of the mean task against the trials' mean")
+    lines.append(f"Fit on the training trials ({how}): RMS {rms}; duration "
+                 f"{summary.duration:.3f} s against {summary.observed_duration:.3f} s "
+                 f"({d:+.1f} %).")
+    for row in summary.per_trial or []:
+        lines.append(f"- {row['trial']}: " + ", ".join(
+            f"{j} {v:.1f} deg" for j, v in row["rms_deg"].items())
+            + f", {row['duration']:.3f} s against {row['observed_duration']:.3f} s")
     if summary.confirmed:
         c = summary.confirmed
         lines.append(f"Re-solved at the problem's grid ({c['steps_per_interval']} per "

@@ -4,13 +4,15 @@
     arm-identify weights BAGS... [--task N] --problem P -o DIR [--criteria A,B,...]
                  [--executor serial|processes[:N]|dask-local[:N]|dask://HOST:PORT]
                  [--steps-per-interval N] [--bootstrap B] [--seed S] [--leave-one-out]
-                 [--movement hand_speed|whole] [--scale-body] [--no-confirm] [--no-figures]
+                 [--movement hand_speed|whole] [--fit trials|mean] [--scale-body]
+                 [--no-confirm] [--no-figures]
 
 BAGS are arm_mocap trial bags of one task, or a converted session folder (with
 session.yaml) and --task. ``task`` writes the problem file of the subject's task (the
 trials' mean start posture and rates, mean end posture; arm_compare.subject). ``weights``
 identifies the weights of the criteria (default final_time, joint_reaction, effort,
-angle_jerk) whose prediction best matches the trials (arm_optimizer.identification),
+angle_jerk) whose predictions best match the trials (arm_optimizer.identification; by
+default every trial predicted from its own start and end),
 re-solves the identified criterion at the problem's grid and writes DIR (see
 arm_compare.identify). Progress goes to stderr, one line per outer iteration. Bad input
 exits with status 2 and one line naming the problem.
@@ -53,7 +55,7 @@ def _count(lo, hi):
 
 
 def build_parser():
-    from .identify import DEFAULT_CRITERIA
+    from .identify import DEFAULT_CRITERIA, FITS
 
     ap = argparse.ArgumentParser(prog="arm-identify", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -78,6 +80,10 @@ def build_parser():
     w.add_argument("--movement", choices=["hand_speed", "whole"], default="hand_speed",
                    help="how the trials were cut (arm-mocap's hand-speed rule, or rest to "
                    "rest); a prediction is measured alike")
+    w.add_argument("--fit", choices=list(FITS), default="trials",
+                   help="each trial predicted from its own start and end and compared with "
+                   "itself (trials), or one prediction of the mean task against the "
+                   "trials' mean (mean)")
     w.add_argument("--scale-body", action="store_true",
                    help="the model scaled to the session's subject (session.yaml's subject "
                    "mass and segment lengths)")
@@ -139,7 +145,7 @@ def main(argv=None):
                 confirm=not args.no_confirm, figures=not args.no_figures,
                 callback=_progress, executor_name=executor.describe(),
                 body=session_body(bags) if args.scale_body else None,
-                movement=args.movement)
+                movement=args.movement, fit=args.fit)
     except CompareError as exc:
         print(f"arm-identify: error: {exc}", file=sys.stderr)
         return 2

@@ -243,14 +243,16 @@ class HandSpeedWindow:
 MOVEMENTS = ("hand_speed", "whole")
 
 
-def observations(trials, points=101, fraction=0.05, movement="hand_speed"):
+def observations(trials, points=101, fraction=0.05, movement="hand_speed", own_tasks=False):
     """The trials' joint angles in normalised time (their movement, start to end, on
     ``points`` samples) and durations, as the optimizer's identification takes them
     (:class:`arm_optimizer.identification.Observations`), with the window that measures a
     prediction the same way (:class:`HandSpeedWindow`, at the trials' frame rate and the
     conversion's threshold ``fraction``, arm-mocap convert's default 5 %). ``movement``
     'whole': the trials' movements are whole motions, rest to rest (generated, not cut by
-    the hand-speed rule), and so is a prediction's."""
+    the hand-speed rule), and so is a prediction's. ``own_tasks``: each trial's own task
+    with it (its start state and end posture, :func:`trial_task`), so that every trial is
+    predicted from its own start and end (Observations.tasks)."""
     if movement not in MOVEMENTS:
         raise CompareError(f"movement must be one of {', '.join(MOVEMENTS)}, got "
                            f"{movement!r}")
@@ -268,7 +270,9 @@ def observations(trials, points=101, fraction=0.05, movement="hand_speed"):
                         names=[tr.name for tr in trials],
                         joint_names=list(trials[0].joint_names),
                         window=HandSpeedWindow(rate, fraction)
-                        if movement == "hand_speed" else None)
+                        if movement == "hand_speed" else None,
+                        tasks=[(np.concatenate([t.start, t.start_rate]), t.end)
+                               for t in map(trial_task, trials)] if own_tasks else None)
 
 
 def trial_bags(paths, task=None):

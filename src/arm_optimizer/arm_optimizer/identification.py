@@ -21,7 +21,18 @@ The outer problem minimises the misfit of the inner solution to the observations
 
 RMS_j the RMS difference (deg) of joint j from the trials' mean in normalised time, T the
 predicted and T_obs the trials' mean duration, c ``duration_weight`` (1: a 1 % error in
-duration weighs as 1 deg of joint RMS), by a pattern search on the simplex: from the current
+duration weighs as 1 deg of joint RMS). With the trials' own tasks (``Observations.tasks``,
+what arm_compare gives by default) every trial k is predicted from its own start and end and
+compared with itself alone, and F(theta) = mean_k F_k(theta): the mean of trials whose
+starts and ends differ is not the optimal motion of the mean task (a sharp optimum moves
+with its task), so fitting one prediction to it finds other weights. The inner problem
+has several basins of nearly equal cost (a reach may fold the elbow on the way or keep it
+straight): at the first weights every inner solve starts from the base optimum, a cold
+guess and posture guesses (:func:`initial_guesses`), and each trial also from the other
+trials' optima, the lowest objective kept; after that a solve is the better of the warm
+start and the base optimum's (with the trials' own tasks the warm start alone: each
+trial's basin was chosen at the start, and it halves the solves).
+The search is a pattern search on the simplex: from the current
 weights every move of mass ``step`` from one criterion to another is solved (in parallel on
 the executor: processes, or Dask), the best move taken while it improves F, the step halved
 when none does, until it is below ``min_step``; then Gauss-Newton on the residuals (their
@@ -62,13 +73,19 @@ class Observations:
     ``window``: how the trials' movements were cut, applied to a prediction alike:
     ``window(t, hand) -> (t_start, t_end)`` of a motion whose hand positions (K, 3) are at
     times t (K,) (arm_compare.subject: the hand-speed rule of section 5.6.2 that cut the
-    trials); None: a prediction's whole motion, 0 to its final time."""
+    trials); None: a prediction's whole motion, 0 to its final time.
+
+    ``tasks``: each trial's own task, ``(x0, target_posture)`` (its start state, posture
+    and rates, and its end posture): then every trial is predicted from its own start and
+    end and compared with itself alone, and the misfit is the mean over the trials (module
+    docstring). None: one prediction, of the problem's own task, against the trials' mean."""
     tau: np.ndarray
     q: np.ndarray
     durations: np.ndarray
     names: list
     joint_names: list
     window: object = None
+    tasks: list = None
 
     def __post_init__(self):
         self.tau = np.asarray(self.tau, dtype=float)
@@ -84,6 +101,14 @@ class Observations:
             raise ProblemError("observations: angles must be finite, durations positive")
         if len(self.names) != self.q.shape[0]:
             raise ProblemError("observations: one name per trial")
+        if self.tasks is not None:
+            self.tasks = [(np.asarray(x0, dtype=float), np.asarray(end, dtype=float))
+                          for x0, end in self.tasks]
+            if len(self.tasks) != self.q.shape[0] or not all(
+                    np.all(np.isfinite(x0)) and np.all(np.isfinite(e)) and
+                    e.size == self.q.shape[2] for x0, e in self.tasks):
+                raise ProblemError("observations: one task (finite start state, end posture "
+                                   f"of {self.q.shape[2]} joints) per trial")
 
     @property
     def mean(self):
@@ -97,7 +122,13 @@ class Observations:
         idx = list(idx)
         return Observations(self.tau, self.q[idx], self.durations[idx],
                             [self.names[i] for i in idx], list(self.joint_names),
-                            self.window)
+                            self.window,
+                            None if self.tasks is None else [self.tasks[i] for i in idx])
+
+    def trial(self, k):
+        """Trial k alone, without its task: what its own prediction is compared with."""
+        return Observations(self.tau, self.q[k:k + 1], self.durations[k:k + 1],
+                            [self.names[k]], list(self.joint_names), self.window)
 
     def measured(self, tau, q, T, hand=None):
         """A prediction as the trials were measured: its joint angles on this grid over its
@@ -152,6 +183,29 @@ def residuals(tau, q, T, obs, duration_weight=1.0, hand=None):
 def inner_fit(r, obs, duration_weight=1.0):
     """:func:`fit` of an :class:`InnerResult`."""
     return fit(r.tau, r.q, r.final_time, obs, duration_weight, r.hand)
+
+
+def trials_fit(results, obs, duration_weight=1.0):
+    """The :class:`Fit` of per-trial predictions (``results``: one :class:`InnerResult` per
+    trial of ``obs``, each from that trial's own task) and each trial's own: RMS per joint
+    over all trials (sqrt of the mean of the squares), mean predicted and observed
+    durations, the loss the mean of the trials' losses F_k."""
+    fits = [inner_fit(r, obs.trial(k), duration_weight) for k, r in enumerate(results)]
+    rms = np.sqrt(np.mean([np.square(f.rms_deg) for f in fits], axis=0))
+    return Fit([float(v) for v in rms], float(np.mean([f.duration for f in fits])),
+               obs.duration, float(np.mean([f.loss for f in fits]))), fits
+
+
+def trials_residuals(results, obs, duration_weight=1.0):
+    """The residual vector of per-trial predictions: each trial's (:func:`residuals`, against
+    itself alone) over sqrt(trials), so that ||r||^2 is :func:`trials_fit`'s loss."""
+    return np.concatenate([
+        residuals(r.tau, r.q, r.final_time, obs.trial(k), duration_weight, r.hand)
+        for k, r in enumerate(results)]) / math.sqrt(len(results))
+
+
+def _solved(r):
+    return r.success and r.violation <= 1e-6
 
 
 def criteria_problem(spec, criteria, strict_bounds=True):
@@ -219,11 +273,11 @@ class WeightedProblem:
                                f"{self.criteria}, got {scales}")
         self.spi = int(steps_per_interval or problem.steps_per_interval)
         self.compiled, self.iterations = bool(compiled), int(iterations)
-        self._nlp = None
+        self._nlp = self._guesses = None
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_nlp"] = None
+        state["_nlp"] = state["_guesses"] = None
         return state
 
     def nlp(self):
@@ -238,6 +292,12 @@ class WeightedProblem:
     def start(self):
         """An initial guess (:func:`initial_guess`) on this NLP's grid."""
         return initial_guess(self.problem, self.nlp()[0])
+
+    def guesses(self):
+        """:func:`initial_guesses` on this NLP's grid (built once)."""
+        if self._guesses is None:
+            self._guesses = initial_guesses(self.problem, self.nlp()[0])
+        return self._guesses
 
     def task(self, x0=None, target_posture=None):
         """``(bounds, target)`` of another task on the same NLP: the initial state x0 (the
@@ -285,6 +345,20 @@ class WeightedProblem:
                            float(r.violation), float(r.objective), float(T), tau,
                            X[:, :t.n_q], iters, time.perf_counter() - t0, hand)
 
+    def best_of(self, theta, starts, task=None):
+        """The inner problem at theta from each of ``starts`` (NLP points; the same point
+        given twice is solved once): of the solutions that meet the constraints, the one of
+        the lowest objective (a criterion's prediction is its optimum: of two local optima,
+        the better), else the first's."""
+        seen, results = [], []
+        for w0 in starts:
+            if any(w0 is v or (w0.shape == v.shape and np.array_equal(w0, v)) for v in seen):
+                continue
+            seen.append(w0)
+            results.append(self.solve(theta, w0, task))
+        ok = [r for r in results if _solved(r)]
+        return min(ok, key=lambda r: r.objective) if ok else results[0]
+
     def terms(self, w):
         """The criteria's raw values J_i at an NLP point w (weights 1)."""
         t, _ = self.nlp()
@@ -302,14 +376,64 @@ def initial_guess(problem, transcription):
     return transcription.from_designs(y[None], states=states)[0]
 
 
+#: the posture guesses (:func:`initial_guesses`): one joint, halfway through the movement,
+#: at these fractions of its range
+GUESS_FRACTIONS = (0.5, 0.85)
+
+
+def initial_guesses(problem, transcription, fractions=GUESS_FRACTIONS, final_time=None):
+    """:func:`initial_guess`, and guesses whose positions pass, halfway, through the middle
+    of the start and target postures with one joint moved to a fraction of its range (the
+    joint limits, eq. 4.22), over ``final_time`` (default the middle of its bounds): starts
+    in the several basins of an inner problem (a reach can fold the elbow on the way or
+    keep it straight, at optima of nearly equal cost)."""
+    from .transcription import InitialStates
+
+    out = [initial_guess(problem, transcription)]
+    xT = transcription.final_state_guess()
+    if xT is None:
+        return out
+    n = problem.n_q
+    U = 0.5 * (problem.control_lower + problem.control_upper)
+    T = np.mean(problem.time_bounds) if final_time is None else float(final_time)
+    y = np.concatenate([np.tile(U, problem.nodes), [T]])
+    mid = 0.5 * (problem.x0[:n] + xT[:n])
+    for c in problem.path_constraints:
+        if c.index >= n or not (np.isfinite(c.lower) and np.isfinite(c.upper)):
+            continue
+        for f in fractions:
+            q = mid.copy()
+            q[c.index] = c.lower + f * (c.upper - c.lower)
+            states = InitialStates("interpolate", (tuple(float(v) for v in q),), (0.5,))
+            out.append(transcription.from_designs(y[None], states=states)[0])
+    return out
+
+
 def _inner_task(ctx, payload):
-    """Worker task: the inner problem at theta from each start, the solution of the lowest
-    objective among those that meet the constraints (a criterion's prediction is its
-    optimum: of two local optima, the better)."""
-    theta, starts = payload
-    results = [ctx.solve(theta, w0) for w0 in starts]
-    ok = [r for r in results if r.success and r.violation <= 1e-6]
-    return min(ok, key=lambda r: r.objective) if ok else results[0]
+    """Worker task: the inner problem at theta from each start (WeightedProblem.best_of);
+    ``explore``: also from the posture guesses (WeightedProblem.guesses)."""
+    theta, starts, explore = payload
+    return ctx.best_of(theta, list(starts) + (ctx.guesses() if explore else []))
+
+
+def _trials_task(ctx, payload):
+    """Worker task: every trial's own task at theta (WeightedProblem.best_of from that
+    trial's starts); ``explore``: also from the posture guesses, and each trial from the
+    other trials' solutions at this theta (a second pass; neighbouring tasks' optima lie in
+    basins a cold or reference start may miss)."""
+    theta, tasks, starts, explore = payload
+    problems = [ctx.task(x0, end) for x0, end in tasks]
+    extra = ctx.guesses() if explore else []
+    out = [ctx.best_of(theta, list(st) + extra, task) for task, st in zip(problems, starts)]
+    if explore and len(out) > 1:
+        pool = [r.w for r in out if _solved(r)]
+        for k, task in enumerate(problems):
+            others = [w for w in pool if w is not out[k].w]
+            if others:
+                r = ctx.best_of(theta, others, task)
+                if _solved(r) and (not _solved(out[k]) or r.objective < out[k].objective):
+                    out[k] = r
+    return out
 
 
 def reference_scales(basis, base, steps_per_interval=None, compiled=True, executor=None):
@@ -378,6 +502,10 @@ class Identification:
     message: str = ""
     steps_per_interval: int = 0
     hand: np.ndarray = None             # (K, 3) the motion's end-effector positions
+    #: with the observations' own tasks: each trial's fit ({trial, rms_deg, duration,
+    #: observed_duration}) and its prediction as an NLP point
+    trials: list = field(default_factory=list)
+    trial_w: list = field(default_factory=list)
 
     def shares(self):
         """{criterion: weight}."""
@@ -405,20 +533,45 @@ class _Search:
         self.cache, self.history = {}, []
         self.stopped = False
 
-    def evaluate(self, thetas, w0, also_reference=True):
-        """Inner solves at ``thetas``, warm from w0 and (``also_reference``) from the base
-        problem's optimum too: the better optimum of the two (_inner_task)."""
-        starts = [w0] + ([self.w_ref] if also_reference and self.w_ref is not None
-                         and self.w_ref is not w0 else [])
+    def evaluate(self, thetas, incumbent, also_reference=True, explore=False):
+        """Inner solves at ``thetas``, warm from the incumbent (an InnerResult; with the
+        observations' own tasks, one per trial; or an NLP point for every trial) and
+        (``also_reference``) from the base problem's optimum too: the better optimum
+        (WeightedProblem.best_of). ``explore``: also from the posture guesses and, per
+        trial, from the other trials' solutions (_trials_task). Returns (result, Fit or
+        None) per theta; a result is an InnerResult, or a list of one per trial."""
         todo = [th for th in thetas if _key(th) not in self.cache]
-        if todo:
-            results = self.executor.map(_inner_task, [(th, starts) for th in todo],
-                                        context=self.wp)
-            for th, r in zip(todo, results):
-                ok = r.success and r.violation <= 1e-6
-                f = inner_fit(r, self.obs, self.duration_weight) if ok else None
-                self.cache[_key(th)] = (r, f)
+        if not todo:
+            return [self.cache[_key(th)] for th in thetas]
+        ref = [self.w_ref] if also_reference and self.w_ref is not None and \
+            (self.obs.tasks is None or explore) else []
+        if self.obs.tasks is None:
+            w0 = incumbent if isinstance(incumbent, np.ndarray) else incumbent.w
+            payloads, task = [(th, [w0] + ref, explore) for th in todo], _inner_task
+        else:
+            n = len(self.obs.tasks)
+            w0 = [incumbent] * n if isinstance(incumbent, np.ndarray) else \
+                [r.w for r in incumbent]
+            starts = [[w] + ref for w in w0]
+            payloads = [(th, self.obs.tasks, starts, explore) for th in todo]
+            task = _trials_task
+        results = self.executor.map(task, payloads, context=self.wp)
+        for th, r in zip(todo, results):
+            self.cache[_key(th)] = (r, self.fit(r))
         return [self.cache[_key(th)] for th in thetas]
+
+    def fit(self, r):
+        """The Fit of an evaluation's result, None when an inner solve missed its
+        constraints."""
+        if isinstance(r, list):
+            return trials_fit(r, self.obs, self.duration_weight)[0] \
+                if all(_solved(x) for x in r) else None
+        return inner_fit(r, self.obs, self.duration_weight) if _solved(r) else None
+
+    def residuals(self, r):
+        if isinstance(r, list):
+            return trials_residuals(r, self.obs, self.duration_weight)
+        return residuals(r.tau, r.q, r.final_time, self.obs, self.duration_weight, r.hand)
 
     def report(self, phase, step, theta, best_fit, solved, tried):
         info = {"iteration": len(self.history) + 1, "phase": phase, "step": float(step),
@@ -432,10 +585,11 @@ class _Search:
 
     def start(self, theta, w_start):
         theta = np.asarray(theta, dtype=float)
-        (best, best_fit), = self.evaluate([theta], w_start)
+        (best, best_fit), = self.evaluate([theta], w_start, explore=True)
         if best_fit is None:
+            worst = max(best, key=lambda r: r.violation) if isinstance(best, list) else best
             raise ProblemError(f"the inner problem at the starting weights {theta.tolist()} "
-                               f"was not solved (violation {best.violation:.1e})")
+                               f"was not solved (violation {worst.violation:.1e})")
         return theta, best, best_fit
 
     def pattern(self, theta, best, best_fit, step, min_step, max_iterations):
@@ -445,7 +599,7 @@ class _Search:
         while step >= min_step and it < max_iterations and not self.stopped:
             it += 1
             moves = simplex_moves(theta, step)
-            results = self.evaluate(moves, best.w)
+            results = self.evaluate(moves, best)
             scored = [(f.loss, k) for k, (r, f) in enumerate(results) if f is not None]
             if scored and min(scored)[0] < best_fit.loss - 1e-9:
                 k = min(scored)[1]
@@ -467,8 +621,7 @@ class _Search:
         for _ in range(iterations):
             if self.stopped:
                 break
-            r0 = residuals(best.tau, best.q, best.final_time, self.obs, self.duration_weight,
-                           best.hand)
+            r0 = self.residuals(best)
             probes, signs = [], []
             for i in range(k - 1):
                 d = basis[:, i] * h
@@ -477,12 +630,11 @@ class _Search:
                     d = d * min(1.0, 0.5 * theta[theta > 0].min() / np.abs(d).max())
                 probes.append(np.clip(theta + sign * d, 0.0, None))
                 signs.append(sign * np.linalg.norm(d) / h)
-            res = self.evaluate(probes, best.w, also_reference=False)   # the same basin
+            res = self.evaluate(probes, best, also_reference=False)   # the same basin
             if any(f is None for _, f in res):
                 break
-            J = np.column_stack([
-                (residuals(r.tau, r.q, r.final_time, self.obs, self.duration_weight, r.hand)
-                 - r0) / (sg * h) for (r, _), sg in zip(res, signs)])
+            J = np.column_stack([(self.residuals(r) - r0) / (sg * h)
+                                 for (r, _), sg in zip(res, signs)])
 
             def obj(z):
                 v = r0 + J @ z
@@ -492,7 +644,7 @@ class _Search:
             z = minimize(obj, np.zeros(k - 1), constraints=cons, method="SLSQP").x
             cands = [np.clip(theta + a * (basis @ z), 0.0, None) for a in (1.0, 0.5, 0.25)]
             cands = [c / c.sum() for c in cands]
-            out = self.evaluate(cands, best.w)
+            out = self.evaluate(cands, best)
             scored = [(f.loss, i) for i, (_, f) in enumerate(out) if f is not None]
             if not scored or min(scored)[0] >= best_fit.loss * (1 - 1e-6):
                 self.report("gauss-newton", 0.0, theta, best_fit, len(scored), len(cands))
@@ -557,16 +709,30 @@ def identify(spec, observations, criteria, scales=None, executor=None, start=Non
         wp, observations, theta0, w_ref, executor, step, min_step, max_iterations,
         duration_weight, callback, t_start, refine)
     resampled = []
+    per_trial = isinstance(best, list)
     if bootstrap:
         rng = np.random.default_rng(seed)
         n = observations.q.shape[0]
         for b in range(int(bootstrap)):
-            sub = observations.subset(rng.integers(0, n, n))
-            th, _, _, _, used = _search(wp, sub, theta, best.w, executor, 2 * min_step,
-                                        min_step, max_iterations, duration_weight, None,
-                                        t_start, refine, w_ref=w_ref)
+            idx = rng.integers(0, n, n)
+            th, _, _, _, used = _search(wp, observations.subset(idx), theta,
+                                        [best[i] for i in idx] if per_trial else best.w,
+                                        executor, 2 * min_step, min_step, max_iterations,
+                                        duration_weight, None, t_start, refine, w_ref=w_ref)
             solves += used
             resampled.append([float(v) for v in th])
+    trials, trial_w = [], []
+    if per_trial:
+        # each trial's own prediction; the motion of the problem's own task (the trials'
+        # mean start and end) at the identified weights, from the trials' optima and the
+        # base's: the identified criterion's prediction the rest of the suite takes
+        _, fits = trials_fit(best, observations, duration_weight)
+        trials = [{"trial": name, "rms_deg": f.rms_deg, "duration": f.duration,
+                   "observed_duration": f.observed_duration}
+                  for name, f in zip(observations.names, fits)]
+        trial_w = [r.w for r in best]
+        best = wp.best_of(theta, [w_ref] + trial_w)
+        solves += len(trial_w) + 1
     return Identification(
         criteria=list(criteria), weights=[float(v) for v in theta],
         scales=[float(s) for s in scales], fit=best_fit, final_time=best.final_time,
@@ -574,17 +740,19 @@ def identify(spec, observations, criteria, scales=None, executor=None, start=Non
         evaluations=solves, iterations=len(history),
         seconds=time.perf_counter() - t_start, history=history, bootstrap=resampled,
         message=f"{len(history)} outer iterations, {solves} inner solves",
-        steps_per_interval=wp.spi, hand=best.hand)
+        steps_per_interval=wp.spi, hand=best.hand, trials=trials, trial_w=trial_w)
 
 
 def forward(spec, criteria, weights, scales, steps_per_interval=None, compiled=True,
             strict_bounds=True, w0=None):
-    """The inner problem solved once at ``weights`` (a prediction under a known criterion,
-    e.g. to generate trials with known weights): ``(InnerResult, WeightedProblem)``."""
+    """The inner problem solved at ``weights`` (a prediction under a known criterion, e.g.
+    to generate trials with known weights) from ``w0`` (an NLP point, or a list of them: the
+    best optimum of those starts, WeightedProblem.best_of; default :func:`initial_guess`):
+    ``(InnerResult, WeightedProblem)``."""
     basis, _ = criteria_problem(spec, criteria, strict_bounds)
     wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
-    return wp.solve(np.asarray(weights, dtype=float),
-                    wp.start() if w0 is None else w0), wp
+    starts = [wp.start()] if w0 is None else (list(w0) if isinstance(w0, list) else [w0])
+    return wp.best_of(np.asarray(weights, dtype=float), starts), wp
 
 
 def weighted_spec(spec, criteria, weights, scales, name=None):
@@ -648,8 +816,13 @@ class CriterionMotion:
     """The motions a known criterion predicts, for any start and end posture of the task of
     ``spec``: ``motion(start, end)`` -> :class:`InnerResult` (the criteria at ``weights``,
     normalised by ``scales``, default :func:`reference_scales`). One NLP for every posture
-    (the target and x0 are its parameter and bound). What the synthetic subject's
-    criterion trials are generated by (arm_mocap synth --criterion)."""
+    (the target and x0 are its parameter and bound); each motion the best optimum from the
+    base problem's, the posture guesses (:func:`initial_guesses`) and the ``pool`` latest
+    motions (WeightedProblem.best_of: the optima of neighbouring tasks lie in basins one
+    start misses). What the synthetic
+    subject's criterion trials are generated by (arm_mocap synth --criterion)."""
+
+    pool = 4
 
     def __init__(self, spec, criteria, weights, scales=None, steps_per_interval=4,
                  compiled=True):
@@ -663,13 +836,17 @@ class CriterionMotion:
             raise ProblemError(f"weights: {len(self.criteria)} non-negative numbers summing "
                                f"to 1, got {list(weights)}")
         self.wp = WeightedProblem(basis, self.scales, steps_per_interval, compiled)
+        self._latest = []
 
     def __call__(self, start, end, start_rate=None):
         n = self.wp.problem.n_q
         x0 = np.concatenate([np.asarray(start, float),
                              np.zeros(n) if start_rate is None else start_rate])
-        r = self.wp.solve(self.weights, self.w_ref, task=self.wp.task(x0, end))
-        if not (r.success and r.violation <= 1e-6):
+        r = self.wp.best_of(self.weights, [self.w_ref] + self.wp.guesses()
+                            + self._latest[-self.pool:], task=self.wp.task(x0, end))
+        if _solved(r):
+            self._latest.append(r.w)
+        else:
             raise ProblemError(f"the criterion's motion from {np.degrees(start).round(1)} to "
                                f"{np.degrees(end).round(1)} deg was not found (violation "
                                f"{r.violation:.1e})")

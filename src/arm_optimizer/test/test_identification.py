@@ -154,3 +154,38 @@ def test_bootstrap_gives_the_weights_spread(planar):
     assert len(a.spread()) == 3 and all(np.isfinite(a.spread()))
     b = identify(spec, obs, CRITERIA, **kw)
     assert b.bootstrap == a.bootstrap
+
+
+def test_trials_predicted_from_their_own_tasks():
+    """Trials whose starts and ends differ, each generated at the true weights from its own
+    task (on a finer grid): fitted trial by trial (Observations.tasks) the weights come back
+    and every trial is refitted within 1 deg, by its own prediction."""
+    spec = planar_spec()
+    spec["terminal"] = {"kind": "end_effector", "target_posture": [1.2, 0.8],
+                        "weight": 1000.0}
+    basis, base = criteria_problem(spec, CRITERIA)
+    scales, _ = reference_scales(basis, base)
+    true = np.array([0.5, 0.3, 0.2])
+    tau = np.linspace(0, 1, 101)
+    tasks, qs, durations = [], [], []
+    for dq0, dq1 in ((-0.1, 0.05), (0.0, 0.0), (0.1, -0.05)):
+        own = dict(spec, x0=[dq0, 0.1 + dq0, 0.0, 0.0],
+                   terminal=dict(spec["terminal"], target_posture=[1.2 + dq1, 0.8 - dq1]))
+        r, _ = forward(own, CRITERIA, true, scales, steps_per_interval=4)
+        assert r.success and r.violation < 1e-8
+        qs.append(np.column_stack([np.interp(tau, r.tau, r.q[:, j]) for j in range(2)]))
+        durations.append(r.final_time)
+        tasks.append((own["x0"], own["terminal"]["target_posture"]))
+    obs = Observations(tau, np.stack(qs), durations, ["a", "b", "c"], ["q1", "q2"],
+                       tasks=tasks)
+    res = identify(spec, obs, CRITERIA, scales=scales, steps_per_interval=2, min_step=0.02)
+    assert np.abs(np.array(res.weights) - true).sum() <= 0.05, res.weights
+    assert [row["trial"] for row in res.trials] == ["a", "b", "c"]
+    for row in res.trials:
+        assert max(row["rms_deg"]) <= 1.0, row
+        assert abs(row["duration"] / row["observed_duration"] - 1) <= 0.01, row
+    assert len(res.trial_w) == 3
+    # a bad task is named
+    with pytest.raises(ProblemError, match="one task"):
+        Observations(tau, np.stack(qs), durations, ["a", "b", "c"], ["q1", "q2"],
+                     tasks=tasks[:2])

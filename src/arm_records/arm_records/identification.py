@@ -28,7 +28,7 @@ class IdentificationSummary(Checked):
     criteria: list = req("list[str]")
     weights: list = req("list[float]")
     scales: list = req("list[float]")
-    rms_deg: dict = req("mapping")              # joint -> RMS (deg) against the trials' mean
+    rms_deg: dict = req("mapping")              # joint -> RMS (deg): of the fit (below)
     duration: float = req("float")              # predicted (s)
     observed_duration: float = req("float")     # the trials' mean (s)
     loss: float = req("float")
@@ -36,6 +36,11 @@ class IdentificationSummary(Checked):
     task: int = opt("int", keep_none=True)
     spread: list = opt("list[float]", finite=False)   # SD of each weight over the bootstrap
     bootstrap: list = opt("list")               # weights identified on each resample
+    # how the predictions were fitted: "trials" (each trial from its own start and end,
+    # RMS over all trials) or "mean" (one prediction of the mean task against the trials'
+    # mean); per_trial: each trial's own fit {trial, rms_deg, duration, observed_duration}
+    fit: str = opt("str")
+    per_trial: list = opt("list")
     held_out: list = opt("list")                # {trial, rms_deg, duration, observed_duration}
     confirmed: dict = opt("mapping")            # the identified problem solved and checked
     evaluations: int = opt("int")               # inner solves
