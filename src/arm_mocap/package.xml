@@ -19,8 +19,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- pip only, no rosdep key (requirements.txt, with the reason): ezc3d (C3D files) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -16,8 +16,14 @@
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
+  <!-- pip only, no rosdep key (requirements.txt, with the reason): opensim (tests: the reference engine) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_index_python</test_depend>
+  <test_depend>python3-mujoco-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

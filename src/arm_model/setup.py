@@ -7,7 +7,7 @@ setup(
     version='0.1.0',
     packages=find_packages(exclude=['test']),
     # Model definitions shipped inside the Python package (arm_model/models/).
-    package_data={package_name: ['models/*.graph', 'models/*.yaml']},
+    package_data={package_name: ['models/*.graph', 'models/*.yaml', 'models/*.osim']},
     include_package_data=False,
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

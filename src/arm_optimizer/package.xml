@@ -17,8 +17,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
+  <!-- pip only, no rosdep key (requirements.txt, with the reason): dask, distributed (the Dask executor) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
