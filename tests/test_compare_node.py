@@ -205,3 +205,58 @@ def test_topic_mode(node, ros_node, bags, tmp_path):
         direct["emg"]["actuators"]["u2"]["correlation"], rel=1e-9, abs=1e-12)
     assert "* path: received live on the ROS topics" in (out / "report.md").read_text()
     assert "* path: read from the bags" in Path(res.report_path).read_text()
+
+
+def test_bags_replayed_by_mocap_player(node, start_node, ros_node, bags, tmp_path):
+    """The trial bags and the optimizer bag replayed through mocap_player (as a user would,
+    instead of `ros2 bag play`) into compare_node: the latched /mocap/session and
+    /optimizer/result arrive (the bags record them transient-local, the player offers them
+    so), a subscriber that joins after the replay still gets the result, and the comparison
+    of what arrived equals the comparison of the bags themselves."""
+    from arm_interfaces.srv import PlayBag
+    from arm_records.bagio import read_bag
+
+    assert T.OPTIMIZER_RESULT in read_bag(bags["pred"]).latched
+    assert T.MOCAP_SESSION in read_bag(bags["trials"][0]).latched
+    player = start_node("arm_mocap", "mocap_player",
+                        ros_args=["-p", "wait_for_subscribers:=15.0"])
+    player.wait_for_output("mocap player ready", timeout=60)
+
+    def status():
+        return ros_node.call(Trigger, f"{NODE}/topics_status", timeout=10).message
+
+    # the trials first: each done message labels the next trial received (the optimizer
+    # bag's own would label a trial that follows it)
+    for k, bag in enumerate(bags["trials"] + [bags["pred"]]):
+        r = ros_node.call(PlayBag, "/mocap_player/play",
+                          PlayBag.Request(bag_path=str(bag), rate=4.0), timeout=30)
+        assert r.success, r.message
+        wait_for(lambda: player.read_output().count("done:") >= k + 1, 60, interval=0.3,
+                 message=f"the replay of {bag.name}")
+    # every message of the optimizer bag, its latched result included (the node may still
+    # be taking the last samples in when the player reports the pass done)
+    wait_for(lambda: "201 trajectory samples, 201 controls, 25 feedback, 1 result"
+             in status(), 30, interval=0.3, message="every message of the optimizer bag")
+    msg = status()
+    for k, bag in enumerate(bags["trials"]):
+        frames = sum(1 for t, _, _ in _raw_messages(bag) if t == T.MOCAP_PLANAR)
+        assert f"trial {k + 1} {frames} frames {frames} emg session yes {bag}" in msg, msg
+    # latched on replay: a subscriber that joins now still receives the result
+    late = ros_node.subscribe(String, T.OPTIMIZER_RESULT, qos=QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    wait_for(lambda: late, 20, message="the replayed result for a late subscriber")
+    assert "final_time" in late[0].data
+    r = ros_node.call(Trigger, f"{NODE}/compare_topics", timeout=90)
+    assert r.success, r.message
+    out = Path(r.message.split("report ")[-1]).parent
+    res = ros_node.call(CompareMotion, f"{NODE}/compare",
+                        _request(bags["pred"], bags["trials"], tmp_path / "direct"), timeout=90)
+    import json
+    direct = json.loads(res.comparison.metrics_json)
+    via_replay = json.loads((out / "metrics.json").read_text())
+    for j in ("q1", "q2"):
+        assert via_replay["joints"][j]["rms_error"] == pytest.approx(
+            direct["joints"][j]["rms_error"], rel=1e-9)
+    assert via_replay["performance_time"]["ratio"] == pytest.approx(
+        direct["performance_time"]["ratio"], rel=1e-9)

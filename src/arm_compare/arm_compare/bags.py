@@ -464,7 +464,7 @@ def write_comparison_bag(path, tau, arms, duration, joint_names, result_msg=None
                 translation=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=1.5),
                 rotation=T["geometry_msgs/msg/Quaternion"](x=s, y=0.0, z=0.0, w=s)))
         bw.write(T_.TF_STATIC, T_.TF_MESSAGE, ns0,
-                 T[T_.TF_MESSAGE](transforms=[tf_static]), latched=True)
+                 T[T_.TF_MESSAGE](transforms=[tf_static]))
         paths = {who: [] for who in series}
         for k in range(n):
             t = ns0 + seconds_to_ns(grid[k] * duration)      # integer ns

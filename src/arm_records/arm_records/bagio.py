@@ -27,6 +27,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from .topics import LATCHED
 from .typestore import typestore
 
 EXISTING = ("refuse", "replace")
@@ -113,16 +114,19 @@ class BagWriter:
     def set_custom_data(self, key, value):
         self._writer.set_custom_data(str(key), str(value))
 
-    def connection(self, topic, msgtype, latched=False):
+    def connection(self, topic, msgtype, latched=None):
         """The bag's connection of ``topic`` (created at first use; ``latched``: offered
-        with transient-local durability, as /tf_static is)."""
+        with transient-local durability, as /tf_static is; default: whether the topic is
+        one of :data:`topics.LATCHED`)."""
         if topic not in self._conns:
+            if latched is None:
+                latched = topic in LATCHED
             qos = _latched_qos() if latched else ()
             self._conns[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=self.ts, offered_qos_profiles=qos)
         return self._conns[topic]
 
-    def write(self, topic, msgtype, t_ns, msg, latched=False):
+    def write(self, topic, msgtype, t_ns, msg, latched=None):
         """``msg`` (a rosbags message of ``msgtype``) at log time ``t_ns`` (integer ns)."""
         self._writer.write(self.connection(topic, msgtype, latched), int(t_ns),
                            self.ts.serialize_cdr(msg, msgtype))
@@ -270,6 +274,7 @@ class BagContents:
     messages: list
     metadata: dict
     integrity: dict
+    latched: frozenset = frozenset()     # topics the bag offers transient-local
 
     @property
     def custom_data(self):
@@ -311,6 +316,7 @@ def read_bag(path, error=RecordError, what="bag"):
     try:
         with AnyReader([p], default_typestore=typestore()) as reader:
             conns = {c.topic: c.msgtype for c in reader.connections}
+            latched = frozenset(c.topic for c in reader.connections if _is_latched(c))
             msgs = [(c.topic, c.msgtype, int(t), bytes(raw))
                     for c, t, raw in reader.messages(connections=reader.connections)]
     except Exception as exc:  # rosbags raises its own errors for broken files
@@ -318,4 +324,14 @@ def read_bag(path, error=RecordError, what="bag"):
                     source=str(p)) from None
     msgs.sort(key=lambda m: m[2])
     return BagContents(path=p, connections=conns, messages=msgs, metadata=meta,
-                       integrity=check)
+                       integrity=check, latched=latched)
+
+
+def _is_latched(connection):
+    """Whether a rosbags connection's offered QoS (rosbag2's ``offered_qos_profiles``) is
+    transient-local."""
+    from rosbags.rosbag2.metadata import QosDurability
+
+    profiles = getattr(getattr(connection, "ext", None), "offered_qos_profiles", None) or []
+    return any(getattr(q, "durability", None) == QosDurability.TRANSIENT_LOCAL
+               for q in profiles)

@@ -57,6 +57,12 @@ COMPARE_RESULT = "/compare/result"
 COMPARE_REPORT = "/compare/report"
 
 
+#: topics published latched (transient-local durability, the last message kept): a late
+#: subscriber still gets it. Bags record them so (their offered QoS, as rosbag2 does) and
+#: mocap_player offers them so again on replay.
+LATCHED = frozenset({MOCAP_SESSION, OPTIMIZER_RESULT, IDENTIFY_RESULT, TF_STATIC})
+
+
 def compare_arm(who):
     """The MarkerArray topic of one arm (``who``: 'predicted' or 'observed')."""
     return f"/compare/{who}/arm"

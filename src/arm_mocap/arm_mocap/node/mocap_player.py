@@ -26,7 +26,10 @@ Services:
           success=false with what is wrong with the bag; the node keeps serving.
   ~/stop  std_srvs/srv/Trigger        stop playing.
 Topics:
-  the bag's own topics, republished as the raw CDR bytes read from the bag;
+  the bag's own topics, republished as the raw CDR bytes read from the bag; a topic the
+  bag offers transient-local (its recorded QoS, as rosbag2 records it; or one of
+  arm_records.topics.LATCHED, for bags that recorded none) is republished latched
+  (transient-local, the last message kept), every other reliable and volatile;
   ~/done  std_msgs/String             the bag path, each time a pass finishes;
   /clock  rosgraph_msgs/Clock         with publish_clock.
 
@@ -59,11 +62,11 @@ from std_srvs.srv import Trigger
 from arm_interfaces.srv import PlayBag
 
 from arm_records import topics as names
+from arm_records.bagio import read_bag
 
-from ..bags import SESSION_TOPIC, open_bag_messages
+from ..errors import MocapError
 
 STREAM_DEPTH = 10_000   # messages per topic a publisher keeps for its subscribers
-from ..errors import MocapError
 
 
 def message_class(msgtype):
@@ -119,12 +122,12 @@ class MocapPlayer(Node):
                 self.get_logger().error(f"cannot play {bag}: {exc}")
 
     # ------------------------------------------------------------------ publishers
-    def _publisher(self, topic, msgtype):
-        key = (topic, msgtype)
+    def _publisher(self, topic, msgtype, latched):
+        key = (topic, msgtype, latched)
         pub = self._bag_publishers.get(key)
         if pub is None:
             cls = message_class(msgtype)
-            if topic == SESSION_TOPIC:   # once per bag: late subscribers still get it
+            if latched:   # once per bag (a session, a result): late subscribers get it too
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             else:
@@ -150,14 +153,17 @@ class MocapPlayer(Node):
             raise MocapError(f"start_offset must not be negative, got {off}")
         loop = bool(loop) or bool(self.get_parameter("loop").value)
         clock = bool(publish_clock) or bool(self.get_parameter("publish_clock").value)
-        msgs = open_bag_messages(path)
+        bag = read_bag(path, MocapError)
+        msgs = bag.messages
         if not msgs:
             raise MocapError("the bag holds no messages", source=path)
         t0 = msgs[0][2]
         msgs = [m for m in msgs if m[2] - t0 >= off * 1e9 - 1]
         if not msgs:
             raise MocapError(f"start_offset {off} s is past the bag's end", source=path)
-        pubs = [(self._publisher(topic, typ), t, raw) for topic, typ, t, raw in msgs]
+        latched = bag.latched | names.LATCHED
+        pubs = [(self._publisher(topic, typ, topic in latched), t, raw)
+                for topic, typ, t, raw in msgs]
         topics = sorted({m[0] for m in msgs})
         pb = Playback(path, pubs, rate, loop, clock)
         with self._play_lock:
