@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from arm_records.values import LIMITS, arg, count, fraction
+
 from .errors import CompareError
 
 
@@ -33,9 +35,10 @@ def build_parser():
                     "matching, e.g. u1=deltoid_middle,teres_major=none")
     ap.add_argument("--task", default=None, help="task number when the prediction's "
                     "problem does not tell it")
-    ap.add_argument("--grid", type=int, default=101, help="points of the normalised-time "
-                    "grid (default 101)")
-    ap.add_argument("--onset-fraction", type=float, default=0.25,
+    ap.add_argument("--grid", type=arg(count, 2, limit="grid_points"), default=101,
+                    help="points of the normalised-time grid (default 101, at most "
+                    f"{LIMITS['grid_points']})")
+    ap.add_argument("--onset-fraction", type=arg(fraction), default=0.25,
                     help="onset threshold as a fraction of a curve's range (default 0.25)")
     ap.add_argument("--no-figures", action="store_true", help="numbers and report only")
     ap.add_argument("--no-bag", action="store_true", help="write no comparison bag")
@@ -46,10 +49,6 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     from .compare import compare_bags, to_json
     try:
-        if args.grid < 2:
-            raise CompareError("--grid needs 2 or more points")
-        if not 0.0 < args.onset_fraction < 1.0:
-            raise CompareError("--onset-fraction must lie in (0, 1)")
         res = compare_bags(args.predicted, args.observed, args.output, mapping=args.mapping,
                            grid_points=args.grid, task=args.task,
                            onset_fraction=args.onset_fraction, figures=not args.no_figures,

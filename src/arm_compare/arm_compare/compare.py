@@ -127,6 +127,18 @@ def _reorder(trial, names):
     return trial.q[:, idx]
 
 
+def _checked_settings(grid_points, onset_fraction):
+    """The comparison's numbers checked before any work (arm_records.values: the same
+    checks and limits for arm-compare's options and compare_node's parameters)."""
+    from arm_records.values import ValueProblem, count, fraction
+
+    try:
+        return (count(grid_points, "grid_points", 2, limit="grid_points"),
+                fraction(onset_fraction, "onset_fraction"))
+    except ValueProblem as exc:
+        raise CompareError(str(exc)) from None
+
+
 def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, task=None,
                     onset_fraction=ONSET_FRACTION, min_cm_amplitude=DEFAULT_MIN_AMPLITUDE,
                     emg_points=1001, model=None, figures=True, write_bag=True):
@@ -137,6 +149,7 @@ def compare_motions(predicted, trials, out_dir, mapping=None, grid_points=101, t
     :func:`arm_compare.emg.actuator_mapping`); ``task`` overrides the task of the prediction
     when its problem is not a known one.
     """
+    grid_points, onset_fraction = _checked_settings(grid_points, onset_fraction)
     model = model or (predicted.summary.model if predicted.summary else None) or "bio_arm"
     predicted, planar = _in_trial_angles(predicted, trials, model)
     task_no, warnings = check_inputs(predicted, trials, task)
@@ -297,6 +310,7 @@ def compare_bags(predicted, observed, out_dir, mapping=None, grid_points=101, ta
     ``.report_path`` (report.md), ``.figures``, ``.bag_path``. Raises CompareError naming the
     bag at fault for bad input (missing topic, other task, other joints).
     """
+    grid_points, onset_fraction = _checked_settings(grid_points, onset_fraction)
     if isinstance(observed, (str, Path)):
         observed = [observed]
     observed = list(observed)

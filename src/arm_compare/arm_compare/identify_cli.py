@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from arm_records.values import arg, count, fraction
+
 from .errors import CompareError
 
 
@@ -38,22 +40,6 @@ def _criteria(text):
     return names
 
 
-def _fraction(text):
-    v = float(text)
-    if not 0.0 < v < 1.0:
-        raise argparse.ArgumentTypeError(f"must lie in (0, 1), got {text}")
-    return v
-
-
-def _count(lo, hi):
-    def check(text):
-        v = int(text)
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"must be from {lo} to {hi}, got {text}")
-        return v
-    return check
-
-
 def build_parser():
     from .identify import DEFAULT_CRITERIA, FITS
 
@@ -62,20 +48,20 @@ def build_parser():
     for name in ("task", "weights"):
         p = sub.add_parser(name)
         p.add_argument("bags", nargs="+", metavar="BAG")
-        p.add_argument("--task", type=_count(1, 9), help="the task, with a session folder")
+        p.add_argument("--task", type=arg(count, 1, 9), help="the task, with a session folder")
         p.add_argument("--problem", required=True, help="the built-in problem to extend "
                        "(bio_reach for task 1, bio_lift for task 7)")
         p.add_argument("-o", "--output", required=True)
     t = sub.choices["task"]
-    t.add_argument("--duration-tolerance", type=_fraction, default=None,
+    t.add_argument("--duration-tolerance", type=arg(fraction), default=None,
                    help="hold the final time within this fraction of the trials' mean")
     w = sub.choices["weights"]
     w.add_argument("--criteria", type=_criteria, default=list(DEFAULT_CRITERIA))
     w.add_argument("--executor", default="serial")
-    w.add_argument("--steps-per-interval", type=_count(1, 64), default=4,
+    w.add_argument("--steps-per-interval", type=arg(count, 1, 64), default=4,
                    help="collocation intervals per control interval of the inner solves")
-    w.add_argument("--bootstrap", type=_count(0, 1000), default=0)
-    w.add_argument("--seed", type=_count(0, 2 ** 31), default=0)
+    w.add_argument("--bootstrap", type=arg(count, 0, 1000), default=0)
+    w.add_argument("--seed", type=arg(count, limit="seed"), default=0)
     w.add_argument("--leave-one-out", action="store_true")
     w.add_argument("--movement", choices=["hand_speed", "whole"], default="hand_speed",
                    help="how the trials were cut (arm-mocap's hand-speed rule, or rest to "

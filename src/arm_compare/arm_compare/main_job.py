@@ -46,6 +46,7 @@ import time
 from pathlib import Path
 
 from arm_records import topics as names
+from arm_records.values import arg, count
 
 # --task -> the problem predicting it
 TASKS = {"reach": "bio_reach", "lift": "bio_lift", "reach_3pt": "bio_reach_3pt",
@@ -407,10 +408,13 @@ def main(argv=None):
                     help="also identify the criterion from the trials (identify_server: "
                     "inverse optimal control over final time, joint reactions, effort and "
                     "angle jerk; thesis 6.4.4), reported beside the prediction")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--population", type=int, help="override the GA population")
-    ap.add_argument("--nodes", type=int, help="override the number of control nodes")
-    ap.add_argument("--generations", type=int, help="override max_generations")
+    ap.add_argument("--seed", type=arg(count, limit="seed"), default=1)
+    ap.add_argument("--population", type=arg(count, 1, limit="population"),
+                    help="override the GA population")
+    ap.add_argument("--nodes", type=arg(count, 1, limit="nodes"),
+                    help="override the number of control nodes")
+    ap.add_argument("--generations", type=arg(count, 1, 100_000),
+                    help="override max_generations")
     args = ap.parse_args(argv)
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)

@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arm_records.values import arg, count, fraction, number, positive
+
 from .errors import MocapError, MocapFormatWarning
 
 PROG = "arm-mocap"
@@ -236,13 +238,13 @@ def build_parser():
                         "position; any rate (resampled to the marker frames when not an "
                         "integer multiple)")
     c.add_argument("-o", "--output", required=True, metavar="OUT")
-    c.add_argument("--subject-mass", type=_positive, default=None, metavar="KG",
+    c.add_argument("--subject-mass", type=arg(positive), default=None, metavar="KG",
                    help="the subject's body mass, recorded in session.yaml (for scaling)")
-    c.add_argument("--subject-height", type=_positive, default=None, metavar="M")
+    c.add_argument("--subject-height", type=arg(positive), default=None, metavar="M")
     c.add_argument("--subject-sex", choices=["male", "female"], default=None)
     c.add_argument("--sequences", default="thesis", choices=["thesis", "isb"],
                    help="Euler sequences of /mocap/joint_angles (default: the thesis's)")
-    c.add_argument("--threshold-fraction", type=_open_fraction, default=0.05,
+    c.add_argument("--threshold-fraction", type=arg(fraction), default=0.05,
                    help="movement threshold as a fraction of peak hand speed (default 0.05)")
     c.add_argument("--strict", action="store_true",
                    help="reject files that disagree with their header instead of warning")
@@ -253,12 +255,14 @@ def build_parser():
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=_info)
     s = sub.add_parser("synth", help="write a synthetic session with its ground truth")
-    s.add_argument("--seed", type=int, required=True)
+    s.add_argument("--seed", type=arg(count, limit="seed"), required=True)
     s.add_argument("-o", "--output", required=True, metavar="DIR")
     s.add_argument("--order", default="random", choices=["random", "thesis"],
                    help="trial order: drawn from the seed, or Table 5.1's")
-    s.add_argument("--noise", type=float, default=0.4, help="marker noise SD (mm)")
-    s.add_argument("--sta-scale", type=float, default=1.0, help="soft-tissue artefact scale")
+    s.add_argument("--noise", type=arg(number, lo=0.0), default=0.4,
+                   help="marker noise SD (mm)")
+    s.add_argument("--sta-scale", type=arg(number, lo=0.0), default=1.0,
+                   help="soft-tissue artefact scale")
     s.add_argument("--no-occlusion", action="store_true")
     s.add_argument("--format", choices=["ndi", "c3d"], default="ndi",
                    help="NDI files (default) or one C3D file per trial with ISB landmarks")
@@ -276,28 +280,6 @@ def build_parser():
     r.add_argument("--strict", action="store_true")
     r.set_defaults(func=_read)
     return p
-
-
-def _positive(text):
-    """argparse type: a finite positive number."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (0.0 < v < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return v
-
-
-def _open_fraction(text):
-    """argparse type: a number strictly between 0 and 1 (NaN and infinities refused)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 < v < 1.0:          # False for NaN too
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1 (exclusive), got {text}")
-    return v
 
 
 def main(argv=None):

@@ -189,11 +189,13 @@ def test_mocap_cli_errors_are_one_line_and_exit_2(tmp_path):
     r = _cli("info", tmp_path / ("b" * 5000))          # stat itself fails (ENAMETOOLONG)
     assert r.returncode == 2 and "cannot look at the path" in r.stderr \
         and "characters): cannot" in r.stderr and "Traceback" not in r.stderr, r.stderr
-    for bad_fraction in ("nan", "-1", "1", "inf"):      # never a silently dropped detection
+    # never a silently dropped detection (the refusals of arm_records.values.fraction)
+    for bad_fraction, why in (("nan", "must be a finite number"), ("-1", "must be > 0.0"),
+                              ("1", "must be < 1.0"), ("inf", "must be a finite number")):
         r = _cli("convert", tmp_path / "sess", "-o", tmp_path / "o", "--threshold-fraction",
                  bad_fraction)
-        assert r.returncode == 2 and "--threshold-fraction: must be between 0 and 1" \
-            in r.stderr, (bad_fraction, r.stderr)
+        assert r.returncode == 2 and f"--threshold-fraction: {why}" in r.stderr, \
+            (bad_fraction, r.stderr)
     assert not (tmp_path / "o").exists()
     bad = tmp_path / "bad.n3d"
     bad.write_bytes(b"\x20" + b"\0" * 50)

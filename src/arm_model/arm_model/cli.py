@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arm_records.values import ValueProblem, arg, count, number, positive
+
 from .errors import GraphError, ModelError
 
 
@@ -132,9 +134,10 @@ def _convert_command(args):
         if args.end_effector:
             body, *xyz = args.end_effector
             try:
-                end = (body, [float(v) for v in xyz])
-            except ValueError:
-                raise GraphError("--end-effector takes BODY X Y Z") from None
+                end = (body, [number(v, f"--end-effector {axis}")
+                              for v, axis in zip(xyz, "XYZ")])
+            except ValueProblem as exc:
+                raise GraphError(f"--end-effector takes BODY X Y Z: {exc}") from None
         doc = osim_to_document(text, source=path.name, wrap=args.wrap, end_effector=end)
         sys.stdout.write(f"# {path.name} converted by arm-model convert (arm_model.graph."
                          "opensim_import)\n" + document_to_yaml(doc))
@@ -211,10 +214,10 @@ def main(argv=None):
     p.set_defaults(func=_eval_command)
     p = sub.add_parser("simulate", help="simulate with controls at nodes (JSON nodes x m)")
     p.add_argument("model")
-    p.add_argument("--final-time", type=float, required=True)
+    p.add_argument("--final-time", type=arg(positive), required=True)
     p.add_argument("--controls", required=True, help="JSON file: list of nodes x m controls")
-    p.add_argument("--x0", type=float, nargs="*")
-    p.add_argument("--samples", type=int, default=0)
+    p.add_argument("--x0", type=arg(number), nargs="*")
+    p.add_argument("--samples", type=arg(count, limit="batch"), default=0)
     p.set_defaults(func=_simulate_command)
     p = sub.add_parser("convert", help="print a graph file (DynaFlex or OpenSim .osim) in "
                                        "the YAML form")
@@ -229,12 +232,12 @@ def main(argv=None):
     p = sub.add_parser("scale", help="a built-in planar arm scaled to a subject (de Leva "
                        "1996 masses and inertias, segment lengths, muscle points)")
     p.add_argument("model", choices=["bio_arm", "bio_arm_3pt"])
-    p.add_argument("--mass", type=float, required=True, help="body mass (kg)")
-    p.add_argument("--height", type=float, default=None, help="stature (m), recorded")
+    p.add_argument("--mass", type=arg(positive), required=True, help="body mass (kg)")
+    p.add_argument("--height", type=arg(positive), default=None, help="stature (m), recorded")
     p.add_argument("--sex", choices=["male", "female"], default="male")
-    p.add_argument("--humerus", type=float, required=True,
+    p.add_argument("--humerus", type=arg(positive), required=True,
                    help="shoulder to elbow joint centre (m)")
-    p.add_argument("--forearm", type=float, required=True,
+    p.add_argument("--forearm", type=arg(positive), required=True,
                    help="elbow to wrist joint centre (m)")
     p.add_argument("--strength", choices=["none", "mass"], default="none",
                    help="mass: maximum muscle forces scaled by body mass / the table's")

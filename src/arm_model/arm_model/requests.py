@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from arm_records.values import LIMITS
+
 from .errors import ModelError
 
 
@@ -37,7 +39,13 @@ def dynamics_inputs(model, x, u, params=None, batch=None):
     ``model``, every number finite, parameters by name. ``u`` may be left out (None) only
     by a model without controls."""
     x = finite_array("x", x)
+    if x.ndim > 2:
+        raise ModelError(f"x must be one state or a list of states, got a {x.ndim}-D array "
+                         f"{list(x.shape)}")
     B = int(batch) if batch is not None else (x.shape[0] if x.ndim == 2 else 1)
+    if B > LIMITS["batch"]:
+        raise ModelError(f"a batch of {B} states exceeds the limit of {LIMITS['batch']} "
+                         "(arm_records.values.LIMITS)")
     if x.size != B * model.n_x:
         raise ModelError(f"x has {x.size} values; batch {B} x {model.n_x} states = "
                          f"{B * model.n_x} expected for model {model.name}")

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from arm_records.values import LIMITS
+
 from .errors import ModelError
 
 
@@ -94,7 +96,7 @@ class Trajectory:
     joint_reactions: np.ndarray
 
 
-MAX_SAMPLES = 1_000_000      # output points of one simulation
+MAX_SAMPLES = LIMITS["batch"]      # output points of one simulation (arm_records.values)
 
 
 # below this the integration grid's times are not distinct doubles (5e-324 s was accepted

@@ -266,8 +266,10 @@ def test_cli_simulate_names_bad_controls_files(tmp_path):
             (b"[[1, 2], [1,", [], "is not valid JSON"),
             (b"[[1, 2], [NaN, 2]]", [], "NaN is not a JSON number"),
             (b"\xff\xfe", [], "is not UTF-8 text"),
-            (b"[[1, 2], [1, 2]]", ["--x0", "0", "0", "nan", "0"], "--x0[2] is nan"),
-            (b"[[1, 2], [1, 2]]", ["--samples", "10000000"], "samples must be 0 or 2.."),
+            (b"[[1, 2], [1, 2]]", ["--x0", "0", "0", "nan", "0"],
+             "argument --x0: must be a finite number"),
+            (b"[[1, 2], [1, 2]]", ["--samples", "10000000"],
+             "argument --samples: must be an integer from 0 to 1000000"),
             (b"[[1, 2, 3], [1, 2, 3]]", [], "controls must be nodes x 2")]:
         bad = tmp_path / "bad.json"
         bad.write_bytes(body)

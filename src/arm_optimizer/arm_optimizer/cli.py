@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 from arm_model.errors import GraphError, ModelError
+from arm_records.values import ValueProblem, arg, count, number, output_path
 
 from .definitions import BUILTIN_PROBLEMS, load_definition
 from .problem import OptimalControlProblem, ProblemError
@@ -33,7 +34,11 @@ WORD_SETTINGS = {k for k, check in SCHEMA.fields["sqp"].fields.items()
                  if hasattr(check, "choices")}
 
 
-def _pairs(items, what):
+def _pairs(items, what, lo=None):
+    """NAME=VALUE options as a mapping: the values finite numbers (>= ``lo``; weights are
+    not negative), or words for the word settings (arm_records.values)."""
+    from arm_records.values import ValueProblem, number
+
     out = {}
     for item in items or []:
         if "=" not in item:
@@ -44,9 +49,9 @@ def _pairs(items, what):
             out[k] = v.strip()
             continue
         try:
-            out[k] = float(v)
-        except ValueError:
-            raise ProblemError(f"{what} {k}: {v!r} is not a number") from None
+            out[k] = number(v.strip(), f"{what} {k}", lo=lo)
+        except ValueProblem as exc:
+            raise ProblemError(str(exc)) from None
     return out
 
 
@@ -94,9 +99,11 @@ def feedback_info(problem, info):
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="arm-optimize", description=__doc__.split("\n")[0])
     parser.add_argument("problem", help=f"built-in ({', '.join(BUILTIN_PROBLEMS)}) or a YAML file")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--population", type=int, default=0)
-    parser.add_argument("--nodes", type=int, default=0)
+    parser.add_argument("--seed", type=arg(count, limit="seed"), default=0)
+    parser.add_argument("--population", type=arg(count, limit="population"), default=0,
+                        help="GA population (0: the problem file's)")
+    parser.add_argument("--nodes", type=arg(count, limit="nodes"), default=0,
+                        help="control nodes (0: the problem file's)")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--bag", help="record the result as an MCAP bag in this folder")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE",
@@ -106,7 +113,8 @@ def main(argv=None):
                         help="objective weight of a goal of the problem (docs/problem_file.md: "
                              "final_time, joint_reaction, effort, ...) or of the penalties "
                              "terminal, path")
-    parser.add_argument("--load", type=float, default=None, help="end-effector load (kg)")
+    parser.add_argument("--load", type=arg(number, lo=0.0), default=None,
+                        help="end-effector load (kg)")
     parser.add_argument("--strict", action="store_true", help="strict control bounds [0, 1]")
     parser.add_argument("--muscle-law", choices=("hill", "hill_smooth"), default=None,
                         help="muscle law of the model's eq. 2.1 muscles: hill (eq. 2.1, as "
@@ -118,7 +126,12 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         settings = _pairs(args.set, "--set")
-        weights = _pairs(args.weight, "--weight")
+        weights = _pairs(args.weight, "--weight", lo=0.0)
+        if args.bag:    # refused before the solve, not after it
+            try:
+                output_path(args.bag, "--bag", exists_ok=True, folder=True)
+            except ValueProblem as exc:
+                raise ProblemError(str(exc)) from None
         name, text = args.problem, ""
         if name not in BUILTIN_PROBLEMS and (name.endswith((".yaml", ".yml"))
                                              or os.path.exists(name)):

@@ -136,8 +136,10 @@ def test_command_line_refuses_bad_files_and_executors_with_status_2(tmp_path, ca
     bad.write_bytes(b"name: caf\xe9\nmodel: planar_manipulator\n")
     assert main([str(bad)]) == 2
     assert "not UTF-8 text (byte 9)" in capsys.readouterr().err
-    assert main(["bio_reach", "--load", "nan"]) == 2
-    assert "load must be a finite mass" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:          # argparse: arm_records.values' check
+        main(["bio_reach", "--load", "nan"])
+    assert e.value.code == 2
+    assert "argument --load: must be a finite number" in capsys.readouterr().err
 
 
 def test_problems_state_the_task_they_predict():

@@ -31,6 +31,7 @@ from rclpy.node import Node
 from arm_interfaces.srv import (DescribeModel, EvaluateDynamics, ListModels, LoadGraph,
                                 Simulate)
 from arm_records import topics as names
+from arm_records.values import LIMITS
 
 from ..errors import GraphError, ModelError
 from ..model import BUILTIN
@@ -46,7 +47,7 @@ class ModelServer(Node):
     def __init__(self):
         super().__init__(names.MODEL_NODE)
         self.declare_parameter("preload", [""])
-        self.declare_parameter("max_batch", 1_000_000)
+        self.declare_parameter("max_batch", LIMITS["batch"])
         self.declare_parameter("max_samples", 100_000)
         self.declare_parameter("derive_timeout", 900.0)
         self._models = {}
