@@ -10,7 +10,8 @@
 2. Task 1, leave-one-trial-out (``arm-identify weights --leave-one-out``): the weights from
    four trials, the fifth predicted from its own start and end. Targets: held-out RMS
    <= 8 deg for q1 and q2, duration within 10 %.
-3. Task 7 (the lift) predicted with task 1's weights and scales.
+3. Task 7 (the lift) predicted with task 1's weights and scales, each trial from its own
+   start and end.
 4. The identification on one worker and on two (processes), and on a Dask local cluster of
    two: the speed-up is the figure.
 Prints every number and a PASS/FAIL line per target; exits 1 if one is missed.
@@ -90,19 +91,27 @@ def main(argv=None):
               f"{ {k: round(v, 2) for k, v in h['rms_deg'].items()} } deg, duration "
               f"{100 * de:+.1f} %  {'PASS' if ok else 'FAIL'}")
 
-    # 3. task 7 from task 1's weights
+    # 3. task 7 from task 1's weights: each trial from its own start and end (the best
+    # optimum of the cold and posture guesses), against itself
     from arm_compare.bags import read_observed
     from arm_compare.subject import observations, subject_task, trial_bags
     from arm_optimizer.identification import forward, inner_fit
 
     trials7 = [read_observed(b) for b in trial_bags([bags], 7)]
-    spec7 = subject_task(trials7).problem("bio_lift")
-    basis_w = s["weights"]
-    r, _ = forward(spec7, s["criteria"], basis_w, s["scales"], steps_per_interval=4)
-    f = inner_fit(r, observations(trials7)) if r.success else None
-    print("task 7 predicted with task 1's weights: " + (
-        f"RMS {dict(zip(['q1', 'q2'], np.round(f.rms_deg, 2)))} deg, duration "
-        f"{f.duration:.3f} s / {f.observed_duration:.3f} s" if f else "not solved"))
+    rows = []
+    for tr in trials7:
+        r, _ = forward(subject_task([tr]).problem("bio_lift"), s["criteria"], s["weights"],
+                       s["scales"], steps_per_interval=4)
+        f = inner_fit(r, observations([tr])) if r.success and r.violation <= 1e-6 else None
+        rows.append(f)
+        print(f"  task 7 {tr.name}: " + (
+            f"RMS {np.round(f.rms_deg, 2).tolist()} deg, duration {f.duration:.3f} s / "
+            f"{f.observed_duration:.3f} s" if f else "not solved"))
+    ok = [f for f in rows if f is not None]
+    if ok:
+        rms = np.sqrt(np.mean([np.square(f.rms_deg) for f in ok], axis=0))
+        print(f"task 7 predicted with task 1's weights ({len(ok)} of {len(rows)} trials "
+              f"solved): RMS q1 {rms[0]:.2f}, q2 {rms[1]:.2f} deg")
 
     # 4. speed-up: one worker, two, a Dask local cluster of two
     if not args.skip_speedup:

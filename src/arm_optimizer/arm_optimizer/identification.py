@@ -293,6 +293,22 @@ class WeightedProblem:
         """An initial guess (:func:`initial_guess`) on this NLP's grid."""
         return initial_guess(self.problem, self.nlp()[0])
 
+    def motion_guess(self, tau, q, T):
+        """An NLP point whose positions are the motion ``q`` (P, n) at normalised times
+        ``tau`` (P,), rates its slopes over ``T`` (s), controls and other states those of
+        :meth:`start`: an observed trial as the inner problem's start (its basin is the one
+        the subject's motion lies in)."""
+        t, _ = self.nlp()
+        X, U, _ = t.split(self.start())
+        X = X.copy()
+        q = np.asarray(q, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        dq = np.gradient(q, tau, axis=0) / float(T)
+        for j in range(q.shape[1]):
+            X[:, j] = np.interp(t.tau, tau, q[:, j])
+            X[:, q.shape[1] + j] = np.interp(t.tau, tau, dq[:, j])
+        return t.join(X, U, float(T))
+
     def guesses(self):
         """:func:`initial_guesses` on this NLP's grid (built once)."""
         if self._guesses is None:
@@ -411,20 +427,25 @@ def initial_guesses(problem, transcription, fractions=GUESS_FRACTIONS, final_tim
 
 def _inner_task(ctx, payload):
     """Worker task: the inner problem at theta from each start (WeightedProblem.best_of);
-    ``explore``: also from the posture guesses (WeightedProblem.guesses)."""
+    ``explore`` (a motion (tau, q, T) or None): also from the posture guesses
+    (WeightedProblem.guesses) and from that motion (the trials' mean)."""
     theta, starts, explore = payload
-    return ctx.best_of(theta, list(starts) + (ctx.guesses() if explore else []))
+    extra = [] if explore is None else ctx.guesses() + [ctx.motion_guess(*explore)]
+    return ctx.best_of(theta, list(starts) + extra)
 
 
 def _trials_task(ctx, payload):
     """Worker task: every trial's own task at theta (WeightedProblem.best_of from that
-    trial's starts); ``explore``: also from the posture guesses, and each trial from the
-    other trials' solutions at this theta (a second pass; neighbouring tasks' optima lie in
-    basins a cold or reference start may miss)."""
+    trial's starts); ``explore`` (the trials' motions, (tau, q, T) each, or None): also from
+    the posture guesses and the trial's own motion, then each trial from the other trials'
+    solutions at this theta (a second pass; neighbouring tasks' optima lie in basins a cold
+    or reference start may miss)."""
     theta, tasks, starts, explore = payload
     problems = [ctx.task(x0, end) for x0, end in tasks]
-    extra = ctx.guesses() if explore else []
-    out = [ctx.best_of(theta, list(st) + extra, task) for task, st in zip(problems, starts)]
+    extra = [[] for _ in problems] if explore is None else \
+        [ctx.guesses() + [ctx.motion_guess(*m)] for m in explore]
+    out = [ctx.best_of(theta, list(st) + ex, task)
+           for task, st, ex in zip(problems, starts, extra)]
     if explore and len(out) > 1:
         pool = [r.w for r in out if _solved(r)]
         for k, task in enumerate(problems):
@@ -545,15 +566,19 @@ class _Search:
             return [self.cache[_key(th)] for th in thetas]
         ref = [self.w_ref] if also_reference and self.w_ref is not None and \
             (self.obs.tasks is None or explore) else []
-        if self.obs.tasks is None:
+        obs = self.obs
+        if obs.tasks is None:
             w0 = incumbent if isinstance(incumbent, np.ndarray) else incumbent.w
-            payloads, task = [(th, [w0] + ref, explore) for th in todo], _inner_task
+            motion = (obs.tau, obs.mean, obs.duration) if explore else None
+            payloads, task = [(th, [w0] + ref, motion) for th in todo], _inner_task
         else:
-            n = len(self.obs.tasks)
+            n = len(obs.tasks)
             w0 = [incumbent] * n if isinstance(incumbent, np.ndarray) else \
                 [r.w for r in incumbent]
             starts = [[w] + ref for w in w0]
-            payloads = [(th, self.obs.tasks, starts, explore) for th in todo]
+            motions = [(obs.tau, obs.q[k], obs.durations[k]) for k in range(n)] \
+                if explore else None
+            payloads = [(th, obs.tasks, starts, motions) for th in todo]
             task = _trials_task
         results = self.executor.map(task, payloads, context=self.wp)
         for th, r in zip(todo, results):
@@ -747,11 +772,11 @@ def forward(spec, criteria, weights, scales, steps_per_interval=None, compiled=T
             strict_bounds=True, w0=None):
     """The inner problem solved at ``weights`` (a prediction under a known criterion, e.g.
     to generate trials with known weights) from ``w0`` (an NLP point, or a list of them: the
-    best optimum of those starts, WeightedProblem.best_of; default :func:`initial_guess`):
-    ``(InnerResult, WeightedProblem)``."""
+    best optimum of those starts, WeightedProblem.best_of; default the cold and the
+    posture guesses, :func:`initial_guesses`): ``(InnerResult, WeightedProblem)``."""
     basis, _ = criteria_problem(spec, criteria, strict_bounds)
     wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
-    starts = [wp.start()] if w0 is None else (list(w0) if isinstance(w0, list) else [w0])
+    starts = wp.guesses() if w0 is None else (list(w0) if isinstance(w0, list) else [w0])
     return wp.best_of(np.asarray(weights, dtype=float), starts), wp
 
 
