@@ -185,6 +185,29 @@ class Checked:
         return obj
 
 
+class YamlRecord(Checked):
+    """A checked record that is also a YAML document (a summary file, a String message):
+    ``WHAT`` names it in the refusal of text that is not YAML."""
+
+    WHAT: ClassVar[str] = "record"
+
+    def to_yaml(self):
+        import yaml
+
+        return yaml.safe_dump(self.to_dict(), sort_keys=False, width=100)
+
+    @classmethod
+    def from_yaml(cls, text, source=None):
+        import yaml
+
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise RecordError(f"the {cls.WHAT} is not YAML ({exc})", source=source) \
+                from None
+        return cls.from_dict(data, source=source)
+
+
 def _plain(v):
     if isinstance(v, Checked):
         return v.to_dict()

@@ -11,17 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import yaml
-
-from .bagio import RecordError
-from .checked import Checked, opt, req
+from .checked import YamlRecord, opt, req
 
 IDENTIFICATION_FORMAT = "arm_optimizer.identification/1"
 
 
 @dataclass
-class IdentificationSummary(Checked):
+class IdentificationSummary(YamlRecord):
     """Identified weights of criteria and how well their prediction fits the trials."""
+    WHAT = "identification summary"
     FORMAT = IDENTIFICATION_FORMAT
 
     problem: str = req("str")
@@ -66,14 +64,3 @@ class IdentificationSummary(Checked):
     def shares(self):
         return dict(zip(self.criteria, self.weights))
 
-    def to_yaml(self):
-        return yaml.safe_dump(self.to_dict(), sort_keys=False, width=100)
-
-    @classmethod
-    def from_yaml(cls, text, source=None):
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise RecordError(f"the identification summary is not YAML ({exc})",
-                              source=source) from None
-        return cls.from_dict(data, source=source)

@@ -10,20 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import yaml
-
-from .bagio import RecordError
-from .checked import Checked, opt, req
+from .checked import YamlRecord, opt, req
 
 RESULT_FORMAT = "arm_optimizer.result/1"
 
 
 @dataclass
-class PredictionSummary(Checked):
+class PredictionSummary(YamlRecord):
     """What a solve found (Solution, arm_optimizer/solution.py) and how it was checked: the
     objective and its terms, the constraint violations on the grid and re-simulated with an
     adaptive integrator, counts and wall time; ``coordinates`` and ``controls`` name the
     columns of the recorded trajectory and controls."""
+    WHAT = "result summary"
     FORMAT = RESULT_FORMAT
 
     problem: str = req("str")
@@ -63,14 +61,3 @@ class PredictionSummary(Checked):
         if self.final_time is not None and not self.final_time > 0:
             self.fail("final_time", f"must be positive, got {self.final_time}", source)
 
-    def to_yaml(self):
-        return yaml.safe_dump(self.to_dict(), sort_keys=False)
-
-    @classmethod
-    def from_yaml(cls, text, source=None):
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise RecordError(f"the result summary is not YAML ({exc})", source=source) \
-                from None
-        return cls.from_dict(data, source=source)

@@ -11,10 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import yaml
-
-from .bagio import RecordError
-from .checked import Checked, opt, req
+from .checked import Checked, YamlRecord, opt, req
 
 SESSION_FORMAT = "arm_mocap.session/1"
 TRIAL_KINDS = ("task", "functional", "calibration", "end_calibration", "recording")
@@ -109,10 +106,11 @@ def _ordered(d, order):
 
 
 @dataclass
-class SessionSummary(Checked):
+class SessionSummary(YamlRecord):
     """A collection session: how its bags are stamped, its trials and, when the session was
     reconstructed, its kinematic model (segments, joint centres, lengths; sections
     5.4-5.5), EMG channels (section 5.4.3) and per-task statistics (section 5.6.3)."""
+    WHAT = "session summary"
     FORMAT = SESSION_FORMAT
 
     created_by: str = req("str")
@@ -193,15 +191,3 @@ class SessionSummary(Checked):
                 return same[0]
         return None
 
-    def to_yaml(self):
-        return yaml.safe_dump(self.to_dict(), sort_keys=False, width=100)
-
-    @classmethod
-    def from_yaml(cls, text, source=None):
-        """The summary of a ``session.yaml`` text or ``/mocap/session`` message."""
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise RecordError(f"the session summary is not YAML ({exc})", source=source) \
-                from None
-        return cls.from_dict(data, source=source)
