@@ -152,19 +152,24 @@ class Transcription:
                 Lg = fns.running_terms.map(K)(Xv, Ux, dUx, tau_row)           # (goals, K)
                 J = J + Tv * ca.dot(theta, ca.mtimes(Lg, ca.DM(self.quadrature)))
         xs = ca.SX.sym("x", n_x)
-        S_fn = ca.Function("S", [xs], [prob.terminal.expression(cm, xs, self._p, self.n_q)])
+        terminal = prob.terminal
+        if theta is not None:
+            # the terminal target a parameter too (after theta): S's first rows are
+            # "value - target" for both kinds; written with a zero target (the same
+            # constants for every task), then S - parameter there. The NLP's expressions
+            # then hold nothing of the task (x0 is a bound): one compiled library serves
+            # every start and target of the model
+            from dataclasses import replace
+
+            t_full = np.asarray(prob.terminal.target, dtype=float)
+            terminal = replace(prob.terminal, target=np.where(np.isnan(t_full), np.nan, 0.0))
+        S_fn = ca.Function("S", [xs], [terminal.expression(cm, xs, self._p, self.n_q)])
         S = S_fn(Xv[:, -1])
         target = None
         if theta is not None:
-            # the terminal target a parameter too (after theta): S's first rows are
-            # "value - target" for both kinds, so S + (target - parameter) there. The NLP's
-            # expressions then hold nothing of the task (x0 is a bound): one compiled library
-            # serves every start and target of the model
-            t_const = np.asarray(prob.terminal.target, dtype=float)
-            t_const = t_const[~np.isnan(t_const)]
+            t_const = t_full[~np.isnan(t_full)]
             target = ca.MX.sym("target", t_const.size)
-            shift = ca.vertcat(ca.DM(t_const) - target, ca.DM.zeros(S.shape[0] - t_const.size))
-            S = S + shift
+            S = S - ca.vertcat(target, ca.DM.zeros(S.shape[0] - t_const.size))
             self.target_values = t_const
         g = ca.vertcat(defects, S)
         self.n_defects, self.n_terminal, self.n_path = defects.shape[0], S.shape[0], 0

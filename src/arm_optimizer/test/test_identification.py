@@ -189,3 +189,24 @@ def test_trials_predicted_from_their_own_tasks():
     with pytest.raises(ProblemError, match="one task"):
         Observations(tau, np.stack(qs), durations, ["a", "b", "c"], ["q1", "q2"],
                      tasks=tasks[:2])
+
+
+def test_one_compiled_library_serves_every_task():
+    """The parametric NLP of two tasks (other start, other target) is the same expression
+    graph: the compile cache (local_ipopt.compiled_nlp, keyed by it) builds one library for
+    a subject's every trial and leave-one-out fold, not one per task."""
+    import casadi as ca
+
+    a = planar_spec()
+    a["terminal"] = {"kind": "end_effector", "target_posture": [1.2, 0.8], "weight": 1000.0}
+    b = dict(a, x0=[0.1, 0.2, 0.0, 0.0],
+             terminal=dict(a["terminal"], target_posture=[1.0, 0.9]))
+    graphs = []
+    for spec in (a, b):
+        basis, _ = criteria_problem(spec, CRITERIA)
+        t = transcribe(basis, weights_as_parameters=True)
+        graphs.append(ca.Function("k", [t.nlp["x"], t.nlp["p"]],
+                                  [t.nlp["f"], t.nlp["g"]]).serialize())
+        # the target is the parameter's, not a constant: S at the target's own hand is 0
+        assert t.target_values.size == 2
+    assert graphs[0] == graphs[1]
