@@ -151,6 +151,7 @@ class OptimalControlProblem:
         self.upper = np.concatenate([np.tile(hi, nodes), [t_hi]])
         self.resolution = np.concatenate([np.full(nodes * self.n_u, control_resolution),
                                           [time_resolution]])
+        self._check_encoding(control_resolution, time_resolution)
         self.terminal = terminal
         self._check_terminal()
         self.objective = objective or Objective([FinalTime()])
@@ -168,6 +169,23 @@ class OptimalControlProblem:
         self._interp_mid = _interpolation(nodes, self.tau[:-1] + self.h / 2)
         self._slopes = control_slopes(nodes, self.tau)      # (N, K): dU/dtau on the grid
         self.counters = {"cost": 0, "gradient": 0}
+
+    def _check_encoding(self, control_resolution, time_resolution):
+        """The GA's binary encoding of every design variable (eq. 3.46's chromosome; at most
+        ga.encoding.MAX_BITS_PER_VARIABLE bits each) checked when the problem is built, not
+        when a solve starts: a range too wide for its resolution names its field."""
+        from .ga.encoding import MAX_BITS_PER_VARIABLE, bits_for_resolution
+
+        for what, lo, hi, res in (("controls", self.control_lower, self.control_upper,
+                                   control_resolution),
+                                  ("final_time", *self.time_bounds, time_resolution)):
+            try:
+                bits_for_resolution(lo, hi, res)
+            except ValueError as exc:
+                raise ProblemError(
+                    f"{what}: range [{np.min(lo):.6g}, {np.max(hi):.6g}] at resolution "
+                    f"{res:.6g} cannot be encoded ({str(exc).replace('encoding: ', '')}; "
+                    f"at most {MAX_BITS_PER_VARIABLE} bits per variable)") from None
 
     def __getstate__(self):
         """Pickled without the per-process caches (transcriptions and their compiled NLPs,

@@ -61,6 +61,9 @@ BAD = [
     ("controls.lower", [0.0, 0.0], r"controls.lower must be one number or 5"),
     ("terminal.target_posture", [int("1" * 400), 0.35],
      r"terminal.target_posture \(line \d+\): \[0\] must be finite, got a number of 400"),
+    # issue 28: passed the schema, then the GA's encoding raised at the solve
+    ("controls.upper", 1e20, r"controls: range \[-1, 1e\+20\] at resolution [0-9.]+ cannot be "
+     r"encoded \(more than 62 bits"),
 ]
 
 
