@@ -134,6 +134,24 @@ CONSUMED = (set(T.OPTIMIZER_TOPICS) |
             {T.MOCAP_SESSION, T.MOCAP_PLANAR, T.MOCAP_EMG_ENVELOPE})
 
 
+def _same_as_the_bags(ros_node, bags, out, tmp_path):
+    """The comparison written to ``out`` from what arrived on the topics has the joints'
+    RMS errors and the performance-time ratio of the node's comparison of the bags
+    themselves; returns (that response, its metrics, the received metrics)."""
+    import json
+
+    res = ros_node.call(CompareMotion, f"{NODE}/compare",
+                        _request(bags["pred"], bags["trials"], tmp_path / "direct"), timeout=90)
+    direct = json.loads(res.comparison.metrics_json)
+    received = json.loads((out / "metrics.json").read_text())
+    for j in ("q1", "q2"):
+        assert received["joints"][j]["rms_error"] == pytest.approx(
+            direct["joints"][j]["rms_error"], rel=1e-9)
+    assert received["performance_time"]["ratio"] == pytest.approx(
+        direct["performance_time"]["ratio"], rel=1e-9)
+    return res, direct, received
+
+
 def test_topic_mode(node, ros_node, bags, tmp_path):
     stream = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -191,16 +209,7 @@ def test_topic_mode(node, ros_node, bags, tmp_path):
         1 for b in bags["trials"] for t, _, _ in _raw_messages(b) if t == "/mocap/planar_angles")
     assert topics[f"{NODE}/result"] == 1
     # same numbers as comparing the bags themselves
-    res = ros_node.call(CompareMotion, f"{NODE}/compare",
-                        _request(bags["pred"], bags["trials"], tmp_path / "direct"), timeout=90)
-    import json
-    direct = json.loads(res.comparison.metrics_json)
-    via_topics = json.loads((out / "metrics.json").read_text())
-    for j in ("q1", "q2"):
-        assert via_topics["joints"][j]["rms_error"] == pytest.approx(
-            direct["joints"][j]["rms_error"], rel=1e-9)
-    assert via_topics["performance_time"]["ratio"] == pytest.approx(
-        direct["performance_time"]["ratio"], rel=1e-9)
+    res, direct, via_topics = _same_as_the_bags(ros_node, bags, out, tmp_path)
     assert via_topics["emg"]["actuators"]["u2"]["correlation"] == pytest.approx(
         direct["emg"]["actuators"]["u2"]["correlation"], rel=1e-9, abs=1e-12)
     assert "* path: received live on the ROS topics" in (out / "report.md").read_text()
@@ -250,13 +259,4 @@ def test_bags_replayed_by_mocap_player(node, start_node, ros_node, bags, tmp_pat
     r = ros_node.call(Trigger, f"{NODE}/compare_topics", timeout=90)
     assert r.success, r.message
     out = Path(r.message.split("report ")[-1]).parent
-    res = ros_node.call(CompareMotion, f"{NODE}/compare",
-                        _request(bags["pred"], bags["trials"], tmp_path / "direct"), timeout=90)
-    import json
-    direct = json.loads(res.comparison.metrics_json)
-    via_replay = json.loads((out / "metrics.json").read_text())
-    for j in ("q1", "q2"):
-        assert via_replay["joints"][j]["rms_error"] == pytest.approx(
-            direct["joints"][j]["rms_error"], rel=1e-9)
-    assert via_replay["performance_time"]["ratio"] == pytest.approx(
-        direct["performance_time"]["ratio"], rel=1e-9)
+    _same_as_the_bags(ros_node, bags, out, tmp_path)
