@@ -75,8 +75,14 @@ def main(argv=None):
         print(f"task 1 identification with leave-one-out: {dt:.0f} s")
     s = yaml.safe_load((ident / "identification.yaml").read_text())
     w = np.array(s["weights"])
-    print(f"task 1 weights {np.round(w, 3).tolist()} (generated with {truth['weights']}; "
-          f"L1 {np.abs(w - truth['weights']).sum():.3f}); fit "
+    # a criterion is its goal weights theta_i / s_i up to a factor: the generator's weights
+    # on the identification's scales (its s_i are of the subject's mean task, the
+    # generator's of the listing's) are what the identified ones are compared with
+    same = np.array(truth["weights"]) / np.array(truth["scales"]) * np.array(s["scales"])
+    same /= same.sum()
+    print(f"task 1 weights {np.round(w, 3).tolist()} (generated with {truth['weights']} on "
+          f"its scales, {np.round(same, 3).tolist()} on the identification's; L1 "
+          f"{np.abs(w - same).sum():.3f}); fit "
           f"{ {k: round(v, 2) for k, v in s['rms_deg'].items()} } deg, duration "
           f"{s['duration']:.3f} s / {s['observed_duration']:.3f} s")
     for h in s.get("held_out") or []:
@@ -94,10 +100,12 @@ def main(argv=None):
     # 3. task 7 from task 1's weights: each trial from its own start and end (the best
     # optimum of the cold and posture guesses), against itself
     from arm_compare.bags import read_observed
-    from arm_compare.subject import observations, subject_task, trial_bags
-    from arm_optimizer.identification import forward, inner_fit
+    from arm_compare.subject import model_cut, observations, subject_task, trial_bags
+    from arm_optimizer.identification import forward, inner_fit, model_hand
 
     trials7 = [read_observed(b) for b in trial_bags([bags], 7)]
+    hand = model_hand(subject_task(trials7).problem("bio_lift"))
+    trials7 = [model_cut(tr, hand) for tr in trials7]      # as arm-identify cuts them
     rows = []
     for tr in trials7:
         r, _ = forward(subject_task([tr]).problem("bio_lift"), s["criteria"], s["weights"],

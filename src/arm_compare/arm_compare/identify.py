@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from .errors import CompareError
-from .subject import SubjectTask, observations, subject_task
+from .subject import SubjectTask, model_cut, observations, subject_task
 
 DEFAULT_CRITERIA = ("final_time", "joint_reaction", "effort", "angle_jerk")
 
@@ -87,7 +87,7 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
     were cut, and a prediction alike (subject.observations); ``fit``: one of
     :data:`FITS`."""
     from arm_optimizer.errors import ProblemError
-    from arm_optimizer.identification import identify
+    from arm_optimizer.identification import identify, model_hand
     from arm_records.identification import IdentificationSummary
 
     t0 = time.perf_counter()
@@ -97,6 +97,15 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
         raise CompareError(f"{out_dir / 'prediction'} exists: choose a new output folder")
     if fit not in FITS:
         raise CompareError(f"fit must be one of {', '.join(FITS)}, got {fit!r}")
+    if movement == "hand_speed":
+        # the trials cut on the model's hand, the point a prediction is cut on (model_cut);
+        # their tasks taken at that cut
+        try:
+            hand = model_hand(subject_task(trials).problem(problem, body=body))
+        except ProblemError as exc:
+            raise CompareError(str(exc)) from None
+        if hand is not None:
+            trials = [model_cut(tr, hand) for tr in trials]
     task = subject_task(trials)
     spec = task.problem(problem, body=body)
     obs = observations(trials, movement=movement, own_tasks=fit == "trials")

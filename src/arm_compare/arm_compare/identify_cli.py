@@ -64,8 +64,9 @@ def build_parser():
     w.add_argument("--seed", type=arg(count, limit="seed"), default=0)
     w.add_argument("--leave-one-out", action="store_true")
     w.add_argument("--movement", choices=["hand_speed", "whole"], default="hand_speed",
-                   help="how the trials were cut (arm-mocap's hand-speed rule, or rest to "
-                   "rest); a prediction is measured alike")
+                   help="how the trials and predictions are cut into movements: the "
+                   "hand-speed rule on the model's hand (moved by the trials' angles, and "
+                   "by the prediction), or whole (the trials' own cut, rest to rest)")
     w.add_argument("--fit", choices=list(FITS), default="trials",
                    help="each trial predicted from its own start and end and compared with "
                    "itself (trials), or one prediction of the mean task against the "

@@ -242,6 +242,37 @@ class HandSpeedWindow:
 
 MOVEMENTS = ("hand_speed", "whole")
 
+#: s either side of a trial's own movement within which :func:`model_cut` looks for it
+CUT_MARGIN = 0.5
+
+
+def model_cut(trial, hand, fraction=0.05):
+    """The trial cut into its movement by the rule that cut it (section 5.6.2,
+    :class:`HandSpeedWindow`) applied to the model's hand moved by the trial's own angles
+    (``hand``: q (K, n) -> (K, 3) m, arm_optimizer.identification.model_hand), within
+    CUT_MARGIN of its own cut: the point a prediction's movement is cut on. The session cut
+    the trial on its hand marker, a point of the subject's body that the model's hand is
+    not (another place, other segment lengths, soft tissue): the same rule on the two points
+    gives windows tens of ms apart, several degrees of RMS in normalised time in a fast
+    reach. Returns the trial with that ``start``/``end`` (``movement_source`` 'model_hand');
+    CompareError when the rule finds no movement there."""
+    from dataclasses import replace
+
+    t, q = np.asarray(trial.t, float), np.asarray(trial.q, float)
+    m = (t >= trial.start - CUT_MARGIN) & (t <= trial.end + CUT_MARGIN)
+    if m.sum() < 8:
+        raise CompareError(f"{trial.name}: too few frames about its movement to cut it on "
+                           "the model's hand")
+    rate = 1.0 / float(np.median(np.diff(t)))
+    w = HandSpeedWindow(rate, fraction, pad=0.0)(t[m] - t[m][0], hand(q[m]))
+    if w is None:
+        raise CompareError(f"{trial.name}: the hand-speed rule finds no movement of the "
+                           "model's hand moved by the trial's angles")
+    return replace(trial, start=float(t[m][0] + w[0]), end=float(t[m][0] + w[1]),
+                   movement_source="model_hand")
+
+
+
 
 def observations(trials, points=101, fraction=0.05, movement="hand_speed", own_tasks=False):
     """The trials' joint angles in normalised time (their movement, start to end, on
@@ -252,7 +283,9 @@ def observations(trials, points=101, fraction=0.05, movement="hand_speed", own_t
     'whole': the trials' movements are whole motions, rest to rest (generated, not cut by
     the hand-speed rule), and so is a prediction's. ``own_tasks``: each trial's own task
     with it (its start state and end posture, :func:`trial_task`), so that every trial is
-    predicted from its own start and end (Observations.tasks)."""
+    predicted from its own start and end (Observations.tasks). The trials as they are cut:
+    cut them on the model's hand first (:func:`model_cut`) to measure them on the point a
+    prediction is measured on."""
     if movement not in MOVEMENTS:
         raise CompareError(f"movement must be one of {', '.join(MOVEMENTS)}, got "
                            f"{movement!r}")

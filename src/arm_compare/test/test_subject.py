@@ -93,3 +93,39 @@ def test_observations_in_normalised_time(trials):
     assert o.q.shape == (3, 51, 2) and np.allclose(o.durations, times)
     f = _angles(shifts[0], 0.3)
     assert np.allclose(o.q[0], f(o.tau), atol=2e-3)
+
+
+def test_trials_cut_on_the_models_hand(tmp_path):
+    """model_cut: a trial's movement cut by the hand-speed rule on the model's hand moved by
+    its angles, whatever the session's own cut; checked against the 5 % crossings of the
+    hand speed of the written motion, worked on a 2 kHz grid."""
+    from dataclasses import replace
+
+    from arm_compare.subject import model_cut
+    from arm_optimizer.definitions import builtin_spec
+    from arm_optimizer.identification import model_hand
+
+    hand = model_hand(builtin_spec("bio_reach"))
+    T, pre = 0.9, 0.4
+    f = _angles(np.zeros(2))
+    tr = read_observed(syn.write_observed_bag(tmp_path, "m", performance_time=T,
+                                              angles=f, emg=False, pre=pre, post=0.4))
+    # the written motion's model-hand speed and where it crosses 5 % of its peak
+    tau = np.linspace(0.0, 1.0, 2001)
+    speed = np.linalg.norm(np.gradient(hand(f(tau)), tau * T, axis=0), axis=1)
+    above = tau[speed >= 0.05 * speed.max()]
+    t0 = tr.start
+    want = (t0 + above[0] * T, t0 + above[-1] * T)
+    cut = model_cut(tr, hand)
+    assert cut.movement_source == "model_hand" and cut.name == tr.name
+    frame = 1.0 / 80.0
+    assert abs(cut.start - want[0]) <= 2 * frame and abs(cut.end - want[1]) <= 2 * frame
+    # the session's own cut only says where to look: 50 ms either way, the same cut
+    for d in (-0.05, 0.05):
+        moved = model_cut(replace(tr, start=tr.start + d, end=tr.end - d), hand)
+        assert (moved.start, moved.end) == (cut.start, cut.end)
+    # a trial whose hand never moves has no movement to cut
+    still = read_observed(syn.write_observed_bag(tmp_path, "still", angles=lambda tau: np.zeros(
+        np.shape(tau) + (2,)) + Q0, emg=False))
+    with pytest.raises(CompareError, match="still: the hand-speed rule finds no movement"):
+        model_cut(still, hand)

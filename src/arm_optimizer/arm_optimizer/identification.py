@@ -238,6 +238,28 @@ def criteria_problem(spec, criteria, strict_bounds=True):
     return basis, base
 
 
+def model_hand(spec):
+    """The hand of the model of the problem file mapping ``spec`` (its end effector, m) as a
+    function of its joint angles: ``hand(q)`` (K, n) -> (K, 3); None when the model has no
+    end effector. The point a prediction's movement is cut on (Observations.window), and so
+    the point the trials are cut on when they are compared with one
+    (arm_compare.subject.model_cut)."""
+    from .definitions import build_problem, expand_extends
+
+    prob = build_problem(expand_extends(dict(spec)))
+    if prob.model.spec.end_effector is None:
+        return None
+    n = prob.model.n_q
+
+    def hand(q):
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if q.shape[1] < n:
+            raise ProblemError(f"the model's hand needs {n} joint angles, got {q.shape[1]}")
+        return prob.model.end_effector(q[:, :n], prob.params)
+
+    return hand
+
+
 def _strict(spec, strict_bounds):
     """Strict control bounds when asked for and the problem states them."""
     return bool(strict_bounds) and "strict_lower" in (spec.get("controls") or {})

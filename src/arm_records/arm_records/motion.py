@@ -15,7 +15,7 @@ from .prediction import PredictionSummary
 
 PREDICTED_FORMAT = "arm_records.predicted_motion/1"
 OBSERVED_FORMAT = "arm_records.observed_trial/1"
-MOVEMENT_SOURCES = ("session", "detected")
+MOVEMENT_SOURCES = ("session", "detected", "model_hand")
 
 
 def _check_series(rec, t_name, names_name, *series, source=None):
