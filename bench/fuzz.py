@@ -300,7 +300,7 @@ def fuzz_requests(args):
 
 
 def mutate_one(rng, target, seeds):
-    return ft.mutate(rng, rng.choice(seeds), seeds, target.text, target.hot)
+    return ft.mutate(rng, rng.choice(seeds), seeds, target.text, target.hot, target.tree)
 
 
 if __name__ == "__main__":

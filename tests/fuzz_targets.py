@@ -41,6 +41,13 @@ HOSTILE_TOKENS = (
     '"x"', "''", "*x", "&x", "!!binary", "?", ":", "-", "#", "'", '"', "\t", "\x00",
     "\xe9", "x" * 300, "1" * 400, "(", ")", "sin(", "q1**q1", "1/0", "zoo",
 )
+#: values a structured mutation puts at one place of a YAML document (wrong types, sizes
+#: beyond int64, non-finite numbers, empty and deep containers)
+HOSTILE_VALUES = (
+    [1], {"a": 1}, [[1, 2]], {1e9: "x"}, float("inf"), float("-inf"), float("nan"), True,
+    None, 2 ** 70, -2 ** 70, -1, 0, 1.5, 1e20, -1e20, "x", "", [], {}, "x" * 300,
+    [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], {"weight": [1]},
+)
 TOKEN = re.compile(rb"[-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?|[A-Za-z_]\w*|[^\s\w]")
 
 
@@ -54,6 +61,7 @@ class Target:
     hot: Optional[Callable[[bytes], tuple]] = None    # (start, end) mutated more often
     # (the header of an NDI file, the parameter section of a C3D file)
     guard_defect: Callable[[str], bool] = lambda message: False
+    tree: bool = False     # a YAML document: also mutated in its structure (tree_mutation)
 
 
 class Defect(Exception):
@@ -78,8 +86,47 @@ def outcome(target, data):
     return "accepted", ""
 
 
-def mutate(rng, data, seeds, text=False, hot=None):
-    """One mutation of ``data`` (bytes), 1-4 operators stacked; ``rng`` a random.Random."""
+def tree_mutation(rng, data):
+    """``data`` (a YAML document) with the value at one place of its tree (a mapping's
+    value or key, a sequence's item, chosen by ``rng``) replaced by one of HOSTILE_VALUES;
+    ``data`` itself when it is not a YAML mapping or sequence."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(data)
+    except Exception:  # noqa: BLE001 - not YAML: nothing to mutate structurally
+        return data
+    if not isinstance(doc, (dict, list)):
+        return data
+    places = []
+
+    def walk(node):
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for k, v in items:
+            places.append((node, k))
+            if isinstance(v, (dict, list)):
+                walk(v)
+    walk(doc)
+    if not places:
+        return data
+    node, k = rng.choice(places)
+    value = rng.choice(HOSTILE_VALUES)
+    if isinstance(node, dict) and rng.random() < 0.15:
+        node[value if isinstance(value, (int, float, str, bool)) or value is None
+             else str(value)] = node.pop(k)          # a key of the wrong type
+    else:
+        node[k] = value
+    try:
+        return yaml.safe_dump(doc, sort_keys=False).encode()
+    except Exception:  # noqa: BLE001 - a value safe_dump cannot write
+        return data
+
+
+def mutate(rng, data, seeds, text=False, hot=None, tree=False):
+    """One mutation of ``data`` (bytes), 1-4 operators stacked; ``rng`` a random.Random;
+    ``tree``: a YAML document, also mutated in its structure (:func:`tree_mutation`)."""
+    if tree and rng.random() < 0.4:
+        return tree_mutation(rng, data)
     b = bytearray(data)
     for _ in range(rng.choice((1, 1, 1, 2, 2, 3, 4))):
         ops = ["flip", "byte", "insert", "delete", "duplicate", "truncate", "splice"]
@@ -208,14 +255,21 @@ def _c3d_guard(message):
 
 def _graph_run(fmt):
     def run(data):
-        from arm_model.model import parse_graph, read_graph_text
+        from arm_model.graph.muscle_laws import muscle_law
+        from arm_model.model import ModelSpec, parse_graph, read_graph_text
 
         path = _tmpfile(data, ".graph" if fmt == "dynaflex" else ".yaml")
         try:
             text = read_graph_text(path)
         finally:
             path.unlink()
-        return parse_graph(text, fmt=fmt, name="fuzz", source="fuzz")
+        graph, controls, section = parse_graph(text, fmt=fmt, name="fuzz", source="fuzz")
+        # the model section as build_model reads it before any derivation: its values and
+        # its muscle laws
+        spec = ModelSpec.from_dict(dict(section), name="fuzz", source="fuzz")
+        for k, v in spec.actuators.items():
+            muscle_law(v, "fuzz", where=f"actuators.{k}")
+        return graph, controls, spec
     return run
 
 
@@ -234,9 +288,18 @@ def _yaml_graph_seeds():
     for p in sorted(MODELS.glob("*.graph")):
         graph, controls, _ = parse_graph(p.read_text(), name=p.stem, source=p.name)
         seeds.append(graph_to_yaml(graph, controls).encode())
-    # conditional and moving via points (the .osim fixtures, in the YAML form)
+    # conditional and moving via points (the .osim fixtures, in the YAML form, with their
+    # model sections)
     for p in sorted(PATH_FIXTURES.glob("pendulum_*.osim")):
         seeds.append(osim_yaml_text(p.read_text(), p.name)[1].encode())
+    # a graph with a built-in model file as its model: section (laws, ranges, bounds)
+    import yaml
+
+    from arm_model.model import read_model_file
+
+    graph = yaml.safe_load((MODELS / "bio_arm_3pt.graph.yaml").read_text())
+    model = {k: v for k, v in read_model_file("bio_arm_3pt").items() if k != "graph"}
+    seeds.append(yaml.safe_dump({**graph, "model": model}, sort_keys=False).encode())
     return seeds
 
 
@@ -347,13 +410,17 @@ TARGETS = {t.name: t for t in (
     Target("c3d", _c3d_seeds, _c3d_run, _mocap_errors, hot=_c3d_hot,
            guard_defect=_c3d_guard),
     Target("dynaflex", _dynaflex_seeds, _graph_run("dynaflex"), _graph_errors, text=True),
-    Target("yaml_graph", _yaml_graph_seeds, _graph_run("yaml"), _graph_errors, text=True),
-    Target("problem", _problem_seeds, _problem_run, _problem_errors, text=True),
+    Target("yaml_graph", _yaml_graph_seeds, _graph_run("yaml"), _graph_errors, text=True,
+           tree=True),
+    Target("problem", _problem_seeds, _problem_run, _problem_errors, text=True,
+           tree=True),
     Target("eval_json", _eval_seeds, _eval_run, _graph_errors, text=True),
     Target("session_summary", _session_seeds, _record_run("session"), _record_errors,
-           text=True),
-    Target("protocol", _protocol_seeds, _protocol_run, _protocol_errors, text=True),
-    Target("result_summary", _result_seeds, _record_run("result"), _record_errors, text=True),
+           text=True, tree=True),
+    Target("protocol", _protocol_seeds, _protocol_run, _protocol_errors, text=True,
+           tree=True),
+    Target("result_summary", _result_seeds, _record_run("result"), _record_errors, text=True,
+           tree=True),
 )}
 
 
@@ -365,5 +432,6 @@ def cases(target, seed, count):
     seeds = target.seeds()
     out = list(seeds[:count])
     while len(out) < count:
-        out.append(mutate(rng, rng.choice(seeds), seeds, target.text, target.hot))
+        out.append(mutate(rng, rng.choice(seeds), seeds, target.text, target.hot,
+                          target.tree))
     return out

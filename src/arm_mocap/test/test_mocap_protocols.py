@@ -294,3 +294,26 @@ def test_functional_joint_centre_from_chosen_trials(tmp_path):
     with pytest.raises(MocapError, match="joint shoulder: none of its trials warmup") as ei:
         process_session(d, protocol=str(bad))
     assert f"line {_line_of(text, '  shoulder: ')})" in str(ei.value)
+
+
+@pytest.mark.parametrize("name, edit, needle, named", [
+    # a list where a name belongs (found by structured mutation, bench/fuzz.py)
+    ("vicon_upper", ("laboratory: {forward: -X, up: +Z}", "laboratory: {forward: [1], up: +Z}"),
+     "laboratory:", "laboratory forward: must be one of \\+X, -X"),
+    ("vicon_upper_meskers", ("regression: meskers1998", "regression: [1]"), "regression:",
+     "joints shoulder regression: must be one of meskers1998, got \\[1\\]"),
+    ("vicon_upper_meskers", ("method: regression", "method: {a: 1}"), "method:",
+     "joints shoulder method: must be one of functional"),
+])
+def test_a_list_where_a_name_belongs_is_refused_naming_the_item(tmp_path, name, edit, needle,
+                                                                named):
+    from importlib.resources import files
+
+    text = (files("arm_mocap.protocols") / f"{name}.yaml").read_text()
+    assert edit[0] in text
+    text = text.replace(edit[0], edit[1])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ProtocolError, match=named) as ei:
+        load_protocol(bad)
+    assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)

@@ -21,6 +21,8 @@ import numpy as np
 import sympy as sp
 
 from . import codegen
+from arm_records.values import ValueProblem, count, number
+
 from .errors import GraphError, ModelError
 from .graph.muscle_laws import muscle_law, with_law
 from .graph.dynaflex import parse_dynaflex
@@ -88,6 +90,74 @@ def _emg_muscles(d, source):
     return {str(k): v for k, v in d.items() if k != "__line__"}
 
 
+class _SectionChecks:
+    """The model section's values checked by arm_records.values (ValueProblem naming the
+    key): what :meth:`ModelSpec.from_dict` keeps of a mapping ``d``."""
+
+    def __init__(self, d):
+        self.d = d
+
+    def _get(self, key, kind, what):
+        v = self.d.get(key)
+        if v is not None and not isinstance(v, kind):
+            raise ValueProblem(f"{key} must be {what}, got {v!r:.60}")
+        return v
+
+    def names(self, key):
+        """None or a list of distinct names."""
+        v = self._get(key, list, "a list of names")
+        if v is None:
+            return None
+        if not all(isinstance(x, str) and x for x in v) or len(set(v)) != len(v):
+            raise ValueProblem(f"{key} must be a list of distinct names, got {v!r:.60}")
+        return list(v)
+
+    def mapping(self, key):
+        v = self._get(key, dict, "a mapping")
+        return {str(k): x for k, x in (v or {}).items() if k != "__line__"}
+
+    def parameters(self):
+        """name -> a finite number or an expression (text)."""
+        out = {}
+        for k, v in self.mapping("parameters").items():
+            out[k] = v if isinstance(v, str) else number(v, f"parameters.{k}")
+        return out
+
+    def muscles(self):
+        """edge number -> muscle name."""
+        out = {}
+        for k, v in (self._get("muscles", dict, "a mapping of edges to names") or {}).items():
+            if k == "__line__":
+                continue
+            edge = count(k, f"muscles key {k!r:.30}", lo=1, limit="nodes")
+            if not isinstance(v, str) or not v:
+                raise ValueProblem(f"muscles.{edge} must be a name, got {v!r:.60}")
+            out[edge] = v
+        return out
+
+    def ranges(self, key):
+        """name -> [lower, upper], finite numbers, lower <= upper."""
+        out = {}
+        for k, v in self.mapping(key).items():
+            if not isinstance(v, (list, tuple)) or len(v) != 2:
+                raise ValueProblem(f"{key}.{k} must be [lower, upper], got {v!r:.60}")
+            lo, hi = (number(x, f"{key}.{k}") for x in v)
+            if lo > hi:
+                raise ValueProblem(f"{key}.{k}: lower {lo} is above upper {hi}")
+            out[k] = [lo, hi]
+        return out
+
+    def node(self, key):
+        v = self.d.get(key)
+        return None if v is None else count(v, key, lo=0, limit="nodes")
+
+    def simplify(self):
+        v = self.d.get("simplify", "auto")
+        if v not in (True, False, "auto") or not isinstance(v, (bool, str)):
+            raise ValueProblem(f"simplify must be true, false or auto, got {v!r:.60}")
+        return v
+
+
 @dataclass
 class ModelSpec:
     """What the model file adds to a graph (see arm_model/models/*.yaml)."""
@@ -119,22 +189,26 @@ class ModelSpec:
                  "actuators", "muscles", "control_bounds", "end_effector",
                  "coordinate_ranges", "osim", "osim_options", "simplify",
                  "activation_dynamics", "planar_points", "emg_muscles"}
+        if not isinstance(d, dict):
+            raise GraphError(f"a model section is a mapping, got {d!r:.60}", source=source)
         unknown = set(d) - known - {"__line__"}
         if unknown:
-            raise GraphError(f"unknown model keys {sorted(unknown)}", source=source)
-        muscles = {int(k): str(v) for k, v in (d.get("muscles") or {}).items()}
-        return cls(name=str(d.get("name", name)), description=str(d.get("description", "")),
-                   coordinates=d.get("coordinates"), controls=d.get("controls"),
-                   parameters=dict(d.get("parameters") or {}),
-                   actuators=dict(d.get("actuators") or {}), muscles=muscles,
-                   control_bounds=dict(d.get("control_bounds") or {}),
-                   end_effector=d.get("end_effector"),
-                   coordinate_ranges={str(k): [float(x) for x in v] for k, v in
-                                      (d.get("coordinate_ranges") or {}).items()},
-                   simplify=d.get("simplify", "auto"),
-                   activation_dynamics=d.get("activation_dynamics") or None,
-                   planar_points=_planar_points(d.get("planar_points"), source),
-                   emg_muscles=_emg_muscles(d.get("emg_muscles"), source))
+            raise GraphError(f"unknown model keys {sorted(unknown, key=str)}", source=source)
+        try:
+            c = _SectionChecks(d)
+            return cls(name=str(d.get("name", name)),
+                       description=str(d.get("description", "")),
+                       coordinates=c.names("coordinates"), controls=c.names("controls"),
+                       parameters=c.parameters(), actuators=c.mapping("actuators"),
+                       muscles=c.muscles(), control_bounds=c.ranges("control_bounds"),
+                       end_effector=c.node("end_effector"),
+                       coordinate_ranges=c.ranges("coordinate_ranges"),
+                       simplify=c.simplify(),
+                       activation_dynamics=d.get("activation_dynamics") or None,
+                       planar_points=_planar_points(d.get("planar_points"), source),
+                       emg_muscles=_emg_muscles(d.get("emg_muscles"), source))
+        except ValueProblem as exc:
+            raise GraphError(f"model section: {exc}", source=source) from None
 
     def muscle_activations(self):
         """Names of the activation symbols of the muscle laws (``actuators``)."""

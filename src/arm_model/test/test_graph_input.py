@@ -189,3 +189,39 @@ def test_bad_planar_points_are_named(points, named):
     ok = ModelSpec.from_dict({"name": "m", "planar_points": {"shoulder": 5, "elbow": 7,
                                                              "hand": 42}})
     assert ok.planar_points == {"shoulder": 5, "elbow": 7, "hand": 42}
+
+
+@pytest.mark.parametrize("section, named", [
+    ({"muscles": {1e9: "x"}}, "muscles key"),                  # an edge beyond any graph
+    ({"muscles": {"20": ["biceps"]}}, "muscles.20 must be a name"),
+    ({"actuators": 1.5}, "actuators must be a mapping"),
+    ({"coordinate_ranges": {"q1": 3}}, "coordinate_ranges.q1 must be [lower, upper]"),
+    ({"coordinate_ranges": {"q1": [1.0, -1.0]}}, "lower 1.0 is above upper -1.0"),
+    ({"coordinate_ranges": {"q1": [0, float("nan")]}}, "coordinate_ranges.q1 must be a "
+                                                        "finite number"),
+    ({"parameters": [1, 2]}, "parameters must be a mapping"),
+    ({"parameters": {"m1": float("inf")}}, "parameters.m1 must be a finite number"),
+    ({"parameters": {"m1": [1]}}, "parameters.m1 must be a number"),
+    ({"control_bounds": {"u1": [0.0, 1.0, 2.0]}}, "control_bounds.u1 must be [lower, upper]"),
+    ({"end_effector": 2 ** 70}, "end_effector must be an integer"),
+    ({"end_effector": "hand"}, "end_effector must be an integer"),
+    ({"coordinates": ["q1", "q1"]}, "coordinates must be a list of distinct names"),
+    ({"controls": "u1"}, "controls must be a list of names"),
+    ({"simplify": 2}, "simplify must be true, false or auto"),
+    ([1, 2], "a model section is a mapping"),
+])
+def test_bad_model_sections_are_named(section, named):
+    """Every value of a model section (a model file, a YAML graph's model:) is checked by
+    arm_records.values before anything is derived: a GraphError naming the key."""
+    from arm_model.model import ModelSpec
+
+    with pytest.raises(GraphError, match=re.escape(named)):
+        ModelSpec.from_dict({"name": "m", **section} if isinstance(section, dict)
+                            else section)
+
+
+def test_a_muscle_law_named_by_a_list_is_refused():
+    from arm_model.graph.muscle_laws import muscle_law
+
+    with pytest.raises(GraphError, match="actuators.m1: unknown muscle law"):
+        muscle_law({"law": ["hill"]}, where="actuators.m1")

@@ -196,12 +196,25 @@ def test_wrap_surfaces_in_the_yaml_form_and_bad_ones():
     assert before == after and any(before)
     ok = {"name": "w", "surface": "cylinder", "node": 2, "radius": 0.01}
     assert surface_from_dict(ok).size == (0.01,)
-    for change, message in (({"radius": -1}, "positive and finite"),
+    for change, message in (({"radius": -1}, "radius must be > 0"),
                             ({"surface": "torus"}, "surface must be one of"),
                             ({"quadrant": "q"}, "quadrant must be one of"),
                             ({"quadrant": "z"}, "cannot be along its axis"),
                             ({"colour": "red"}, "unknown key 'colour'"),
-                            ({"rotation": [0, "a", 0]}, "rotation must be 3 finite")):
+                            ({"rotation": [0, "a", 0]}, "rotation must be a number"),
+                            ({"rotation": [2 ** 70, 0, 0]}, None),
+                            ({"rotation": [0, 0]}, "rotation must be 3 finite"),
+                            ({"translation": [0, float("nan"), 0]},
+                             "translation must be a finite number"),
+                            ({"radius": [1, 2]}, "a cylinder needs radius"),
+                            ({"length": 2 ** 70}, None),
+                            ({"length": -1}, r"length \(0: infinite\) must be >= 0"),
+                            ({"node": 2 ** 70}, "node must be an integer from 0 to"),
+                            ({"segments": [0]}, "segments must be an integer from 1"),
+                            ({"quadrant": ["x"]}, "quadrant must be one of")):
+        if message is None:        # a large but finite number is a number: accepted
+            surface_from_dict({**ok, **change}, "wraps[0]")
+            continue
         with pytest.raises(GraphError, match=message):
             surface_from_dict({**ok, **change}, "wraps[0]")
     text = document_to_yaml(doc).replace('"node": ', '"node": ')

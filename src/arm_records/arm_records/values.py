@@ -87,6 +87,15 @@ def count(value, name, lo=0, hi=None, limit=None):
     return v
 
 
+def choice(value, name, choices):
+    """One of ``choices`` (names): a string, not a list, mapping or number that happens to
+    compare equal or fail to hash."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueProblem(f"{name} must be one of {', '.join(map(str, choices))}, got "
+                           f"{value!r:.60}")
+    return value
+
+
 def output_path(path, name, exists_ok=False, folder=False):
     """A path the suite may write, checked before any work: not an existing file or folder
     (unless ``exists_ok``; then, with ``folder``, an existing folder only), and its nearest

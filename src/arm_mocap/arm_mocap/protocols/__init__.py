@@ -58,6 +58,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from arm_records.values import ValueProblem, choice
+
 from ..errors import MocapError
 from ..reconstruction.regression import REGRESSIONS, SIDES
 
@@ -367,10 +369,8 @@ def _build(data, lines, source):
             fail(f"joins {a} and {b}, which are not neighbours in the chain "
                  f"({' - '.join(chain)}); a joint is between a segment and the next",
                  "joints", name, "between")
-        method = spec.get("method", "functional")
-        if method not in JOINT_METHODS:
-            fail(f"unknown method {method!r} (known: {', '.join(JOINT_METHODS)})", "joints",
-                 name, "method")
+        method = _choice(spec.get("method", "functional"), JOINT_METHODS, fail, "joints",
+                         name, "method")
         for k in spec:
             if k not in ("between", "method", "markers", "trials", "regression", "side"):
                 fail("unknown key (a joint has between, method, markers, trials, regression, "
@@ -436,10 +436,11 @@ def _build(data, lines, source):
     if lab is not None:
         axes = {"+X": (1, 0, 0), "-X": (-1, 0, 0), "+Y": (0, 1, 0), "-Y": (0, -1, 0),
                 "+Z": (0, 0, 1), "-Z": (0, 0, -1)}
-        if not isinstance(lab, dict) or set(lab) != {"forward", "up"} or \
-                any(lab[k] not in axes for k in lab):
+        if not isinstance(lab, dict) or set(lab) != {"forward", "up"}:
             fail("laboratory: {forward: AXIS, up: AXIS}, each one of +X -X +Y -Y +Z -Z (the "
                  "recording's axes that point forward and up)", "laboratory")
+        for k in ("forward", "up"):
+            _choice(lab[k], list(axes), fail, "laboratory", k)
         fwd, up = np.array(axes[lab["forward"]], float), np.array(axes[lab["up"]], float)
         if abs(fwd @ up) > 0:
             fail("forward and up must be different axes", "laboratory")
@@ -458,18 +459,23 @@ def _build(data, lines, source):
                     emg_channels=list(emg or []), lab_rotation=lab_rotation)
 
 
+def _choice(value, choices, fail, *item):
+    """arm_records.values.choice of the protocol's ``item``, refused through ``fail`` (the
+    file, line and item named)."""
+    try:
+        return choice(value, item[-1], choices)
+    except ValueProblem as exc:
+        fail(str(exc).split(" ", 1)[1], *item)
+
+
 def _regression_landmarks(spec, numbers, fail, name):
     """The marker numbers of a regression joint's landmarks, in the regression's order:
     ``regression: NAME``, ``markers: {ROLE: LABEL, ...}`` with every role it takes,
     ``side: right|left``."""
-    model = spec.get("regression")
-    if model not in REGRESSIONS:
-        fail(f"regression must name a published regression (known: "
-             f"{', '.join(REGRESSIONS)}), got {model!r}", "joints", name, "regression")
+    model = _choice(spec.get("regression"), list(REGRESSIONS), fail, "joints", name,
+                    "regression")
     roles = REGRESSIONS[model]
-    side = spec.get("side", "right")
-    if side not in SIDES:
-        fail(f"side must be one of {', '.join(SIDES)}, got {side!r}", "joints", name, "side")
+    _choice(spec.get("side", "right"), SIDES, fail, "joints", name, "side")
     labs = spec.get("markers")
     if not isinstance(labs, dict):
         fail(f"method regression needs markers: {{ROLE: LABEL}} for the roles "

@@ -187,9 +187,9 @@ def muscle_law(spec, source=None, where="actuator"):
     if not isinstance(spec, dict):
         raise GraphError(f"{where}: a muscle law must be a mapping, not {spec!r}", source=source)
     name = spec.get("law")
-    if name not in LAWS:
-        raise GraphError(f"{where}: unknown muscle law {name!r} (known: {', '.join(LAWS)})",
-                         source=source)
+    if not isinstance(name, str) or name not in LAWS:
+        raise GraphError(f"{where}: unknown muscle law {name!r:.60} (known: "
+                         f"{', '.join(LAWS)})", source=source)
     cls = LAWS[name]
     allowed = {f.name: f for f in fields(cls)}
     required = [f.name for f in fields(cls) if f.default is MISSING]

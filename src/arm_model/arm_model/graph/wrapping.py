@@ -55,6 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from arm_records.values import ValueProblem, choice, count, number, positive
+
 from ..errors import GraphError
 
 SURFACES = ("cylinder", "ellipsoid")
@@ -89,44 +91,38 @@ class WrapSurface:
 
     def __post_init__(self):
         where = f"wrap surface {self.name!r}"
-        if self.surface not in SURFACES:
-            raise GraphError(f"{where}: surface must be one of {', '.join(SURFACES)}, got "
-                             f"{self.surface!r}")
-        n = 1 if self.surface == "cylinder" else 3
-        size = tuple(self.size) if isinstance(self.size, (list, tuple)) else (self.size,)
-        if len(size) != n or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                     and np.isfinite(v) and v > 0 for v in size):
-            raise GraphError(f"{where}: a {self.surface} needs "
-                             f"{'a radius' if n == 1 else 'three semi-axes'}, positive and "
-                             f"finite, got {self.size!r}")
-        self.size = tuple(float(v) for v in size)
-        for key in ("translation", "rotation"):
-            v = getattr(self, key)
-            if not isinstance(v, (list, tuple)) or len(v) != 3 or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x)
-                    for x in v):
-                raise GraphError(f"{where}: {key} must be 3 finite numbers, got {v!r}")
-            setattr(self, key, tuple(float(x) for x in v))
-        if self.quadrant not in QUADRANTS:
-            raise GraphError(f"{where}: quadrant must be one of {', '.join(QUADRANTS)}, got "
-                             f"{self.quadrant!r}")
+        try:
+            self._check()
+        except ValueProblem as exc:
+            raise GraphError(f"{where}: {exc}") from None
         if self.surface == "cylinder" and self.quadrant in ("z", "-z"):
             raise GraphError(f"{where}: a cylinder's quadrant cannot be along its axis (z)")
-        if not isinstance(self.segments, (list, tuple)) or not all(
-                isinstance(k, int) and not isinstance(k, bool) and k >= 1
-                for k in self.segments):
-            raise GraphError(f"{where}: segments must be a list of segment numbers (1 = "
-                             f"first path point to second), got {self.segments!r}")
-        self.segments = tuple(self.segments)
-        if isinstance(self.length, bool) or not isinstance(self.length, (int, float)) or \
-                not np.isfinite(self.length) or self.length < 0:
-            raise GraphError(f"{where}: length must be a finite number >= 0 (0: infinite), got "
-                             f"{self.length!r}")
         if self.length and self.surface != "cylinder":
             raise GraphError(f"{where}: only a cylinder has a length")
-        self.length = float(self.length)
-        if not isinstance(self.node, int) or isinstance(self.node, bool):
-            raise GraphError(f"{where}: node must be a node number, got {self.node!r}")
+
+    def _check(self):
+        """Every field by arm_records.values (ValueProblem naming it)."""
+        choice(self.surface, "surface", SURFACES)
+        n = 1 if self.surface == "cylinder" else 3
+        size = tuple(self.size) if isinstance(self.size, (list, tuple)) else (self.size,)
+        what = "radius" if n == 1 else "radii (three semi-axes)"
+        if len(size) != n:
+            raise ValueProblem(f"a {self.surface} needs {what}, positive and finite, got "
+                               f"{self.size!r:.60}")
+        self.size = tuple(positive(v, what) for v in size)
+        for key in ("translation", "rotation"):
+            v = getattr(self, key)
+            if not isinstance(v, (list, tuple)) or len(v) != 3:
+                raise ValueProblem(f"{key} must be 3 finite numbers, got {v!r:.60}")
+            setattr(self, key, tuple(number(x, key) for x in v))
+        choice(self.quadrant, "quadrant", QUADRANTS)
+        if not isinstance(self.segments, (list, tuple)):
+            raise ValueProblem(f"segments must be a list of segment numbers (1 = first path "
+                               f"point to second), got {self.segments!r:.60}")
+        self.segments = tuple(count(k, "segments", lo=1, limit="nodes")
+                              for k in self.segments)
+        self.length = number(self.length, "length (0: infinite)", lo=0.0)
+        self.node = count(self.node, "node", lo=0, limit="nodes")
 
     # ------------------------------------------------------------------ geometry
     def placement(self):

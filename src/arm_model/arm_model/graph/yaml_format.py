@@ -130,7 +130,11 @@ def parse_yaml_graph(text, name=None, source=None):
     graph = LinearGraph(n_nodes=n_nodes, datum=datum, edges=edges,
                         name=name or str(doc.get("name", "graph")), source=source)
     graph.validate()
-    return graph, order, _strip_lines(doc.get("model") or {})
+    model = doc.get("model") or {}
+    if not isinstance(model, dict):
+        raise GraphError(f"model: a mapping of the model's keys (coordinates, parameters, "
+                         f"actuators, ...), got {model!r:.60}", line=line, source=source)
+    return graph, order, _strip_lines(model)
 
 
 def _moving(raw, number, line, source):
