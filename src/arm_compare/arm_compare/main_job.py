@@ -390,7 +390,8 @@ def _fmt_deg(values):
     return "(" + ", ".join(f"{v:.1f}" for v in _list_deg(values)) + ")"
 
 
-def main(argv=None):
+def build_parser():
+    """The command line's parser (its options' values checked by arm_records.values)."""
     ap = argparse.ArgumentParser(prog="arm-suite", description=__doc__.split("\n")[0])
     ap.add_argument("-o", "--output", default="output/main_job")
     ap.add_argument("--task", choices=sorted(TASKS), default="reach")
@@ -415,6 +416,11 @@ def main(argv=None):
                     help="override the number of control nodes")
     ap.add_argument("--generations", type=arg(count, 1, 100_000),
                     help="override max_generations")
+    return ap
+
+
+def main(argv=None):
+    ap = build_parser()
     args = ap.parse_args(argv)
     out = Path(args.output).resolve()
     out.mkdir(parents=True, exist_ok=True)

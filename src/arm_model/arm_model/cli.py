@@ -201,7 +201,8 @@ def _demo_command(args):
     return run_demo(Path(args.output))
 
 
-def main(argv=None):
+def build_parser():
+    """The command line's parser (its options' values checked by arm_records.values)."""
     parser = argparse.ArgumentParser(prog="arm-model", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -256,7 +257,11 @@ def main(argv=None):
     p = sub.add_parser("demo", help="derive and simulate the built-in models, with plots")
     p.add_argument("-o", "--output", default="output/demo")
     p.set_defaults(func=_demo_command)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except (GraphError, ModelError) as exc:

@@ -96,7 +96,8 @@ def feedback_info(problem, info):
     return info
 
 
-def main(argv=None):
+def build_parser():
+    """The command line's parser (its options' values checked by arm_records.values)."""
     parser = argparse.ArgumentParser(prog="arm-optimize", description=__doc__.split("\n")[0])
     parser.add_argument("problem", help=f"built-in ({', '.join(BUILTIN_PROBLEMS)}) or a YAML file")
     parser.add_argument("--seed", type=arg(count, limit="seed"), default=0)
@@ -123,7 +124,11 @@ def main(argv=None):
     parser.add_argument("--executor", default="serial")
     parser.add_argument("--method", choices=["hybrid", "multistart", "ga-sqp"], default=None,
                         help="solve method (default: the problem file's sqp.method)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
     try:
         settings = _pairs(args.set, "--set")
         weights = _pairs(args.weight, "--weight", lo=0.0)

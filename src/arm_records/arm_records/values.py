@@ -130,4 +130,5 @@ def arg(check, *args, **kwargs):
         except ValueProblem as exc:
             raise argparse.ArgumentTypeError(str(exc).replace("the value ", "", 1)) from None
     convert.__name__ = check.__name__     # argparse names the type in its messages
+    convert.check, convert.bounds = check, (args, kwargs)    # what the option accepts
     return convert
