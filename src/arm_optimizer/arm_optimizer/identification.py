@@ -30,8 +30,11 @@ has several basins of nearly equal cost (a reach may fold the elbow on the way o
 straight): at the first weights every inner solve starts from the base optimum, a cold
 guess and posture guesses (:func:`initial_guesses`), and each trial also from the other
 trials' optima, the lowest objective kept; after that a solve is the better of the warm
-start and the base optimum's (with the trials' own tasks the warm start alone: each
-trial's basin was chosen at the start, and it halves the solves).
+start and the base optimum's, with the trials' own tasks the better of the warm start and
+the trial's own observed motion (a warm start tracks its basin as the weights move, also
+past where another basin has become the lower: on the synthetic subject that left trials in
+a basin 28 deg from their motion and stopped the search at other weights). Gauss-Newton's
+difference probes stay warm only (the same basin).
 The search is a pattern search on the simplex: from the current
 weights every move of mass ``step`` from one criterion to another is solved (in parallel on
 the executor: processes, or Dask), the best move taken while it improves F, the step halved
@@ -458,14 +461,16 @@ def _inner_task(ctx, payload):
 
 def _trials_task(ctx, payload):
     """Worker task: every trial's own task at theta (WeightedProblem.best_of from that
-    trial's starts); ``explore`` (the trials' motions, (tau, q, T) each, or None): also from
-    the posture guesses and the trial's own motion, then each trial from the other trials'
-    solutions at this theta (a second pass; neighbouring tasks' optima lie in basins a cold
-    or reference start may miss)."""
-    theta, tasks, starts, explore = payload
+    trial's starts); ``motions`` (the trials' observed motions, (tau, q, T) each, or None):
+    also from the trial's own motion (a start that does not depend on the search's path: an
+    incumbent tracks its basin as the weights move, also where another basin has become
+    the lower); ``explore``: also from the posture guesses, then each trial from the other
+    trials' solutions at this theta (a second pass; neighbouring tasks' optima lie in basins
+    a cold or reference start may miss)."""
+    theta, tasks, starts, motions, explore = payload
     problems = [ctx.task(x0, end) for x0, end in tasks]
-    extra = [[] for _ in problems] if explore is None else \
-        [ctx.guesses() + [ctx.motion_guess(*m)] for m in explore]
+    extra = [[] for _ in problems] if motions is None else \
+        [(ctx.guesses() if explore else []) + [ctx.motion_guess(*m)] for m in motions]
     out = [ctx.best_of(theta, list(st) + ex, task)
            for task, st, ex in zip(problems, starts, extra)]
     if explore and len(out) > 1:
@@ -579,7 +584,8 @@ class _Search:
     def evaluate(self, thetas, incumbent, also_reference=True, explore=False):
         """Inner solves at ``thetas``, warm from the incumbent (an InnerResult; with the
         observations' own tasks, one per trial; or an NLP point for every trial) and
-        (``also_reference``) from the base problem's optimum too: the better optimum
+        (``also_reference``) from the base problem's optimum too, or with the trials' own
+        tasks from each trial's observed motion: the better optimum
         (WeightedProblem.best_of). ``explore``: also from the posture guesses and, per
         trial, from the other trials' solutions (_trials_task). Returns (result, Fit or
         None) per theta; a result is an InnerResult, or a list of one per trial."""
@@ -599,8 +605,8 @@ class _Search:
                 [r.w for r in incumbent]
             starts = [[w] + ref for w in w0]
             motions = [(obs.tau, obs.q[k], obs.durations[k]) for k in range(n)] \
-                if explore else None
-            payloads = [(th, obs.tasks, starts, motions) for th in todo]
+                if explore or also_reference else None
+            payloads = [(th, obs.tasks, starts, motions, explore) for th in todo]
             task = _trials_task
         results = self.executor.map(task, payloads, context=self.wp)
         for th, r in zip(todo, results):
