@@ -98,7 +98,7 @@ def main(argv=None):
               f"{100 * de:+.1f} %  {'PASS' if ok else 'FAIL'}")
 
     # 3. task 7 from task 1's weights: each trial from its own start and end (the best
-    # optimum of the cold and posture guesses), against itself
+    # optimum of the starts below), against itself
     from arm_compare.bags import read_observed
     from arm_compare.subject import model_cut, observations, subject_task, trial_bags
     from arm_optimizer.identification import forward, inner_fit, model_hand
@@ -106,10 +106,16 @@ def main(argv=None):
     trials7 = [read_observed(b) for b in trial_bags([bags], 7)]
     hand = model_hand(subject_task(trials7).problem("bio_lift"))
     trials7 = [model_cut(tr, hand) for tr in trials7]      # as arm-identify cuts them
+    # the starts: the cold and posture guesses, and task 1's trials (what the weights were
+    # identified from) moved onto each lift's start and end; nothing of task 7's motions
+    trials1 = [read_observed(b) for b in trial_bags([bags], 1)]
+    hand1 = model_hand(subject_task(trials1).problem("bio_reach"))
+    o1 = observations([model_cut(tr, hand1) for tr in trials1])
+    trained = [(o1.tau, q, T) for q, T in zip(o1.q, o1.durations)]
     rows = []
     for tr in trials7:
         r, _ = forward(subject_task([tr]).problem("bio_lift"), s["criteria"], s["weights"],
-                       s["scales"], steps_per_interval=4)
+                       s["scales"], steps_per_interval=4, motions=trained)
         f = inner_fit(r, observations([tr])) if r.success and r.violation <= 1e-6 else None
         rows.append(f)
         print(f"  task 7 {tr.name}: " + (

@@ -2,7 +2,8 @@
 by a known criterion (the planar arm's forward solution at known weights, written as trial
 bags by arm_mocap's writer) are sent as a goal; the weights come back within 0.1 (L1) of
 the generator's, with feedback per outer iteration, a report and a bag that records the
-identification. Bad goals are aborted with the reason and the server keeps serving."""
+identification, and leave-one-trial-out predictions of every trial. Bad goals are aborted
+with the reason and the server keeps serving."""
 import numpy as np
 import pytest
 from rclpy.action import ActionClient
@@ -78,7 +79,8 @@ def test_identify_server_recovers_known_weights(start_node, ros_node, tmp_path, 
     goal = IdentifyCriterion.Goal(problem_yaml=yaml.safe_dump(_spec()),
                                   observed_bags=[str(b) for b in bags], criteria=CRITERIA,
                                   steps_per_interval=2, output_dir=str(tmp_path / "ident"),
-                                  movement="whole")   # the bags' movements: rest to rest
+                                  movement="whole",   # the bags' movements: rest to rest
+                                  leave_one_out=True)
     res = _send(ros_node, goal, feedback)
     assert res.success, res.message
     assert list(res.criteria) == CRITERIA
@@ -86,8 +88,10 @@ def test_identify_server_recovers_known_weights(start_node, ros_node, tmp_path, 
     assert err <= 0.1, (list(res.weights), TRUE)
     assert max(res.rms_deg) <= 1.0 and list(res.joint_names) == ["q1", "q2"]
     assert abs(res.duration - truth.final_time) / truth.final_time <= 0.02
-    assert feedback and feedback[-1].evaluations > 0
-    assert {f.phase for f in feedback} <= {"pattern", "gauss-newton"}
+    outer = [f for f in feedback if f.phase != "held-out"]
+    assert outer and outer[-1].evaluations > 0
+    assert {f.phase for f in outer} <= {"pattern", "gauss-newton"}
+    assert [f.phase for f in feedback].count("held-out") == 3     # one per fold, as it ends
     from pathlib import Path
 
     report = Path(res.report_path).read_text()
@@ -101,4 +105,11 @@ def test_identify_server_recovers_known_weights(start_node, ros_node, tmp_path, 
     text = topics[names.IDENTIFY_RESULT][1][0][1].data
     summary = IdentificationSummary.from_yaml(text)
     assert summary.weights == pytest.approx(list(res.weights))
+    # leave-one-trial-out: each trial predicted, from its own start and end, by the weights
+    # of the other two (started from their optima and their motions, never its own)
+    assert [h["trial"] for h in summary.held_out] == ["gen_0", "gen_1", "gen_2"]
+    for h in summary.held_out:
+        assert h["solved"] and max(h["rms_deg"].values()) <= 1.0, h
+        assert abs(h["duration"] / h["observed_duration"] - 1) <= 0.02, h
+        assert np.abs(np.array(h["weights"]) - TRUE).sum() <= 0.15, h
     assert node.is_running()

@@ -48,7 +48,8 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
     """Leave-one-trial-out: per trial, the weights identified on the others (from the
     full identification's weights, on its scales), then that trial predicted from its own
     start and end with them (the best optimum from the fold's predictions, of its mean
-    task and of each of its trials) and compared with it alone."""
+    task and of each of its trials, and from the fold's trials moved onto its task,
+    WeightedProblem.transplant; never from its own motion) and compared with it alone."""
     from arm_optimizer.identification import forward, identify, inner_fit
 
     out = []
@@ -61,8 +62,11 @@ def _held_out(trials, task, base, criteria, ident, executor, spi, callback, body
                         step=0.125, steps_per_interval=spi,
                         reference=(np.asarray(ident.scales), ident.w))
         own = subject_task([tr])
+        trained = observations(rest, movement=movement)
         r, _ = forward(own.problem(base, body=body), criteria, fold.weights, fold.scales,
-                       steps_per_interval=spi, w0=[fold.w] + list(fold.trial_w))
+                       steps_per_interval=spi, w0=[fold.w] + list(fold.trial_w),
+                       motions=[(trained.tau, q, T) for q, T in
+                                zip(trained.q, trained.durations)])
         ok = r.success and r.violation <= 1e-6
         f = inner_fit(r, observations([tr], movement=movement)) if ok else None
         row = {"trial": tr.name, "weights": [float(v) for v in fold.weights],

@@ -334,6 +334,25 @@ class WeightedProblem:
             X[:, q.shape[1] + j] = np.interp(t.tau, tau, dq[:, j])
         return t.join(X, U, float(T))
 
+    def transplant(self, tau, q, T, x0=None, target_posture=None):
+        """:meth:`motion_guess` of a motion of another task (``tau`` (P,), ``q`` (P, n),
+        ``T`` s: a training trial's) moved onto this problem's task (or the start state x0
+        and end posture given): its angles with their ends shifted linearly in normalised
+        time, q(tau) + (1 - tau) (q0' - q(0)) + tau (q1' - q(1)), its shape kept. A start for
+        a task none of whose trials was seen (a held-out trial, another task) in the basin
+        of the motions that were: on the synthetic subject's lift the cold and posture
+        guesses all found optima of 2.5 times the objective of that basin's."""
+        prob = self.problem
+        tau, q = np.asarray(tau, dtype=float), np.asarray(q, dtype=float)
+        n = q.shape[1]
+        start = prob.x0[:n] if x0 is None else np.asarray(x0, dtype=float)[:n]
+        end = prob.terminal.posture if target_posture is None else target_posture
+        if end is None:
+            return self.motion_guess(tau, q, T)
+        end = np.asarray(end, dtype=float)[:n]
+        moved = q + (1.0 - tau)[:, None] * (start - q[0]) + tau[:, None] * (end - q[-1])
+        return self.motion_guess(tau, moved, T)
+
     def guesses(self):
         """:func:`initial_guesses` on this NLP's grid (built once)."""
         if self._guesses is None:
@@ -797,14 +816,17 @@ def identify(spec, observations, criteria, scales=None, executor=None, start=Non
 
 
 def forward(spec, criteria, weights, scales, steps_per_interval=None, compiled=True,
-            strict_bounds=True, w0=None):
+            strict_bounds=True, w0=None, motions=()):
     """The inner problem solved at ``weights`` (a prediction under a known criterion, e.g.
     to generate trials with known weights) from ``w0`` (an NLP point, or a list of them: the
     best optimum of those starts, WeightedProblem.best_of; default the cold and the
-    posture guesses, :func:`initial_guesses`): ``(InnerResult, WeightedProblem)``."""
+    posture guesses, :func:`initial_guesses`) and from ``motions`` ((tau, q, T) each, e.g.
+    the trials the weights were identified from) moved onto the task
+    (WeightedProblem.transplant): ``(InnerResult, WeightedProblem)``."""
     basis, _ = criteria_problem(spec, criteria, strict_bounds)
     wp = WeightedProblem(basis, scales, steps_per_interval, compiled)
     starts = wp.guesses() if w0 is None else (list(w0) if isinstance(w0, list) else [w0])
+    starts = starts + [wp.transplant(*m) for m in motions]
     return wp.best_of(np.asarray(weights, dtype=float), starts), wp
 
 

@@ -210,3 +210,30 @@ def test_one_compiled_library_serves_every_task():
         # the target is the parameter's, not a constant: S at the target's own hand is 0
         assert t.target_values.size == 2
     assert graphs[0] == graphs[1]
+
+
+def test_a_trained_motion_moved_onto_another_task():
+    """WeightedProblem.transplant: a motion of one task as a start for another, its ends
+    moved to the other's start and end posture, its shape kept (the change is linear in
+    normalised time), its duration the motion's."""
+    from arm_optimizer.identification import WeightedProblem
+
+    spec = planar_spec()
+    spec["terminal"] = {"kind": "end_effector", "target_posture": [1.2, 0.8],
+                        "weight": 1000.0}
+    basis, _ = criteria_problem(spec, CRITERIA)
+    wp = WeightedProblem(basis, np.ones(3), steps_per_interval=2, compiled=False)
+    tau = np.linspace(0, 1, 201)
+    q = np.column_stack([0.3 + 0.9 * tau + 0.4 * np.sin(np.pi * tau),
+                         0.5 - 0.7 * np.sin(2 * np.pi * tau) ** 2])
+    x0, end = np.array([-0.2, 0.4, 0.0, 0.0]), np.array([1.0, 0.6])
+    t, _ = wp.nlp()
+    for task, (s, e) in (((x0, end), (x0[:2], end)), ((None, None), (basis.x0[:2], [1.2, 0.8]))):
+        w = wp.transplant(tau, q, 0.8, *task)
+        X, _, T = t.split(w)
+        assert T == pytest.approx(0.8)
+        assert np.allclose(X[0, :2], s, atol=1e-12) and np.allclose(X[-1, :2], e, atol=1e-12)
+        # the change from the motion at the NLP's nodes: a line in tau
+        change = X[:, :2] - np.column_stack([np.interp(t.tau, tau, q[:, j]) for j in range(2)])
+        line = np.outer(1 - t.tau, change[0]) + np.outer(t.tau, change[-1])
+        assert np.allclose(change, line, atol=1e-9)
