@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from . import codegen
 from arm_records.values import ValueProblem, count, number
 
+from . import codegen
 from .errors import GraphError, ModelError
 from .graph.muscle_laws import muscle_law, with_law
 from .graph.dynaflex import parse_dynaflex
