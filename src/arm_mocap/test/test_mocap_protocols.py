@@ -317,3 +317,11 @@ def test_a_list_where_a_name_belongs_is_refused_naming_the_item(tmp_path, name, 
     with pytest.raises(ProtocolError, match=named) as ei:
         load_protocol(bad)
     assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)
+
+
+def test_an_extends_name_too_long_for_a_path_is_refused(tmp_path):
+    """Found by bench/fuzz.py --target protocol: an OSError from the file system."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("extends: " + "x" * 300 + "\n")
+    with pytest.raises(ProtocolError, match="not a protocol file name"):
+        load_protocol(bad)

@@ -212,7 +212,12 @@ def _read(name_or_path):
         res = files("arm_mocap.protocols") / f"{name_or_path}.yaml"
         return res.read_text(), f"protocol {name_or_path} ({res.name})"
     p = Path(name_or_path)
-    if not p.is_file():
+    try:
+        found = p.is_file()
+    except OSError as exc:               # a name too long for a path, say
+        raise ProtocolError(f"not a protocol file name ({exc.strerror})",
+                            source=f"{str(p):.120}") from None
+    if not found:
         raise ProtocolError(f"no such protocol file (built-in protocols: "
                             f"{', '.join(BUILTIN)})", source=str(p))
     try:
