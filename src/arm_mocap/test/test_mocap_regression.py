@@ -86,14 +86,14 @@ def _meskers_text():
 
 @pytest.mark.parametrize("edit, named", [
     (("regression: meskers1998", "regression: rab2002"),
-     "joints shoulder regression: regression must name a published regression "
-     "\\(known: meskers1998\\)"),
+     "joints shoulder regression: must be one of meskers1998, got 'rab2002'"),
     ((", PC: SCAP_CP}", "}"), "joints shoulder markers: meskers1998 needs landmark PC"),
     (("PC: SCAP_CP}", "PC: SCAP_CP, GH: SCAP_CP}"),
      "joints shoulder markers GH: meskers1998 has no landmark 'GH'"),
     (("PC: SCAP_CP}", "PC: SCAP_XX}"),
      "joints shoulder markers PC: marker 'SCAP_XX' is not in the protocol's markers"),
-    (("side: right", "side: middle"), "joints shoulder side: side must be one of right"),
+    (("side: right", "side: middle"), "joints shoulder side: must be one of right, left, "
+                                       "got 'middle'"),
     (("method: regression", "method: functional"),
      "joints shoulder markers: markers belong to methods landmarks and regression"),
 ])
