@@ -100,17 +100,15 @@ def main(argv=None):
     # 3. task 7 from task 1's weights: each trial from its own start and end (the best
     # optimum of the starts below), against itself
     from arm_compare.bags import read_observed
-    from arm_compare.subject import model_cut, observations, subject_task, trial_bags
-    from arm_optimizer.identification import forward, inner_fit, model_hand
+    from arm_compare.subject import cut_on_model, observations, subject_task, trial_bags
+    from arm_optimizer.identification import forward, inner_fit
 
-    trials7 = [read_observed(b) for b in trial_bags([bags], 7)]
-    hand = model_hand(subject_task(trials7).problem("bio_lift"))
-    trials7 = [model_cut(tr, hand) for tr in trials7]      # as arm-identify cuts them
+    # cut as arm-identify cuts them
+    trials7 = cut_on_model([read_observed(b) for b in trial_bags([bags], 7)], "bio_lift")
     # the starts: the cold and posture guesses, and task 1's trials (what the weights were
     # identified from) moved onto each lift's start and end; nothing of task 7's motions
-    trials1 = [read_observed(b) for b in trial_bags([bags], 1)]
-    hand1 = model_hand(subject_task(trials1).problem("bio_reach"))
-    o1 = observations([model_cut(tr, hand1) for tr in trials1])
+    o1 = observations(cut_on_model([read_observed(b) for b in trial_bags([bags], 1)],
+                                   "bio_reach"))
     trained = [(o1.tau, q, T) for q, T in zip(o1.q, o1.durations)]
     rows = []
     for tr in trials7:

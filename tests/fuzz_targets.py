@@ -255,7 +255,6 @@ def _c3d_guard(message):
 
 def _graph_run(fmt):
     def run(data):
-        from arm_model.graph.muscle_laws import muscle_law
         from arm_model.model import ModelSpec, parse_graph, read_graph_text
 
         path = _tmpfile(data, ".graph" if fmt == "dynaflex" else ".yaml")
@@ -267,9 +266,7 @@ def _graph_run(fmt):
         # the model section as build_model reads it before any derivation: its values and
         # its muscle laws
         spec = ModelSpec.from_dict(dict(section), name="fuzz", source="fuzz")
-        for k, v in spec.actuators.items():
-            muscle_law(v, "fuzz", where=f"actuators.{k}")
-        return graph, controls, spec
+        return graph, controls, spec, spec.muscle_laws("fuzz")
     return run
 
 

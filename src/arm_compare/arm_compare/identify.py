@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from .errors import CompareError
-from .subject import SubjectTask, model_cut, observations, subject_task
+from .subject import SubjectTask, cut_on_model, observations, subject_task
 
 DEFAULT_CRITERIA = ("final_time", "joint_reaction", "effort", "angle_jerk")
 
@@ -91,7 +91,7 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
     were cut, and a prediction alike (subject.observations); ``fit``: one of
     :data:`FITS`."""
     from arm_optimizer.errors import ProblemError
-    from arm_optimizer.identification import identify, model_hand
+    from arm_optimizer.identification import identify
     from arm_records.identification import IdentificationSummary
 
     t0 = time.perf_counter()
@@ -104,12 +104,7 @@ def run_identification(trials, problem, out_dir, criteria=DEFAULT_CRITERIA, exec
     if movement == "hand_speed":
         # the trials cut on the model's hand, the point a prediction is cut on (model_cut);
         # their tasks taken at that cut
-        try:
-            hand = model_hand(subject_task(trials).problem(problem, body=body))
-        except ProblemError as exc:
-            raise CompareError(str(exc)) from None
-        if hand is not None:
-            trials = [model_cut(tr, hand) for tr in trials]
+        trials = cut_on_model(trials, problem, body)
     task = subject_task(trials)
     spec = task.problem(problem, body=body)
     obs = observations(trials, movement=movement, own_tasks=fit == "trials")

@@ -272,6 +272,19 @@ def model_cut(trial, hand, fraction=0.05):
                    movement_source="model_hand")
 
 
+def cut_on_model(trials, problem, body=None):
+    """:func:`model_cut` of every trial on the hand of the model of the built-in
+    ``problem`` (scaled to ``body`` when given); the trials as they are when that model has
+    no end effector."""
+    from arm_optimizer.errors import ProblemError
+    from arm_optimizer.identification import model_hand
+
+    trials = list(trials)
+    try:
+        hand = model_hand(subject_task(trials).problem(problem, body=body))
+    except ProblemError as exc:
+        raise CompareError(str(exc)) from None
+    return trials if hand is None else [model_cut(tr, hand) for tr in trials]
 
 
 def observations(trials, points=101, fraction=0.05, movement="hand_speed", own_tasks=False):

@@ -21,9 +21,22 @@ from mocap_testutil import processed, written_session
 THESIS18 = load_protocol("thesis18").source
 
 
-def _thesis18_text():
+def _protocol_text(name="thesis18"):
     from importlib.resources import files
-    return (files("arm_mocap.protocols") / "thesis18.yaml").read_text()
+    return (files("arm_mocap.protocols") / f"{name}.yaml").read_text()
+
+
+def _refused(tmp_path, text, edit, needle, named):
+    """``text`` with ``edit`` made, written to tmp_path/bad.yaml: load_protocol refuses it
+    with ``named``, naming the file and the line of ``needle``. Returns the file."""
+    assert edit[0] in text
+    text = text.replace(edit[0], edit[1])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ProtocolError, match=named) as ei:
+        load_protocol(bad)
+    assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)
+    return bad
 
 
 def _session_with_markers(tmp_path, change):
@@ -55,7 +68,7 @@ def test_a_users_own_protocol_with_another_marker_numbering(tmp_path):
     perm = rng.permutation(18)                 # new item j holds the thesis's marker perm[j]+1
     d = _session_with_markers(tmp_path, lambda X: X[:, perm])
     index = {int(m) + 1: j + 1 for j, m in enumerate(perm)}     # thesis number -> new item
-    text = _thesis18_text()
+    text = _protocol_text()
     for m in range(18, 0, -1):                 # relabel M1.. as the other lab's names
         text = text.replace(f"M{m}: {{index: {m},", f"L{m}: {{index: {index[m]},")
         text = text.replace(f"M{m}", f"L{m}")
@@ -106,14 +119,7 @@ def _line_of(text, needle):
 ])
 def test_bad_protocol_files_are_refused_naming_file_line_and_item(tmp_path, edit, needle,
                                                                    named):
-    text = _thesis18_text()
-    assert edit[0] in text
-    text = text.replace(edit[0], edit[1])
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(text)
-    with pytest.raises(ProtocolError, match=named) as ei:
-        load_protocol(bad)
-    assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)
+    bad = _refused(tmp_path, _protocol_text(), edit, needle, named)
     out = tmp_path / "out"
     with pytest.raises(ProtocolError):
         convert([written_session(1)], out, protocol=str(bad))
@@ -128,7 +134,7 @@ def test_collinear_frame_markers_are_named_with_the_protocol_line(tmp_path):
         X[:, 0] = 0.5 * (X[:, 2] + X[:, 1])          # marker 1 between 3 and 2: collinear
         return X
     d = _session_with_markers(tmp_path, collinear)
-    text = _thesis18_text()
+    text = _protocol_text()
     out = tmp_path / "out"
     with pytest.raises(MocapError, match="segment hand: frame markers \\[1, 3, 2\\] are "
                                          "collinear") as ei:
@@ -152,7 +158,7 @@ def test_landmark_joint_centres(tmp_path):
     (Against the true joint centres it is off by the markers' placement, 5-10 mm on this
     subject: the functional fit of thesis18 is the better method for these markers.)"""
     from arm_mocap.synth import generate_session
-    text = _thesis18_text()
+    text = _protocol_text()
     text = text.replace("elbow: {between: [humerus, forearm], method: functional}",
                         "elbow: {between: [humerus, forearm], method: landmarks, "
                         "markers: [M11, M12]}")
@@ -275,7 +281,7 @@ def test_functional_joint_centre_from_chosen_trials(tmp_path):
     s = generate_session(1, naming="thesis")
     d = tmp_path / "session"
     write_session(s, d)
-    text = _thesis18_text().replace(
+    text = _protocol_text().replace(
         "shoulder: {between: [clavicle, humerus], method: functional}",
         "shoulder: {between: [clavicle, humerus], method: functional, "
         "trials: [functional_rom]}")
@@ -307,16 +313,7 @@ def test_functional_joint_centre_from_chosen_trials(tmp_path):
 ])
 def test_a_list_where_a_name_belongs_is_refused_naming_the_item(tmp_path, name, edit, needle,
                                                                 named):
-    from importlib.resources import files
-
-    text = (files("arm_mocap.protocols") / f"{name}.yaml").read_text()
-    assert edit[0] in text
-    text = text.replace(edit[0], edit[1])
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(text)
-    with pytest.raises(ProtocolError, match=named) as ei:
-        load_protocol(bad)
-    assert f"{bad}, line {_line_of(text, needle)}" in str(ei.value)
+    _refused(tmp_path, _protocol_text(name), edit, needle, named)
 
 
 def test_an_extends_name_too_long_for_a_path_is_refused(tmp_path):

@@ -210,6 +210,12 @@ class ModelSpec:
         except ValueProblem as exc:
             raise GraphError(f"model section: {exc}", source=source) from None
 
+    def muscle_laws(self, source=None):
+        """The law records of ``actuators`` (muscle_laws.muscle_law), errors naming
+        ``actuators.KEY``."""
+        return {k: muscle_law(v, source, where=f"actuators.{k}")
+                for k, v in self.actuators.items()}
+
     def muscle_activations(self):
         """Names of the activation symbols of the muscle laws (``actuators``)."""
         return [str(v["activation"]) for v in self.actuators.values()
@@ -222,7 +228,7 @@ def build_equations(graph, graph_controls, spec, simplify=None, muscle_law_name=
     ``muscle_law_name`` ('hill' or 'hill_smooth') turns every eq. 2.1 muscle into that law.
     """
     source = graph.source
-    laws = {k: muscle_law(v, source, where=f"actuators.{k}") for k, v in spec.actuators.items()}
+    laws = spec.muscle_laws(source)
     if muscle_law_name:
         laws = {k: with_law(v, muscle_law_name) for k, v in laws.items()}
     apply_actuator_laws(graph, laws)
