@@ -85,6 +85,10 @@ def main(argv=None):
           f"{np.abs(w - same).sum():.3f}); fit "
           f"{ {k: round(v, 2) for k, v in s['rms_deg'].items()} } deg, duration "
           f"{s['duration']:.3f} s / {s['observed_duration']:.3f} s")
+    if not s.get("held_out"):
+        # an identification made without --leave-one-out: the held-out target is not met
+        print("  held out: none in this identification (run without --leave-one-out)  FAIL")
+        failures += 1
     for h in s.get("held_out") or []:
         if "rms_deg" not in h:
             print(f"  held out {h['trial']}: not solved  FAIL")
